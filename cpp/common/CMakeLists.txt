@@ -1,0 +1,1 @@
+# cpp/common: owned by its issue; targets are added here.

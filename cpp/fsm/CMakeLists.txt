@@ -1,0 +1,1 @@
+# cpp/fsm: owned by its issue; targets are added here.

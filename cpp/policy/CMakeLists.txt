@@ -1,0 +1,1 @@
+# cpp/policy: owned by its issue; targets are added here.

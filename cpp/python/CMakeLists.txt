@@ -1,0 +1,1 @@
+# cpp/python: owned by its issue; targets are added here.

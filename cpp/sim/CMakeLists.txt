@@ -1,0 +1,1 @@
+# cpp/sim: owned by its issue; targets are added here.

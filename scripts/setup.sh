@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# Idempotent setup: Debian packages, the pinned .venv, the reference clips, the CMake build.
+# A second run checks each step, does nothing where nothing changed, and says so.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+
+APT_PACKAGES=(
+  cmake g++ make pkg-config ninja-build
+  libmujoco-dev liblcm-dev liblcm-bin libeigen3-dev pybind11-dev
+  libonnx-dev libprotobuf-dev protobuf-compiler nlohmann-json3-dev libgtest-dev
+  iproute2 util-linux libosmesa6 libegl1 libgl1 ffmpeg
+)
+PYTHON=${PYTHON:-python3}
+VENV="$root/.venv"
+STAMP="$root/.setup-stamp"
+
+say() { printf 'setup: %s\n' "$*"; }
+
+# 1. Debian packages (only the missing ones).
+missing=()
+for p in "${APT_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  say "installing Debian packages: ${missing[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+else
+  say "Debian packages: all ${#APT_PACKAGES[@]} present"
+fi
+
+# 2. The virtual environment with exact pins.
+req_hash=$(sha256sum requirements.txt | cut -d' ' -f1)
+if [ -x "$VENV/bin/python" ] && [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$req_hash" ]; then
+  say ".venv: up to date with requirements.txt"
+else
+  [ -x "$VENV/bin/python" ] || { say "creating .venv"; "$PYTHON" -m venv "$VENV"; }
+  say "installing pinned Python packages into .venv (torch first: the CPU build)"
+  "$VENV/bin/pip" install -q --disable-pip-version-check "$(grep '^torch==' requirements.txt)"
+  "$VENV/bin/pip" install -q --disable-pip-version-check -r requirements.txt
+  echo "$req_hash" > "$STAMP"
+fi
+
+# 3. The reference clips into motions/data/ (verified by SHA-256).
+src=${SDAMP_MOTIONS:-}
+[ -z "$src" ] && [ -d "$root/../shared/motions/lafan1_g1" ] && src="$root/../shared/motions/lafan1_g1"
+if [ -f tools/motions.py ]; then
+  if [ -n "$src" ]; then
+    "$VENV/bin/python" tools/motions.py fetch --from "$src" --quiet-if-present
+  else
+    say "motions: SDAMP_MOTIONS unset and ../shared/motions/lafan1_g1 absent; run 'python tools/motions.py fetch' to download"
+  fi
+fi
+
+# 4. The CMake build (incremental; an up-to-date tree builds nothing).
+if [ ! -f build/CMakeCache.txt ]; then
+  say "configuring build/"
+  cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPython_EXECUTABLE="$VENV/bin/python" >/dev/null
+fi
+out=$(cmake --build build 2>&1) || { echo "$out"; exit 1; }
+if echo "$out" | grep -q 'no work to do'; then say "build/: up to date"; else say "build/: built"; fi
+say "done"
