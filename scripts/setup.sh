@@ -9,7 +9,7 @@ APT_PACKAGES=(
   cmake g++ make pkg-config ninja-build
   libmujoco-dev liblcm-dev liblcm-bin libeigen3-dev pybind11-dev
   libonnx-dev libprotobuf-dev protobuf-compiler nlohmann-json3-dev libgtest-dev
-  libglib2.0-dev iproute2 util-linux libosmesa6 libegl1 libgl1 ffmpeg
+  libglib2.0-dev libqhull-dev iproute2 util-linux libosmesa6 libegl1 libgl1 ffmpeg
 )
 PYTHON=${PYTHON:-python3}
 VENV="$root/.venv"

@@ -10,8 +10,14 @@ with natural frequency 10 Hz and damping ratio 2: kp = armature * w^2, kd = 2 * 
 Why: it makes every joint equally fast relative to its own motor, needs no hand tuning per joint,
 and is the set mjlab/BeyondMimic deploy on the real G1. The action scale follows mjlab too:
 0.25 * effort / kp (a unit action asks for a quarter of the peak torque at zero velocity).
-The stand state uses stiffer gains (STAND_KP/STAND_KD: the same 10 Hz for legs against a still
-target is soft under 33 kg, so the stand state uses 2.5x the stiffness at the same damping ratio).
+The stand state uses stiffer gains (STAND_KP/STAND_KD): 2.5x KP on every joint, and 8x KP on the
+ankles. Why the ankles: a pure joint-PD stand is an inverted pendulum on the ankle springs and only
+holds if their summed stiffness exceeds m g h = 33.3 kg * 9.81 * ~0.7 m ~ 226 N m/rad. With KP the
+ankles give 2 * 28.5 = 57 N m/rad and the robot falls forward in ~1.5 s (so does 2.5x, 143 N m/rad);
+8x gives 2 * 228 N m/rad and it stands (measured in the generated MJCF, tests/python/test_g1_model.py).
+STAND_KD = KD * sqrt(2.5) on every joint; with the PD computed explicitly every 0.005 s substep,
+kd * dt / armature = 1.99 for the wrists and ankles, at the edge of the explicit limit 2 (the link
+inertia on top of the armature keeps it below), so do not raise STAND_KD further.
 """
 
 from __future__ import annotations
@@ -89,8 +95,10 @@ KD = 2.0 * DAMPING_RATIO * ARMATURE * _OMEGA    # N m s / rad
 ACTION_SCALE = 0.25 * EFFORT_LIMIT / KP         # rad per unit action
 
 STAND_STIFFNESS_FACTOR = 2.5
-STAND_KP = KP * STAND_STIFFNESS_FACTOR
-STAND_KD = KD * math.sqrt(STAND_STIFFNESS_FACTOR)  # same damping ratio as KD about the rotor inertia
+STAND_ANKLE_STIFFNESS_FACTOR = 8.0
+_IS_ANKLE = np.array(["ankle" in j for j in JOINT_NAMES])
+STAND_KP = KP * np.where(_IS_ANKLE, STAND_ANKLE_STIFFNESS_FACTOR, STAND_STIFFNESS_FACTOR)  # N m / rad
+STAND_KD = KD * math.sqrt(STAND_STIFFNESS_FACTOR)  # N m s / rad, damping ratio 2 at 2.5x about the rotor
 STAND_DURATION_S = 3.0
 DAMPING_KD = KD.copy()                           # PASSIVE/DAMP: kp = 0, kd = the policy kd
 
