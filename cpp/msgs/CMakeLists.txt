@@ -5,7 +5,7 @@ find_program(LCM_GEN lcm-gen REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
 
-set(G1_MSG_TYPES low_state_t low_cmd_t operator_t fsm_status_t)
+set(G1_MSG_TYPES low_state_t low_cmd_t operator_t fsm_status_t sim_truth_t sim_control_t)
 set(G1_MSG_CPP_DIR ${CMAKE_CURRENT_BINARY_DIR}/cpp)
 set(G1_MSG_PY_DIR ${CMAKE_CURRENT_BINARY_DIR}/python CACHE INTERNAL "")
 set(g1_msg_srcs)
@@ -27,3 +27,6 @@ add_library(g1_msgs INTERFACE)
 add_dependencies(g1_msgs g1_msgs_gen)
 target_include_directories(g1_msgs INTERFACE ${G1_MSG_CPP_DIR})
 target_link_libraries(g1_msgs INTERFACE PkgConfig::LCM)
+# LCM 1.3's generated encoders type-pun floats through integer pointers; under GCC -O2 strict
+# aliasing a decoded float can read back stale (seen: operator_t.vx decoded as 0 instead of 0.5).
+target_compile_options(g1_msgs INTERFACE -fno-strict-aliasing)
