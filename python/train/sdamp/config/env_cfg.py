@@ -1,0 +1,348 @@
+"""Configuration of the unified G1 training environment (``sdamp.envs.G1Env``).
+
+Every number the environment uses is a field of one of these dataclasses; ``EnvCfg.validate()``
+checks them all once at construction and raises ``ConfigError`` naming the bad field
+(an unknown reward or observation term, an empty range, a fraction outside [0, 1] ...).
+
+Reward footing (decision, shared with the AMP reward): per-step rewards are NOT multiplied by the
+policy dt. The weights are chosen so that a robot walking well on command earns O(1) per policy
+step (the two tracking terms give up to 1.5), so ``lambda_amp * style = 0.5 * 0.69`` at D = 0.5
+sits on the same scale. The AMP reward must not be multiplied by dt either.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import sdamp
+
+
+class ConfigError(ValueError):
+    """A configuration value is invalid; the message names the field (e.g. ``commands.normal.vx``)."""
+
+
+Range = tuple[float, float]
+
+
+def _check_range(name: str, r: Range, allow_point: bool = False) -> None:
+    if len(r) != 2 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in r):
+        raise ConfigError(f"{name}: expected (lo, hi) of finite numbers, got {r!r}")
+    lo, hi = r
+    if hi < lo or (hi == lo and not allow_point):
+        raise ConfigError(f"{name}: empty range ({lo}, {hi}); need lo < hi")
+
+
+def _check_fraction(name: str, x: float) -> None:
+    if not (0.0 <= x <= 1.0):
+        raise ConfigError(f"{name}: {x} is not a fraction in [0, 1]")
+
+
+def _check_positive(name: str, x: float) -> None:
+    if not (x > 0):
+        raise ConfigError(f"{name}: {x} must be > 0")
+
+
+@dataclass
+class SimCfg:
+    """Physics and batching. Policy dt = sim_dt_s * decimation (0.02 s, 50 Hz)."""
+
+    scene_path: str = str(sdamp.ASSETS_DIR / "scene.xml")
+    num_envs: int = 128
+    num_threads: int = 2
+    sim_dt_s: float = 0.005
+    decimation: int = 4
+    episode_length_s: float = 20.0
+    action_clip: float | None = 10.0
+    """Symmetric clip of the raw action before scaling (bundle ``action_clip``)."""
+    seed: int = 0
+    device: str = "cpu"
+    """Device of the returned tensors (physics is always on the CPU)."""
+
+    @property
+    def policy_dt_s(self) -> float:
+        return self.sim_dt_s * self.decimation
+
+
+@dataclass
+class ObsTermCfg:
+    """One observation term: its name (a key of ``sdamp.envs.observations.OBS_TERMS``), the
+    element-wise scale (one float or one per dimension), the clip after scaling (None: no clip),
+    and the half-width of uniform noise added before scaling, in the term's physical unit."""
+
+    name: str
+    scale: float | tuple[float, ...] = 1.0
+    clip: float | None = None
+    noise: float = 0.0
+
+
+def _default_policy_terms() -> tuple[ObsTermCfg, ...]:
+    return (
+        ObsTermCfg("base_ang_vel", scale=0.25, noise=0.2),
+        ObsTermCfg("projected_gravity", scale=1.0, noise=0.05),
+        ObsTermCfg("velocity_commands", scale=(2.0, 2.0, 0.25)),
+        ObsTermCfg("joint_pos_rel", scale=1.0, noise=0.01),
+        ObsTermCfg("joint_vel", scale=0.05, noise=1.5),
+        ObsTermCfg("last_action", scale=1.0),
+    )
+
+
+@dataclass
+class ObservationCfg:
+    """Policy frame (docs/bundle.md order), frame-major history of ``history_length`` frames,
+    oldest first. The critic gets ``critic_history_length`` noise-free frames plus privileged state."""
+
+    terms: tuple[ObsTermCfg, ...] = field(default_factory=_default_policy_terms)
+    history_length: int = 4
+    critic_history_length: int = 1
+    add_noise: bool = True
+
+
+@dataclass
+class CommandRangeCfg:
+    """Command ranges: vx, vy in m/s (body frame), wz in rad/s."""
+
+    vx: Range = (-0.5, 1.0)
+    vy: Range = (-0.3, 0.3)
+    wz: Range = (-1.0, 1.0)
+
+
+@dataclass
+class CurriculumCfg:
+    """Opens the fast range as normal-range tracking improves (not on a step count).
+
+    ``level`` in [0, 1]; a resampled command comes from the fast range with probability
+    ``level * fast_probability_max``. Every ``update_interval_steps`` policy steps the mean
+    |vx error| of upright robots on normal commands (an exponential moving average) is compared
+    with ``error_to_advance`` (level += step) and ``error_to_retreat`` (level -= step)."""
+
+    enabled: bool = True
+    initial_level: float = 0.0
+    fast_probability_max: float = 0.5
+    error_to_advance_mps: float = 0.25
+    error_to_retreat_mps: float = 0.45
+    level_step: float = 0.1
+    update_interval_steps: int = 240
+    ema_decay: float = 0.99
+
+
+@dataclass
+class CommandCfg:
+    """Velocity commands, resampled per robot every U(resample_interval_s) seconds."""
+
+    normal: CommandRangeCfg = field(default_factory=CommandRangeCfg)
+    fast: CommandRangeCfg = field(default_factory=lambda: CommandRangeCfg(vx=(-1.5, 3.0), vy=(-0.5, 0.5), wz=(-1.0, 1.0)))
+    zero_fraction: float = 0.1
+    """Share of resampled commands that are exactly zero (stand still)."""
+    small_to_zero_mps: float = 0.1
+    """|vx|, |vy| below this become 0 (a tiny command is a standing command)."""
+    resample_interval_s: Range = (4.0, 8.0)
+    curriculum: CurriculumCfg = field(default_factory=CurriculumCfg)
+
+
+def _default_reward_weights() -> dict[str, float]:
+    return {
+        "track_lin_vel_xy": 1.0,
+        "track_ang_vel_z": 0.5,
+        "action_rate": -0.01,
+        "joint_acc": -2.5e-7,
+        "upright": 0.2,
+        "base_height": 0.2,
+        "default_pose": -0.05,
+        "recovery_height": 0.5,
+        "recovery_upright": 0.3,
+        "energy": -2.0e-4,
+        "torque_sq": -1.0e-5,
+        "fallen": -0.5,
+        "fall_event": -5.0,
+    }
+
+
+@dataclass
+class RewardCfg:
+    """Task reward of the paper's eq. 1 as explicitly registered terms: ``weights`` maps a name of
+    ``sdamp.envs.rewards.REWARD_TERMS`` to its weight (costs have negative weights; a term not in
+    the dict is off). Per-step values, NOT multiplied by dt (see the module docstring)."""
+
+    weights: dict[str, float] = field(default_factory=_default_reward_weights)
+    tracking_sigma_lin: float = 0.5
+    """exp(-|v_cmd - v|^2 / sigma^2), m/s."""
+    tracking_sigma_ang: float = 0.5
+    base_height_target_m: float = 0.76
+    base_height_sigma_m: float = 0.1
+    head_height_target_m: float = 1.2
+    fallen_gate_threshold: float = 0.6
+    """A robot counts as fallen when |g_z + 1| > this or the pelvis is below fallen_height_m."""
+    fallen_height_m: float = 0.4
+
+
+@dataclass
+class TerminationCfg:
+    """Falls never end an episode. ``long_down_s`` (None: off) ends it after that long fallen;
+    it is reported as a time-out (bootstrapped) so ending is never a reward for staying down."""
+
+    long_down_s: float | None = 10.0
+    max_joint_vel_rad_s: float = 200.0
+    max_base_lin_vel_mps: float = 30.0
+
+
+@dataclass
+class ResetCfg:
+    """Mix of initial states (fractions sum to 1). Reference-state init draws walk or run frames by
+    the new command's speed (run when vx > rsi_run_above_mps) and recovery-clip frames (incl. lying)."""
+
+    standing_fraction: float = 0.3
+    rsi_locomotion_fraction: float = 0.3
+    rsi_recovery_fraction: float = 0.15
+    fallen_cache_fraction: float = 0.25
+    rsi_run_above_mps: float = 1.2
+    fallen_cache_path: str = str(sdamp.MOTIONS_DATA_DIR / "fallen_states.npz")
+    fallen_cache_generate_count: int = 64
+    """States generated on demand when the cache file is missing."""
+    joint_pos_noise_rad: float = 0.05
+    clip_height_offset_m: float = 0.02
+    motion_dir: str | None = None
+    """LAFAN1 clip folder for reference-state init (None: the motion library's default)."""
+    motion_cache_path: str | None = str(sdamp.MOTIONS_DATA_DIR / "motion_features.npz")
+    """Feature cache of the motion library (rewritten when stale; None: no cache)."""
+
+
+@dataclass
+class DomainRandCfg:
+    """Domain randomization, each with a switch. Model parameters (friction, masses, COM, gains,
+    motor strength) are drawn per robot at construction into that robot's own MjModel copy."""
+
+    friction: bool = True
+    friction_range: Range = (0.4, 1.25)
+    link_mass: bool = True
+    link_mass_scale_range: Range = (0.9, 1.1)
+    base_mass_add_kg: Range = (-1.0, 3.0)
+    base_com: bool = True
+    base_com_offset_m: Range = (-0.03, 0.03)
+    kp_kd: bool = True
+    kp_scale_range: Range = (0.9, 1.1)
+    kd_scale_range: Range = (0.9, 1.1)
+    motor_strength: bool = True
+    motor_strength_range: Range = (0.9, 1.1)
+    imu_bias: bool = True
+    gyro_bias_rad_s: float = 0.05
+    gravity_tilt_bias_rad: float = 0.03
+    action_latency: bool = True
+    action_latency_substeps: tuple[int, int] = (0, 4)
+    """Inclusive range of physics substeps the previous target stays applied (0-1 policy step)."""
+    pushes: bool = True
+    push_interval_s: Range = (5.0, 10.0)
+    push_vel_xy_mps: float = 1.0
+    strong_push_fraction: float = 0.2
+    strong_push_vel_xy_mps: float = 3.0
+
+
+@dataclass
+class EnvCfg:
+    """Everything ``G1Env`` needs."""
+
+    sim: SimCfg = field(default_factory=SimCfg)
+    observations: ObservationCfg = field(default_factory=ObservationCfg)
+    commands: CommandCfg = field(default_factory=CommandCfg)
+    rewards: RewardCfg = field(default_factory=RewardCfg)
+    terminations: TerminationCfg = field(default_factory=TerminationCfg)
+    resets: ResetCfg = field(default_factory=ResetCfg)
+    domain_rand: DomainRandCfg = field(default_factory=DomainRandCfg)
+
+    def to_dict(self) -> dict:
+        """Plain nested dict (for logging with the run)."""
+        return dataclasses.asdict(self)
+
+    def validate(self) -> "EnvCfg":
+        """Check every field; raise ConfigError naming the first bad one. Returns self."""
+        from sdamp.envs.observations import OBS_TERMS
+        from sdamp.envs.rewards import REWARD_TERMS
+
+        s = self.sim
+        if not Path(s.scene_path).is_file():
+            raise ConfigError(f"sim.scene_path: {s.scene_path} is not a file")
+        for name in ("num_envs", "num_threads", "decimation"):
+            v = getattr(s, name)
+            if not isinstance(v, int) or v < (0 if name == "num_threads" else 1):
+                raise ConfigError(f"sim.{name}: {v!r} must be a positive integer")
+        _check_positive("sim.sim_dt_s", s.sim_dt_s)
+        _check_positive("sim.episode_length_s", s.episode_length_s)
+        if s.action_clip is not None:
+            _check_positive("sim.action_clip", s.action_clip)
+
+        o = self.observations
+        if not o.terms:
+            raise ConfigError("observations.terms: empty")
+        for i, t in enumerate(o.terms):
+            if t.name not in OBS_TERMS:
+                raise ConfigError(f"observations.terms[{i}].name: unknown term {t.name!r}; known: {sorted(OBS_TERMS)}")
+            dim = OBS_TERMS[t.name].dim
+            if not isinstance(t.scale, (int, float)) and len(t.scale) != dim:
+                raise ConfigError(f"observations.terms[{i}].scale ({t.name}): {len(t.scale)} values for a {dim}-d term")
+            if t.clip is not None:
+                _check_positive(f"observations.terms[{i}].clip ({t.name})", t.clip)
+            if t.noise < 0:
+                raise ConfigError(f"observations.terms[{i}].noise ({t.name}): {t.noise} < 0")
+        if len({t.name for t in o.terms}) != len(o.terms):
+            raise ConfigError("observations.terms: a term is listed twice")
+        for name in ("history_length", "critic_history_length"):
+            if getattr(o, name) < 1:
+                raise ConfigError(f"observations.{name}: must be >= 1")
+
+        c = self.commands
+        for mode in ("normal", "fast"):
+            for ax in ("vx", "vy", "wz"):
+                _check_range(f"commands.{mode}.{ax}", getattr(getattr(c, mode), ax), allow_point=(ax != "vx"))
+        _check_fraction("commands.zero_fraction", c.zero_fraction)
+        _check_range("commands.resample_interval_s", c.resample_interval_s, allow_point=True)
+        _check_positive("commands.resample_interval_s[0]", c.resample_interval_s[0])
+        cu = c.curriculum
+        _check_fraction("commands.curriculum.initial_level", cu.initial_level)
+        _check_fraction("commands.curriculum.fast_probability_max", cu.fast_probability_max)
+        _check_fraction("commands.curriculum.ema_decay", cu.ema_decay)
+        _check_positive("commands.curriculum.level_step", cu.level_step)
+        _check_positive("commands.curriculum.update_interval_steps", cu.update_interval_steps)
+        if cu.error_to_retreat_mps < cu.error_to_advance_mps:
+            raise ConfigError("commands.curriculum.error_to_retreat_mps: must be >= error_to_advance_mps")
+
+        r = self.rewards
+        if not r.weights:
+            raise ConfigError("rewards.weights: empty")
+        for name, w in r.weights.items():
+            if name not in REWARD_TERMS:
+                raise ConfigError(f"rewards.weights[{name!r}]: unknown reward term; known: {sorted(REWARD_TERMS)}")
+            if not isinstance(w, (int, float)) or not math.isfinite(w):
+                raise ConfigError(f"rewards.weights[{name!r}]: weight {w!r} is not a finite number")
+        for name in ("tracking_sigma_lin", "tracking_sigma_ang", "base_height_target_m", "base_height_sigma_m",
+                     "head_height_target_m", "fallen_gate_threshold", "fallen_height_m"):
+            _check_positive(f"rewards.{name}", getattr(r, name))
+
+        t = self.terminations
+        if t.long_down_s is not None:
+            _check_positive("terminations.long_down_s", t.long_down_s)
+        _check_positive("terminations.max_joint_vel_rad_s", t.max_joint_vel_rad_s)
+        _check_positive("terminations.max_base_lin_vel_mps", t.max_base_lin_vel_mps)
+
+        rs = self.resets
+        fr = {f: getattr(rs, f) for f in ("standing_fraction", "rsi_locomotion_fraction", "rsi_recovery_fraction", "fallen_cache_fraction")}
+        for f, v in fr.items():
+            _check_fraction(f"resets.{f}", v)
+        if abs(sum(fr.values()) - 1.0) > 1e-9:
+            raise ConfigError(f"resets: fractions {fr} sum to {sum(fr.values())}, not 1")
+        if rs.fallen_cache_generate_count < 1:
+            raise ConfigError("resets.fallen_cache_generate_count: must be >= 1")
+
+        d = self.domain_rand
+        for name in ("friction_range", "link_mass_scale_range", "base_mass_add_kg", "base_com_offset_m",
+                     "kp_scale_range", "kd_scale_range", "motor_strength_range", "push_interval_s"):
+            _check_range(f"domain_rand.{name}", getattr(d, name), allow_point=True)
+        for name in ("friction_range", "link_mass_scale_range", "kp_scale_range", "kd_scale_range", "motor_strength_range"):
+            _check_positive(f"domain_rand.{name}[0]", getattr(d, name)[0])
+        _check_positive("domain_rand.push_interval_s[0]", d.push_interval_s[0])
+        lo, hi = d.action_latency_substeps
+        if not (0 <= lo <= hi <= s.decimation):
+            raise ConfigError(f"domain_rand.action_latency_substeps: {d.action_latency_substeps} not within 0..sim.decimation={s.decimation}")
+        _check_fraction("domain_rand.strong_push_fraction", d.strong_push_fraction)
+        return self

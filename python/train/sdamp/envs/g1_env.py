@@ -1,0 +1,465 @@
+"""The unified G1 training environment for rsl-rl-lib 5.5.1's ``VecEnv``: walking, running,
+falling and getting up in one batched MuJoCo simulation (docs/env.md).
+
+Step path (all batched numpy over the N robots, no per-robot Python loop):
+actions -> PD targets per substep (with the optional 0..decimation substep latency) -> pushes ->
+``mujoco.rollout`` of ``decimation`` substeps on the worker threads -> forward kinematics of the
+key bodies -> rewards -> terminations -> resets of ended robots -> observations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from sdamp.config.env_cfg import EnvCfg
+from sdamp.envs import resets as R
+from sdamp.envs.commands import CommandManager
+from sdamp.envs.kinematics import BatchedFK
+from sdamp.envs.observations import LowState, ObservationBuilder
+from sdamp.envs.rewards import RewardInputs, RewardManager, is_fallen
+from sdamp.envs.sim import BatchedPhysics, load_training_model, make_robot_models, randomize_params
+from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
+from sdamp.motions.features import GRAVITY_Z_INDEX, KEY_BODIES, amp_features
+from sdamp.motions.quat import projected_gravity, quat_mul, quat_rotate_inverse
+from sdamp.robot import g1
+
+GATE_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.2, 2.0)
+"""Edges of the |g_z + 1| histogram written to extras["log"] (last bin closed)."""
+
+PRIVILEGED_TERMS = (("base_lin_vel_b", 3), ("base_height", 1), ("foot_contact", 2), ("friction", 1), ("push_vel_xy", 2))
+"""Critic-only terms after the noise-free policy frames: pelvis velocity (pelvis frame, m/s),
+pelvis height (m), feet in contact (touch > 1 N, 0/1), floor friction of the robot, the last push's
+velocity change (world xy, m/s) decaying with a 1 s time constant."""
+
+
+class G1Env(VecEnv):
+    """N G1 robots on flat ground (``EnvCfg``).
+
+    Attributes (rsl-rl VecEnv): num_envs, num_actions (29), max_episode_length (policy steps),
+    episode_length_buf (N,) int64, device, cfg. Also ``step_dt`` (policy dt, s) and
+    ``task_reward_dt_scaled`` (False: rewards are per step, not multiplied by dt).
+
+    Args:
+        cfg: the configuration (validated here).
+        motion_library: a ``sdamp.motions.library.MotionLibrary`` for reference-state init; built
+            on demand (from ``cfg.resets.motion_dir``) when None and RSI fractions are > 0.
+    """
+
+    task_reward_dt_scaled = False
+
+    def __init__(self, cfg: EnvCfg | None = None, motion_library=None):
+        self.cfg = cfg = (cfg or EnvCfg()).validate()
+        sc = cfg.sim
+        self.num_envs = n = sc.num_envs
+        self.num_actions = g1.NUM_JOINTS
+        self.device = torch.device(sc.device)
+        self.decimation = sc.decimation
+        self.sim_dt = sc.sim_dt_s
+        self.step_dt = sc.policy_dt_s
+        self.max_episode_length = int(round(sc.episode_length_s / self.step_dt))
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=self.device)
+        self.rng = np.random.default_rng(sc.seed)
+
+        model, lay = load_training_model(sc.scene_path)
+        model.opt.timestep = sc.sim_dt_s
+        self.model, self.layout = model, lay
+        dr = cfg.domain_rand
+        self.params, mass_scale = randomize_params(model, dr, n, self.rng)
+        model_dr = dr.friction or dr.link_mass or dr.base_com or dr.kp_kd or dr.motor_strength
+        models = make_robot_models(model, lay, self.params, mass_scale) if model_dr else model
+        self.physics = BatchedPhysics(models, n, sc.num_threads)
+        self.scene_digest = R.scene_sha256(sc.scene_path)
+
+        self._fk = BatchedFK(model, (g1.BASE_BODY,) + KEY_BODIES + (g1.HEAD_BODY,))
+        head = model.body(g1.HEAD_BODY).id
+        geoms = [gi for gi in range(model.ngeom) if model.geom_bodyid[gi] == head]
+        self._head_point_b = model.geom_pos[geoms[0]].copy() if geoms else np.zeros(3)
+        stand = lay.stand_qpos[None]
+        _, head_h = self._kin(stand)
+        self.base_height_target = float(stand[0, 2])
+        self.head_height_target = float(head_h[0])
+
+        self.obs_builder = ObservationBuilder(cfg.observations.terms, cfg.observations.history_length, n)
+        self.critic_builder = ObservationBuilder(cfg.observations.terms, cfg.observations.critic_history_length, n)
+        self.commands_mgr = CommandManager(cfg.commands, n, self.step_dt, self.rng)
+        self.reward_mgr = RewardManager(cfg.rewards)
+
+        self.state = np.zeros((n, lay.nstate))
+        self._ctrl = np.zeros((n, self.decimation, model.nu))
+        self._out_state = np.empty((n, self.decimation, lay.nstate))
+        self._out_sensor = np.empty((n, self.decimation, model.nsensordata))
+        self.actions = np.zeros((n, g1.NUM_JOINTS))
+        self.last_actions = np.zeros((n, g1.NUM_JOINTS))
+        self.q_des = np.tile(g1.DEFAULT_JOINT_POS, (n, 1))
+        self.latency_substeps = np.zeros(n, dtype=np.int64)
+        self.gyro_bias = np.zeros((n, 3))
+        self.tilt_bias_quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        self.push_time_left_s = np.zeros(n)
+        self.push_vel = np.zeros((n, 2))
+        self.push_age_s = np.full(n, 1e3)
+        self.fallen = np.zeros(n, dtype=bool)
+        self.fallen_time_s = np.zeros(n)
+        self._contact = np.zeros((n, 2))
+        self._kp = self.params.kp[:, None, :]
+        self._kd = self.params.kd[:, None, :]
+        self._effort = self.params.effort[:, None, :]
+
+        site_quat = np.array(model.site_quat[model.site(g1.IMU_SITE).id])
+        self._imu_site_quat = None if np.allclose(site_quat, [1.0, 0.0, 0.0, 0.0]) else site_quat
+        self._motion_library = motion_library
+        self._fallen_cache = None
+        all_ids = np.arange(n)
+        self._reset(all_ids)
+        self._observe(all_ids, first=True)
+
+    def _kin(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Key bodies relative to the pelvis in the pelvis frame (n, K, 3) m, and the height of the
+        head point (centre of the head capsule) (n,) m, of qpos rows (n, nq)."""
+        pos, rot = self._fk(qpos)
+        r_pel, p_pel = rot[:, 0], pos[:, 0]
+        key_b = np.einsum("nji,nkj->nki", r_pel, pos[:, 1:1 + len(KEY_BODIES)] - p_pel[:, None])
+        head_w = pos[:, -1] + np.einsum("nij,j->ni", rot[:, -1], self._head_point_b)
+        return key_b, head_w[:, 2]
+
+    def _measure(self, ids: np.ndarray) -> dict:
+        """Noise-free quantities of the current state of robots ``ids`` (all batched)."""
+        st = self.state[ids]
+        qpos = st[:, self.layout.state_qpos]
+        qvel = st[:, self.layout.state_qvel]
+        key_b, head_h = self._kin(qpos)
+        quat = qpos[:, 3:7] / np.linalg.norm(qpos[:, 3:7], axis=1, keepdims=True)
+        return {
+            "qpos": qpos, "qvel": qvel, "quat": quat, "key_b": key_b, "head_height": head_h,
+            "base_height": qpos[:, 2].copy(),
+            "gravity_b": projected_gravity(quat),
+            "lin_vel_b": quat_rotate_inverse(quat, qvel[:, 0:3]),
+            "ang_vel_b": qvel[:, 3:6],
+            "joint_pos": qpos[:, self.layout.qpos_adr], "joint_vel": qvel[:, self.layout.dof_adr],
+        }
+
+    def _low_state(self, m: dict, ids: np.ndarray, biased: bool) -> LowState:
+        """What the robot's low state would report (IMU frame = site frame in the pelvis)."""
+        quat, gyro = m["quat"], m["ang_vel_b"]
+        if self._imu_site_quat is not None:
+            gyro = gyro @ self.layout.imu_site_rot_b
+            quat = quat_mul(quat, np.broadcast_to(self._imu_site_quat, quat.shape))
+        if biased:
+            quat = quat_mul(quat, self.tilt_bias_quat[ids])
+            gyro = gyro + self.gyro_bias[ids]
+        return LowState(quat, gyro, m["joint_pos"], m["joint_vel"],
+                        self.commands_mgr.commands[ids].astype(np.float64), self.actions[ids])
+
+    def _fallen_states(self) -> dict:
+        if self._fallen_cache is None:
+            rc = self.cfg.resets
+            states = R.load_fallen_states(rc.fallen_cache_path, self.scene_digest, self.model.nq, self.model.nv)
+            if states is None:
+                gen = R.generate_fallen_states(self.model, self.layout, rc.fallen_cache_generate_count,
+                                               np.random.default_rng(self.cfg.sim.seed + 1), nthread=self.cfg.sim.num_threads)
+                R.save_fallen_states(rc.fallen_cache_path, gen, self.scene_digest)
+                states = {"qpos": gen["qpos"], "qvel": gen["qvel"]}
+            self._fallen_cache = states
+        return self._fallen_cache
+
+    def _library(self):
+        if self._motion_library is None:
+            from sdamp.motions.library import MotionLibrary
+
+            rc = self.cfg.resets
+            self._motion_library = MotionLibrary(rc.motion_dir, cache=rc.motion_cache_path)
+        return self._motion_library
+
+    def _initial_states(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """qpos (n, nq), qvel (n, nv) for robots ``ids`` (their new commands already drawn)."""
+        rc, rng, lay = self.cfg.resets, self.rng, self.layout
+        k = len(ids)
+        kind = rng.choice(4, size=k, p=[rc.standing_fraction, rc.rsi_locomotion_fraction,
+                                        rc.rsi_recovery_fraction, rc.fallen_cache_fraction])
+        qpos = np.tile(lay.stand_qpos, (k, 1))
+        qvel = np.zeros((k, self.model.nv))
+        j = lay.qpos_adr
+        sel = kind == 0
+        if sel.any():
+            noise = rng.uniform(-rc.joint_pos_noise_rad, rc.joint_pos_noise_rad, (int(sel.sum()), len(j)))
+            qpos[np.ix_(sel, j)] = np.clip(qpos[np.ix_(sel, j)] + noise, lay.joint_range[:, 0], lay.joint_range[:, 1])
+        vx = self.commands_mgr.commands[ids, 0]
+        for code, clip_of in ((1, lambda s: np.where(vx[s] > rc.rsi_run_above_mps, 1, 0)), (2, None)):
+            sel = np.flatnonzero(kind == code)
+            if not len(sel):
+                continue
+            which = clip_of(sel) if clip_of is not None else np.full(len(sel), 2)
+            for c, name in enumerate((WALK_CLIP, RUN_CLIP, RECOVERY_CLIP)):
+                rows = sel[which == c]
+                if len(rows):
+                    b = self._library().sample_states(name, len(rows), rng)
+                    qpos[rows], qvel[rows] = b.qpos, b.qvel
+                    qpos[rows, 2] += rc.clip_height_offset_m
+        sel = np.flatnonzero(kind == 3)
+        if len(sel):
+            cache = self._fallen_states()
+            pick = rng.integers(0, cache["qpos"].shape[0], size=len(sel))
+            qpos[sel], qvel[sel] = cache["qpos"][pick], cache["qvel"][pick]
+        qpos[:, 0:2] = 0.0
+        qpos, qvel = R.rotate_heading(qpos, qvel, rng.uniform(-np.pi, np.pi, size=k))
+        return qpos, qvel
+
+    def _reset(self, ids: np.ndarray) -> None:
+        """New episode for robots ``ids``: command, initial state, latency, IMU bias, push timer."""
+        if not len(ids):
+            return
+        dr, rng = self.cfg.domain_rand, self.rng
+        self.commands_mgr.resample(ids)
+        qpos, qvel = self._initial_states(ids)
+        self.state[ids] = 0.0
+        self.state[np.ix_(ids, np.arange(self.layout.state_qpos.start, self.layout.state_qpos.stop))] = qpos
+        self.state[np.ix_(ids, np.arange(self.layout.state_qvel.start, self.layout.state_qvel.stop))] = qvel
+        self.actions[ids] = 0.0
+        self.last_actions[ids] = 0.0
+        self.q_des[ids] = g1.DEFAULT_JOINT_POS
+        k = len(ids)
+        lo, hi = dr.action_latency_substeps
+        self.latency_substeps[ids] = rng.integers(lo, hi + 1, size=k) if dr.action_latency else 0
+        if dr.imu_bias:
+            self.gyro_bias[ids] = rng.uniform(-dr.gyro_bias_rad_s, dr.gyro_bias_rad_s, (k, 3))
+            axis = np.concatenate([rng.normal(size=(k, 2)), np.zeros((k, 1))], axis=1)
+            axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-9)
+            ang = rng.uniform(0.0, dr.gravity_tilt_bias_rad, size=(k, 1))
+            self.tilt_bias_quat[ids] = np.concatenate([np.cos(ang / 2), axis * np.sin(ang / 2)], axis=1)
+        self.push_time_left_s[ids] = rng.uniform(*dr.push_interval_s, size=k)
+        self.push_vel[ids] = 0.0
+        self.push_age_s[ids] = 1e3
+        self.fallen_time_s[ids] = 0.0
+        self._contact[ids] = 0.0
+        ep = self.episode_length_buf.cpu().numpy().copy()
+        ep[ids] = 0
+        self.episode_length_buf = torch.as_tensor(ep, device=self.device)
+
+    def _observe(self, ids: np.ndarray, first: bool = False, m: dict | None = None) -> None:
+        """Recompute the cached observation rows of robots ``ids`` from their current state.
+        ``first``: those rows start a new history (every slot = the current frame)."""
+        m = self._measure(ids) if m is None else m
+        noise_rng = self.rng if self.cfg.observations.add_noise else None
+        pol = self.obs_builder.frame(self._low_state(m, ids, biased=True), noise_rng)
+        cri = self.critic_builder.frame(self._low_state(m, ids, biased=False))
+        fallen = is_fallen(m["gravity_b"], m["base_height"], self.cfg.rewards.fallen_gate_threshold, self.cfg.rewards.fallen_height_m)
+        priv = np.concatenate([
+            m["lin_vel_b"], m["base_height"][:, None], self._contact[ids], self.params.friction[ids, None],
+            self.push_vel[ids] * np.exp(-self.push_age_s[ids])[:, None],
+        ], axis=1)
+        amp = amp_features(m["qpos"], m["qvel"], m["key_b"])
+        if first:
+            self._pol_frame = np.zeros((self.num_envs, self.obs_builder.frame_dim))
+            self._cri_frame = np.zeros((self.num_envs, self.critic_builder.frame_dim))
+            self._priv = np.zeros((self.num_envs, priv.shape[1]))
+            self._amp = np.zeros((self.num_envs, amp.shape[1]))
+            self._gravity_z = np.zeros(self.num_envs)
+        self._pol_frame[ids] = pol
+        self._cri_frame[ids] = cri
+        self._priv[ids] = priv
+        self._amp[ids] = amp
+        self._gravity_z[ids] = m["gravity_b"][:, 2]
+        self.fallen[ids] = fallen
+        if first:
+            self._push_history(ids)
+
+    def _push_history(self, reset_ids: np.ndarray) -> None:
+        self._policy_obs = self.obs_builder.push(self._pol_frame, reset_ids)
+        self._critic_hist = self.critic_builder.push(self._cri_frame, reset_ids)
+
+    def get_observations(self) -> TensorDict:
+        """TensorDict with groups ``policy`` (N, 384), ``critic`` (N, 96*H_c + 9) and ``amp`` (N, F)."""
+        n = self.num_envs
+        critic = np.concatenate([self._critic_hist, self._priv], axis=1)
+        return TensorDict({
+            "policy": torch.from_numpy(self._policy_obs.astype(np.float32)),
+            "critic": torch.from_numpy(critic.astype(np.float32)),
+            "amp": torch.from_numpy(self._amp.astype(np.float32)),
+        }, batch_size=[n], device="cpu").to(self.device)
+
+    @property
+    def commands(self) -> torch.Tensor:
+        """(N, 3) float32 vx, vy (m/s, body frame), wz (rad/s) in force for the next step; on CPU
+        this shares memory with the env's command buffer."""
+        return torch.from_numpy(self.commands_mgr.commands).to(self.device)
+
+    @property
+    def gate_signal(self) -> torch.Tensor:
+        """(N,) |g_z + 1| of the current (noise-free) state: the paper's gate signal."""
+        return torch.from_numpy(np.abs(self._gravity_z + 1.0)).float().to(self.device)
+
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        """One policy step (``decimation`` physics substeps). actions: (N, 29) raw policy output.
+
+        Returns (observations, rewards (N,), dones (N,), extras) with extras["time_outs"] (N,)
+        bool, extras["log"] (scalars), extras["amp_terminal"] (N, F) the true s_t+1 features of
+        every robot (for ended robots the pre-reset state; other rows equal obs["amp"]) and
+        extras["amp_terminal_ids"] (k,) the ended robots.
+        """
+        n, lay, dec = self.num_envs, self.layout, self.decimation
+        a = actions.detach().to("cpu", torch.float64).numpy()
+        if a.shape != (n, self.num_actions):
+            raise ValueError(f"actions: shape {a.shape}, expected {(n, self.num_actions)}")
+        clip = self.cfg.sim.action_clip
+        a = np.clip(a, -clip, clip) if clip is not None else a.copy()
+        self.last_actions[:] = self.actions
+        self.actions[:] = a
+        # PD target: q_des = default + scale * a; the previous target stays for latency_substeps.
+        q_new = g1.DEFAULT_JOINT_POS + g1.ACTION_SCALE * a
+        delayed = np.arange(dec)[None, :] < self.latency_substeps[:, None]
+        self._ctrl[:, :, lay.actuator_ids] = np.where(delayed[..., None], self.q_des[:, None, :], q_new[:, None, :])
+        self.q_des[:] = q_new
+        self._apply_pushes()
+
+        start = self.state
+        self.physics.step(start, self._ctrl, self._out_state, self._out_sensor)
+        self.state = np.ascontiguousarray(self._out_state[:, -1])
+        self._contact = (self._out_sensor[:, -1, lay.touch_adr] > 1.0).astype(np.float64)
+
+        all_ids = np.arange(n)
+        m = self._measure(all_ids)
+        before = np.concatenate([start[:, None, :], self._out_state[:, :-1]], axis=1)
+        q_sub = before[:, :, lay.state_qpos][:, :, lay.qpos_adr]
+        dq_sub = before[:, :, lay.state_qvel][:, :, lay.dof_adr]
+        target = np.clip(self._ctrl[:, :, lay.actuator_ids], lay.joint_range[:, 0], lay.joint_range[:, 1])
+        torque = np.clip(self._kp * (target - q_sub) - self._kd * dq_sub, -self._effort, self._effort)
+        joint_acc = (m["joint_vel"] - dq_sub[:, -1]) / self.sim_dt
+
+        rc = self.cfg.rewards
+        was_fallen = self.fallen.copy()
+        fallen = is_fallen(m["gravity_b"], m["base_height"], rc.fallen_gate_threshold, rc.fallen_height_m)
+        rin = RewardInputs(
+            commands=self.commands_mgr.commands.astype(np.float64), base_lin_vel_b=m["lin_vel_b"],
+            base_ang_vel_b=m["ang_vel_b"], gravity_b=m["gravity_b"], base_height=m["base_height"],
+            head_height=m["head_height"], joint_pos=m["joint_pos"], joint_vel=m["joint_vel"], joint_acc=joint_acc,
+            action=self.actions, last_action=self.last_actions, torque=torque, joint_vel_sub=dq_sub,
+            fallen=fallen, was_fallen=was_fallen, default_joint_pos=g1.DEFAULT_JOINT_POS,
+            base_height_target=self.base_height_target, head_height_target=self.head_height_target,
+        )
+        reward, parts = self.reward_mgr.compute(rin)
+
+        tc = self.cfg.terminations
+        # MuJoCo resets a robot's data on NaN/huge qvel (mj_checkVel); its clock then restarts.
+        bad = np.abs(self.state[:, 0] - (start[:, 0] + dec * self.sim_dt)) > 0.5 * self.sim_dt
+        bad |= ~np.isfinite(self.state).all(axis=1)
+        bad |= np.abs(m["joint_vel"]).max(axis=1) > tc.max_joint_vel_rad_s
+        bad |= np.linalg.norm(m["qvel"][:, 0:3], axis=1) > tc.max_base_lin_vel_mps
+        reward = np.where(bad, 0.0, reward)
+        self.fallen_time_s = np.where(fallen, self.fallen_time_s + self.step_dt, 0.0)
+        ep = self.episode_length_buf.cpu().numpy() + 1
+        self.episode_length_buf = torch.as_tensor(ep, device=self.device)
+        time_out = ep >= self.max_episode_length
+        if tc.long_down_s is not None:
+            time_out |= self.fallen_time_s >= tc.long_down_s
+        time_out &= ~bad
+        done = bad | time_out
+
+        vx_err = np.abs(rin.commands[:, 0] - m["lin_vel_b"][:, 0])
+        self.commands_mgr.step(vx_err, ~fallen)
+        self.push_age_s += self.step_dt
+
+        self.fallen[:] = fallen
+        done_ids = np.flatnonzero(done)
+        ended_len_s = ep[done_ids] * self.step_dt
+        self._observe(all_ids, m=m)
+        amp_terminal = self._amp.copy()
+        if len(done_ids):
+            self._reset(done_ids)
+            self._observe(done_ids)
+        self._push_history(done_ids)
+
+        extras = {
+            "time_outs": torch.from_numpy(time_out).to(self.device),
+            "amp_terminal": torch.from_numpy(amp_terminal.astype(np.float32)).to(self.device),
+            "amp_terminal_ids": torch.from_numpy(done_ids).to(self.device),
+            "log": self._log(parts, fallen, rin.commands, m, ended_len_s),
+        }
+        return (self.get_observations(), torch.from_numpy(reward.astype(np.float32)).to(self.device),
+                torch.from_numpy(done).to(self.device), extras)
+
+    def _apply_pushes(self) -> None:
+        dr = self.cfg.domain_rand
+        if not dr.pushes:
+            return
+        self.push_time_left_s -= self.step_dt
+        ids = np.flatnonzero(self.push_time_left_s <= 0.0)
+        if not len(ids):
+            return
+        rng, k = self.rng, len(ids)
+        vmax = np.where(rng.random(k) < dr.strong_push_fraction, dr.strong_push_vel_xy_mps, dr.push_vel_xy_mps)
+        ang = rng.uniform(-np.pi, np.pi, size=k)
+        mag = vmax * np.sqrt(rng.random(k))
+        dv = np.stack([mag * np.cos(ang), mag * np.sin(ang)], axis=1)
+        v0 = self.layout.state_qvel.start
+        self.state[ids, v0:v0 + 2] += dv
+        self.push_vel[ids] = dv
+        self.push_age_s[ids] = 0.0
+        self.push_time_left_s[ids] = rng.uniform(*dr.push_interval_s, size=k)
+
+    def _log(self, parts: dict, fallen: np.ndarray, cmd: np.ndarray, m: dict, ended_len_s: np.ndarray) -> dict:
+        """Scalars for rsl-rl's logger (keys with '/' are written as they are)."""
+        log = {f"Env/rew_{k}": float(v.mean()) for k, v in parts.items()}
+        log["Env/fallen_frac"] = float(fallen.mean())
+        gate = np.abs(m["gravity_b"][:, 2] + 1.0)
+        hist, _ = np.histogram(np.clip(gate, 0.0, 2.0), bins=GATE_BINS)
+        for lo, hi, c in zip(GATE_BINS[:-1], GATE_BINS[1:], hist):
+            log[f"Env/gate_frac_{lo:.1f}_{hi:.1f}"] = float(c / len(gate))
+        log["Env/gate_mean"] = float(gate.mean())
+        up = ~fallen
+        fast = self.commands_mgr.fast
+        err_xy = np.linalg.norm(cmd[:, :2] - m["lin_vel_b"][:, :2], axis=1)
+        err_wz = np.abs(cmd[:, 2] - m["ang_vel_b"][:, 2])
+        for name, sel in (("normal", up & ~fast), ("fast", up & fast)):
+            if sel.any():
+                log[f"Env/track_err_xy_{name}"] = float(err_xy[sel].mean())
+                log[f"Env/track_err_wz_{name}"] = float(err_wz[sel].mean())
+        if len(ended_len_s):
+            log["Env/episode_length_s"] = float(ended_len_s.mean())
+        log["Env/curriculum_level"] = float(self.commands_mgr.level)
+        log["Env/fast_command_frac"] = float(fast.mean())
+        return log
+
+    def obs_term_specs(self) -> list[dict]:
+        """The policy observation terms for bundle.json (docs/bundle.md), frame-major history."""
+        return self.obs_builder.specs()
+
+    def bundle_info(self) -> dict:
+        """What the exporter writes besides the network: timing, the observation (terms, layout,
+        dim), command ranges for normal and fast mode, action clip, and the nominal PD gains,
+        effort limits and joint limits read from the compiled training model (JOINT_NAMES order)."""
+        lay, mdl = self.layout, self.model
+        c = self.cfg.commands
+        return {
+            "timing": {"policy_dt_s": self.step_dt, "sim_dt_s": self.sim_dt, "decimation": self.decimation},
+            "observation": {"history_layout": "frame_major", "terms": self.obs_term_specs(),
+                            "dim": self.obs_builder.frame_dim * self.obs_builder.history_length},
+            "commands": {mode: {ax: [float(v) for v in getattr(getattr(c, mode), ax)] for ax in ("vx", "vy", "wz")}
+                         for mode in ("normal", "fast")},
+            "action_clip": self.cfg.sim.action_clip,
+            "joints": {
+                "kp": mdl.actuator_gainprm[lay.actuator_ids, 0].tolist(),
+                "kd": (-mdl.actuator_biasprm[lay.actuator_ids, 2]).tolist(),
+                "effort_limit": mdl.actuator_forcerange[lay.actuator_ids, 1].tolist(),
+                "default_pos": g1.DEFAULT_JOINT_POS.tolist(),
+                "action_scale": g1.ACTION_SCALE.tolist(),
+                "action_offset": g1.DEFAULT_JOINT_POS.tolist(),
+                "pos_lower": lay.joint_range[:, 0].tolist(), "pos_upper": lay.joint_range[:, 1].tolist(),
+            },
+        }
+
+    def state_dict(self) -> dict:
+        """Env state worth keeping across a resume: the command curriculum."""
+        return {"commands": self.commands_mgr.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.commands_mgr.load_state_dict(state["commands"])
+
+    @property
+    def gravity_z_index(self) -> int:
+        """Index of g_z in the ``amp`` features."""
+        return GRAVITY_Z_INDEX
+
+    def close(self) -> None:
+        self.physics.close()

@@ -1,0 +1,171 @@
+"""Task reward terms of the paper's eq. 1, as pure batched functions registered by name.
+
+    R = w_v R_cmd + w_s R_smooth + w_p R_posture - w_e C_energy - w_f C_fall
+
+Group of each term (``REWARD_GROUPS``): R_cmd = track_lin_vel_xy, track_ang_vel_z (counted only
+while upright); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
+(upright only) and, while fallen, recovery_height (pelvis and head height) and recovery_upright;
+C_energy = energy (|tau * qdot|), torque_sq; C_fall = fallen (every fallen step) and fall_event
+(the step a robot falls). Functions return the raw quantity (costs are positive); the sign and
+size come from the weights in ``RewardCfg.weights``. Values are per policy step, NOT multiplied by
+dt (config/env_cfg.py explains the footing shared with the AMP reward).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+
+@dataclass
+class RewardInputs:
+    """Batched quantities after a policy step. Joint arrays in g1.JOINT_NAMES order.
+
+    Attributes:
+        commands: (N, 3) vx, vy (m/s, body frame), wz (rad/s).
+        base_lin_vel_b: (N, 3) pelvis linear velocity, pelvis frame, m/s.
+        base_ang_vel_b: (N, 3) pelvis angular velocity, pelvis frame, rad/s.
+        gravity_b: (N, 3) unit gravity in the pelvis frame.
+        base_height: (N,) pelvis height above the floor, m.  head_height: (N,) m.
+        joint_pos, joint_vel: (N, 29) rad, rad/s.  joint_acc: (N, 29) rad/s^2 (last substep).
+        action, last_action: (N, 29) raw policy actions of this and the previous step.
+        torque: (N, S, 29) actuator torques of each substep, N m.  joint_vel_sub: (N, S, 29)
+            joint velocities at the start of each substep.
+        fallen, was_fallen: (N,) bool, now and after the previous step.
+        default_joint_pos: (29,) rad.  base_height_target, head_height_target: m.
+    """
+
+    commands: np.ndarray
+    base_lin_vel_b: np.ndarray
+    base_ang_vel_b: np.ndarray
+    gravity_b: np.ndarray
+    base_height: np.ndarray
+    head_height: np.ndarray
+    joint_pos: np.ndarray
+    joint_vel: np.ndarray
+    joint_acc: np.ndarray
+    action: np.ndarray
+    last_action: np.ndarray
+    torque: np.ndarray
+    joint_vel_sub: np.ndarray
+    fallen: np.ndarray
+    was_fallen: np.ndarray
+    default_joint_pos: np.ndarray
+    base_height_target: float
+    head_height_target: float
+
+
+def is_fallen(gravity_b: np.ndarray, base_height: np.ndarray, gate_threshold: float, min_height_m: float) -> np.ndarray:
+    """Fallen = |g_z + 1| > gate_threshold or pelvis below min_height_m. Shapes: (N, 3), (N,) -> (N,) bool."""
+    return (np.abs(gravity_b[:, 2] + 1.0) > gate_threshold) | (base_height < min_height_m)
+
+
+def track_lin_vel_xy(x: RewardInputs, cfg) -> np.ndarray:
+    """exp(-|v_cmd_xy - v_xy|^2 / sigma^2) while upright, else 0. In [0, 1]."""
+    e = np.sum((x.commands[:, :2] - x.base_lin_vel_b[:, :2]) ** 2, axis=1)
+    return np.exp(-e / cfg.tracking_sigma_lin**2) * ~x.fallen
+
+
+def track_ang_vel_z(x: RewardInputs, cfg) -> np.ndarray:
+    """exp(-(wz_cmd - wz)^2 / sigma^2) while upright, else 0. In [0, 1]."""
+    e = (x.commands[:, 2] - x.base_ang_vel_b[:, 2]) ** 2
+    return np.exp(-e / cfg.tracking_sigma_ang**2) * ~x.fallen
+
+
+def action_rate(x: RewardInputs, cfg) -> np.ndarray:
+    """|a_t - a_{t-1}|^2 (cost)."""
+    return np.sum((x.action - x.last_action) ** 2, axis=1)
+
+
+def joint_acc(x: RewardInputs, cfg) -> np.ndarray:
+    """|qddot|^2, rad^2/s^4 (cost)."""
+    return np.sum(x.joint_acc**2, axis=1)
+
+
+def upright(x: RewardInputs, cfg) -> np.ndarray:
+    """(1 - g_z) / 2: 1 upright, 0.5 lying, 0 upside down."""
+    return 0.5 * (1.0 - x.gravity_b[:, 2])
+
+
+def base_height(x: RewardInputs, cfg) -> np.ndarray:
+    """exp(-(h - h_target)^2 / sigma^2) while upright, else 0."""
+    return np.exp(-((x.base_height - x.base_height_target) ** 2) / cfg.base_height_sigma_m**2) * ~x.fallen
+
+
+def default_pose(x: RewardInputs, cfg) -> np.ndarray:
+    """|q - q_default|^2 while upright (cost; mild regularizer)."""
+    return np.sum((x.joint_pos - x.default_joint_pos) ** 2, axis=1) * ~x.fallen
+
+
+def recovery_height(x: RewardInputs, cfg) -> np.ndarray:
+    """While fallen: mean of pelvis and head height as fractions of standing, clipped to [0, 1]."""
+    h = 0.5 * (np.clip(x.base_height / x.base_height_target, 0.0, 1.0) + np.clip(x.head_height / x.head_height_target, 0.0, 1.0))
+    return h * x.fallen
+
+
+def recovery_upright(x: RewardInputs, cfg) -> np.ndarray:
+    """While fallen: uprightness (1 - g_z) / 2."""
+    return 0.5 * (1.0 - x.gravity_b[:, 2]) * x.fallen
+
+
+def energy(x: RewardInputs, cfg) -> np.ndarray:
+    """Mechanical power sum |tau * qdot| averaged over the substeps, W (cost)."""
+    return np.mean(np.sum(np.abs(x.torque * x.joint_vel_sub), axis=2), axis=1)
+
+
+def torque_sq(x: RewardInputs, cfg) -> np.ndarray:
+    """sum tau^2 averaged over the substeps, N^2 m^2 (cost)."""
+    return np.mean(np.sum(x.torque**2, axis=2), axis=1)
+
+
+def fallen(x: RewardInputs, cfg) -> np.ndarray:
+    """1 while fallen (cost)."""
+    return x.fallen.astype(np.float64)
+
+
+def fall_event(x: RewardInputs, cfg) -> np.ndarray:
+    """1 on the step a robot goes from upright to fallen (cost)."""
+    return (x.fallen & ~x.was_fallen).astype(np.float64)
+
+
+REWARD_TERMS: dict[str, Callable[[RewardInputs, object], np.ndarray]] = {
+    "track_lin_vel_xy": track_lin_vel_xy,
+    "track_ang_vel_z": track_ang_vel_z,
+    "action_rate": action_rate,
+    "joint_acc": joint_acc,
+    "upright": upright,
+    "base_height": base_height,
+    "default_pose": default_pose,
+    "recovery_height": recovery_height,
+    "recovery_upright": recovery_upright,
+    "energy": energy,
+    "torque_sq": torque_sq,
+    "fallen": fallen,
+    "fall_event": fall_event,
+}
+"""Registry: name -> function (RewardInputs, RewardCfg) -> (N,)."""
+
+REWARD_GROUPS: dict[str, str] = {
+    "track_lin_vel_xy": "R_cmd", "track_ang_vel_z": "R_cmd",
+    "action_rate": "R_smooth", "joint_acc": "R_smooth",
+    "upright": "R_posture", "base_height": "R_posture", "default_pose": "R_posture",
+    "recovery_height": "R_posture", "recovery_upright": "R_posture",
+    "energy": "C_energy", "torque_sq": "C_energy",
+    "fallen": "C_fall", "fall_event": "C_fall",
+}
+
+
+class RewardManager:
+    """Weighted sum of the registered terms named in ``cfg.weights`` (validated by EnvCfg)."""
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+        self.terms = [(n, REWARD_TERMS[n], float(w)) for n, w in cfg.weights.items()]
+
+    def compute(self, x: RewardInputs) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Returns (total (N,), per-term weighted values {name: (N,)})."""
+        parts = {n: w * fn(x, self.cfg) for n, fn, w in self.terms}
+        total = np.sum(np.stack(list(parts.values())), axis=0)
+        return total, parts

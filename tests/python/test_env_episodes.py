@@ -1,0 +1,115 @@
+"""Episodes: standing and fallen resets, falls do not end episodes, time-outs, numerical failure,
+and the true terminal AMP features of ended robots."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from env_helpers import small_cfg
+from sdamp.envs import G1Env
+from sdamp.envs.resets import load_fallen_states
+
+
+@pytest.fixture(scope="module")
+def fallen_cache(tmp_path_factory):
+    return str(tmp_path_factory.mktemp("fallen") / "fallen_states.npz")
+
+
+def test_standing_reset_has_gravity_down():
+    env = G1Env(small_cfg(8))
+    g = env._measure(np.arange(8))["gravity_b"]
+    np.testing.assert_allclose(g[:, 2], -1.0, atol=1e-9)
+    np.testing.assert_allclose(env.gate_signal.numpy(), 0.0, atol=1e-6)
+    obs = env.get_observations()["policy"].numpy()
+    np.testing.assert_allclose(obs[:, 3:6], np.tile([0, 0, -1.0], (8, 1)), atol=1e-6)
+    env.close()
+
+
+def test_fallen_reset_is_lying_and_cache_is_generated(fallen_cache):
+    env = G1Env(small_cfg(8, standing=0.0, fallen=1.0, fallen_cache_path=fallen_cache))
+    cache = load_fallen_states(fallen_cache, env.scene_digest, env.model.nq, env.model.nv)
+    assert cache is not None and cache["qpos"].shape == (8, env.model.nq)
+    g = env._measure(np.arange(8))["gravity_b"]
+    assert np.all(np.abs(g[:, 2] + 1.0) > 0.6), g
+    prone = g[:, 0] > 0.5  # chest down: the body x axis points at the floor
+    assert np.all(np.abs(g[prone, 2]) < 0.5) and np.all(g[:, 2] > -0.4)
+    assert np.all(env.fallen)
+    env.close()
+
+
+def test_a_fall_does_not_end_the_episode(fallen_cache):
+    cfg = small_cfg(4, standing=0.0, fallen=1.0, fallen_cache_path=fallen_cache)
+    cfg.terminations.long_down_s = 2.0
+    env = G1Env(cfg)
+    steps_to_limit = int(round(2.0 / env.step_dt))
+    for k in range(steps_to_limit - 1):
+        _, _, done, extras = env.step(torch.zeros(4, 29))
+        assert not done.any(), f"step {k}: a fallen robot ended its episode"
+        assert env.fallen.all()
+    assert (env.episode_length_buf == steps_to_limit - 1).all()
+    _, _, done, extras = env.step(torch.zeros(4, 29))
+    assert done.all() and extras["time_outs"].all(), "the long-down limit ends as a time-out"
+    env.close()
+
+
+def test_time_out_and_terminal_amp_features_are_the_true_last_state():
+    cfg = small_cfg(3)
+    a, b = G1Env(cfg), G1Env(cfg)
+    for env in (a, b):
+        env.step(torch.zeros(3, 29))
+    a.episode_length_buf[1] = a.max_episode_length - 1
+    act = 0.2 * torch.randn(3, 29, generator=torch.Generator().manual_seed(0))
+    obs_a, _, done, extras = a.step(act)
+    obs_b, _, done_b, _ = b.step(act)
+    assert done.tolist() == [False, True, False] and extras["time_outs"].tolist() == [False, True, False]
+    assert not done_b.any()
+    assert extras["amp_terminal_ids"].tolist() == [1]
+    # b did not reset: its current state is a's pre-reset state.
+    assert torch.equal(extras["amp_terminal"][1], obs_b["amp"][1])
+    assert torch.equal(extras["amp_terminal"][[0, 2]], obs_a["amp"][[0, 2]])
+    assert not torch.allclose(obs_a["amp"][1], obs_b["amp"][1])
+    assert a.episode_length_buf[1] == 0
+    policy = obs_a["policy"][1].reshape(4, 96)
+    assert all(torch.equal(policy[k], policy[-1]) for k in range(3)), "history refilled at reset"
+    a.close()
+    b.close()
+
+
+def test_numerical_failure_ends_without_time_out():
+    env = G1Env(small_cfg(2))
+    env.state[0, env.layout.state_qvel.start + 10] = np.nan
+    _, rew, done, extras = env.step(torch.zeros(2, 29))
+    assert done.tolist() == [True, False] and not extras["time_outs"].any()
+    assert rew[0] == 0.0 and torch.isfinite(env.get_observations()["policy"]).all()
+    env.close()
+
+
+def test_reference_state_init_uses_clip_frames():
+    from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
+    from sdamp.motions.library import MotionLibrary
+
+    lib = MotionLibrary()
+    cfg = small_cfg(24, standing=0.0)
+    cfg.resets.rsi_locomotion_fraction = 0.5
+    cfg.resets.rsi_recovery_fraction = 0.5
+    env = G1Env(cfg, motion_library=lib)
+    qpos = env.state[:, env.layout.state_qpos]
+    joints = {c: lib[c].qpos[:, 7:] for c in (WALK_CLIP, RUN_CLIP, RECOVERY_CLIP)}
+    found = {c: 0 for c in joints}
+    for i in range(24):
+        for c, j in joints.items():
+            k = np.flatnonzero(np.all(j == qpos[i, 7:], axis=1))
+            if len(k):
+                found[c] += 1
+                np.testing.assert_allclose(qpos[i, 2], lib[c].qpos[k[0], 2] + cfg.resets.clip_height_offset_m)
+                run = env.commands_mgr.commands[i, 0] > cfg.resets.rsi_run_above_mps
+                assert c == RECOVERY_CLIP or (c == RUN_CLIP) == run
+                break
+        else:
+            raise AssertionError(f"robot {i}: initial joints are not a clip frame")
+    assert found[RECOVERY_CLIP] > 0 and found[WALK_CLIP] > 0
+    for _ in range(10):
+        obs, _, done, _ = env.step(torch.zeros(24, 29))
+    assert torch.isfinite(obs["policy"]).all() and not done.any()
+    env.close()

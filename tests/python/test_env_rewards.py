@@ -1,0 +1,88 @@
+"""Task reward terms (paper eq. 1) against hand-computed values."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sdamp.config.env_cfg import RewardCfg
+from sdamp.envs import rewards as rw
+
+
+def _inputs(n=2, **kw) -> rw.RewardInputs:
+    base = dict(
+        commands=np.zeros((n, 3)), base_lin_vel_b=np.zeros((n, 3)), base_ang_vel_b=np.zeros((n, 3)),
+        gravity_b=np.tile([0.0, 0.0, -1.0], (n, 1)), base_height=np.full(n, 0.76), head_height=np.full(n, 1.2),
+        joint_pos=np.zeros((n, 29)), joint_vel=np.zeros((n, 29)), joint_acc=np.zeros((n, 29)),
+        action=np.zeros((n, 29)), last_action=np.zeros((n, 29)), torque=np.zeros((n, 4, 29)),
+        joint_vel_sub=np.zeros((n, 4, 29)), fallen=np.zeros(n, bool), was_fallen=np.zeros(n, bool),
+        default_joint_pos=np.zeros(29), base_height_target=0.76, head_height_target=1.2,
+    )
+    base.update(kw)
+    return rw.RewardInputs(**base)
+
+
+def test_tracking_is_an_exponential_kernel_counted_only_upright():
+    cfg = RewardCfg()
+    x = _inputs(commands=np.array([[1.0, 0.0, 0.5], [1.0, 0.0, 0.5]]),
+                base_lin_vel_b=np.array([[0.5, 0.0, 0.0], [0.5, 0.0, 0.0]]),
+                base_ang_vel_b=np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]),
+                fallen=np.array([False, True]))
+    np.testing.assert_allclose(rw.track_lin_vel_xy(x, cfg), [math.exp(-0.25 / 0.25), 0.0])
+    np.testing.assert_allclose(rw.track_ang_vel_z(x, cfg), [math.exp(-0.25 / 0.25), 0.0])
+
+
+def test_energy_torque_and_smoothness():
+    cfg = RewardCfg()
+    torque = np.zeros((1, 4, 29))
+    torque[0, :, 0] = [10.0, -10.0, 10.0, -10.0]
+    dq = np.zeros((1, 4, 29))
+    dq[0, :, 0] = [1.0, 1.0, -2.0, 0.0]
+    x = _inputs(1, torque=torque, joint_vel_sub=dq, action=np.ones((1, 29)), last_action=np.zeros((1, 29)),
+                joint_acc=np.full((1, 29), 2.0))
+    assert rw.energy(x, cfg)[0] == pytest.approx((10 + 10 + 20 + 0) / 4)
+    assert rw.torque_sq(x, cfg)[0] == pytest.approx(100.0)
+    assert rw.action_rate(x, cfg)[0] == pytest.approx(29.0)
+    assert rw.joint_acc(x, cfg)[0] == pytest.approx(29 * 4.0)
+
+
+def test_posture_and_recovery_terms():
+    cfg = RewardCfg()
+    lying = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+    x = _inputs(gravity_b=lying, base_height=np.array([0.19, 0.76]), head_height=np.array([0.3, 1.2]),
+                fallen=np.array([True, False]), joint_pos=np.full((2, 29), 0.1))
+    np.testing.assert_allclose(rw.upright(x, cfg), [0.5, 1.0])
+    np.testing.assert_allclose(rw.recovery_upright(x, cfg), [0.5, 0.0])
+    np.testing.assert_allclose(rw.recovery_height(x, cfg), [0.5 * (0.25 + 0.25), 0.0])
+    np.testing.assert_allclose(rw.base_height(x, cfg), [0.0, 1.0])
+    np.testing.assert_allclose(rw.default_pose(x, cfg), [0.0, 29 * 0.01])
+
+
+def test_fall_costs_and_fallen_definition():
+    cfg = RewardCfg()
+    g = np.array([[0.0, 0.0, -1.0], [0.0, 0.0, -0.4], [0.0, 0.0, -0.3999], [0.0, 0.0, -1.0]])
+    fallen = rw.is_fallen(g, np.array([0.76, 0.76, 0.76, 0.3]), 0.6, 0.4)
+    assert fallen.tolist() == [False, False, True, True]  # strict > 0.6, or pelvis below 0.4 m
+    x = _inputs(4, fallen=fallen, was_fallen=np.array([False, False, False, True]))
+    np.testing.assert_allclose(rw.fallen(x, cfg), [0, 0, 1, 1])
+    np.testing.assert_allclose(rw.fall_event(x, cfg), [0, 0, 1, 0])
+
+
+def test_manager_sums_registered_terms_with_weights():
+    cfg = RewardCfg(weights={"upright": 2.0, "fallen": -0.5})
+    x = _inputs(gravity_b=np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]), fallen=np.array([True, False]))
+    total, parts = rw.RewardManager(cfg).compute(x)
+    np.testing.assert_allclose(total, [2.0 * 0.5 - 0.5, 2.0])
+    assert set(parts) == {"upright", "fallen"}
+    assert set(rw.REWARD_GROUPS) == set(rw.REWARD_TERMS) and set(RewardCfg().weights) <= set(rw.REWARD_TERMS)
+
+
+def test_a_good_walking_step_earns_order_one():
+    """Footing: rewards are per step (not times dt); perfect tracking while upright gives
+    w_lin + w_ang + w_upright + w_height = 1.9 before small costs, the same order as the AMP
+    term 0.5 * log(2) = 0.35 at D = 0.5."""
+    cfg = RewardCfg()
+    x = _inputs(1, commands=np.array([[1.0, 0.0, 0.0]]), base_lin_vel_b=np.array([[1.0, 0.0, 0.0]]))
+    total, _ = rw.RewardManager(cfg).compute(x)
+    assert 1.0 <= total[0] <= 3.0

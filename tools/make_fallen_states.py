@@ -1,0 +1,59 @@
+"""Regenerate the env's cache of fallen states (prone, supine, on the side).
+
+    python tools/make_fallen_states.py [--count 512] [--out motions/data/fallen_states.npz] [--seed 0]
+
+Drops the robot from uniformly random orientations with a random pose held by the PD, lets it
+settle, keeps the states that are fallen and at rest, and writes an npz keyed by the scene file's
+hash (``sdamp.envs.resets``). The env generates a small cache itself when the file is missing or
+was made from another scene.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python" / "train"))
+
+import numpy as np  # noqa: E402
+
+from sdamp.config.env_cfg import ResetCfg, SimCfg  # noqa: E402
+from sdamp.envs import resets  # noqa: E402
+from sdamp.envs.sim import ModelLayoutError, load_training_model  # noqa: E402
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--count", type=int, default=512, help="number of states (default 512)")
+    p.add_argument("--out", default=ResetCfg().fallen_cache_path, help="output npz (default %(default)s)")
+    p.add_argument("--scene", default=SimCfg().scene_path, help="scene MJCF (default %(default)s)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--settle-s", type=float, default=3.0, help="settling time after the drop, s")
+    p.add_argument("--threads", type=int, default=2)
+    args = p.parse_args(argv)
+    if args.count < 1:
+        print(f"make_fallen_states: --count {args.count} must be >= 1", file=sys.stderr)
+        return 2
+    if args.settle_s <= 0:
+        print(f"make_fallen_states: --settle-s {args.settle_s} must be > 0", file=sys.stderr)
+        return 2
+    if not Path(args.scene).is_file():
+        print(f"make_fallen_states: --scene {args.scene}: no such file", file=sys.stderr)
+        return 2
+    try:
+        model, layout = load_training_model(args.scene)
+    except (ModelLayoutError, ValueError) as e:
+        print(f"make_fallen_states: {args.scene}: {e}", file=sys.stderr)
+        return 2
+    states = resets.generate_fallen_states(model, layout, args.count, np.random.default_rng(args.seed),
+                                           settle_s=args.settle_s, nthread=args.threads)
+    resets.save_fallen_states(args.out, states, resets.scene_sha256(args.scene))
+    h = states["qpos"][:, 2]
+    print(f"make_fallen_states: wrote {args.out}: {args.count} states, prone {states['prone']}, supine {states['supine']}, "
+          f"side {states['side']}, pelvis height {h.min():.3f}..{h.max():.3f} m")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
