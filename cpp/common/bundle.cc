@@ -1,0 +1,403 @@
+#include "bundle.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "sha256.h"
+
+namespace g1::common {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kJsonFile = "bundle.json";
+
+[[noreturn]] void Fail(const std::string& field, const std::string& problem) {
+  throw BundleError(std::string(kJsonFile) + ": " + field + ": " + problem);
+}
+
+std::string TypeName(const json& j) {
+  if (j.is_null()) return "null";
+  if (j.is_boolean()) return "a boolean";
+  if (j.is_number_integer()) return "an integer";
+  if (j.is_number()) return "a number";
+  if (j.is_string()) return "a string";
+  if (j.is_array()) return "an array of " + std::to_string(j.size());
+  return "an object";
+}
+
+std::string Join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
+
+// An object whose keys are exactly `keys`: the first missing key in `keys` order, else the
+// first unknown key in sorted order, is an error (sdamp.export.bundle checks in the same order).
+const json& Object(const json& j, const std::string& path, const std::vector<std::string>& keys) {
+  if (!j.is_object()) Fail(path.empty() ? "(top level)" : path, "expected an object, got " + TypeName(j));
+  for (const auto& key : keys) {
+    if (!j.contains(key)) Fail(Join(path, key), "missing");
+  }
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    if (std::find(keys.begin(), keys.end(), it.key()) == keys.end()) Fail(Join(path, it.key()), "unknown field");
+  }
+  return j;
+}
+
+double Number(const json& j, const std::string& field) {
+  if (!j.is_number()) Fail(field, "expected a number, got " + TypeName(j));
+  const double v = j.get<double>();
+  if (!std::isfinite(v)) Fail(field, "not finite");
+  return v;
+}
+
+double Positive(const json& j, const std::string& field) {
+  const double v = Number(j, field);
+  if (!(v > 0.0)) Fail(field, "expected > 0, got " + json(v).dump());
+  return v;
+}
+
+long long Integer(const json& j, const std::string& field) {
+  if (!j.is_number_integer()) Fail(field, "expected an integer, got " + TypeName(j));
+  return j.get<long long>();
+}
+
+std::string String(const json& j, const std::string& field, bool allow_empty = false) {
+  if (!j.is_string()) Fail(field, "expected a string, got " + TypeName(j));
+  std::string s = j.get<std::string>();
+  if (!allow_empty && s.empty()) Fail(field, "empty string");
+  return s;
+}
+
+std::vector<double> Numbers(const json& j, const std::string& field, size_t n) {
+  if (!j.is_array() || j.size() != n) {
+    Fail(field, "expected " + std::to_string(n) + " numbers, got " +
+                    (j.is_array() ? std::to_string(j.size()) : TypeName(j)));
+  }
+  std::vector<double> out(n);
+  for (size_t i = 0; i < n; ++i) out[i] = Number(j[i], field + "[" + std::to_string(i) + "]");
+  return out;
+}
+
+std::vector<float> Floats(const json& j, const std::string& field, size_t n) {
+  const auto d = Numbers(j, field, n);
+  std::vector<float> out(n);
+  for (size_t i = 0; i < n; ++i) {
+    out[i] = static_cast<float>(d[i]);
+    if (!std::isfinite(out[i])) Fail(field + "[" + std::to_string(i) + "]", "out of float32 range");
+  }
+  return out;
+}
+
+enum class Sign { kAny, kNonNegative, kPositive };
+
+JointArray Joints(const json& j, const std::string& field, Sign sign) {
+  const auto v = Numbers(j, field, kNumJoints);
+  JointArray out{};
+  for (int i = 0; i < kNumJoints; ++i) {
+    const std::string at = field + "[" + std::to_string(i) + "]";
+    if (sign == Sign::kNonNegative && v[i] < 0.0) Fail(at, "expected >= 0, got " + json(v[i]).dump());
+    if (sign == Sign::kPositive && !(v[i] > 0.0)) Fail(at, "expected > 0, got " + json(v[i]).dump());
+    out[i] = v[i];
+  }
+  return out;
+}
+
+std::optional<double> OptionalPositive(const json& j, const std::string& field) {
+  if (j.is_null()) return std::nullopt;
+  return Positive(j, field);
+}
+
+Range ParseRange(const json& j, const std::string& field) {
+  const auto v = Numbers(j, field, 2);
+  if (v[0] > v[1]) Fail(field, "expected [lo, hi] with lo <= hi, got " + json(v).dump());
+  return Range{v[0], v[1]};
+}
+
+CommandRanges ParseCommands(const json& j, const std::string& path) {
+  Object(j, path, {"vx", "vy", "wz"});
+  return CommandRanges{ParseRange(j["vx"], path + ".vx"), ParseRange(j["vy"], path + ".vy"),
+                       ParseRange(j["wz"], path + ".wz")};
+}
+
+int MotorOf(const std::string& joint) {
+  for (int m = 0; m < kNumMotors; ++m) {
+    if (joint == kMotorJointNames[m]) return m;
+  }
+  return -1;
+}
+
+bool IsLowerHex(const std::string& s) {
+  for (char c : s) {
+    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
+  }
+  return true;
+}
+
+void ParseObservation(const json& j, Bundle::Observation& obs) {
+  Object(j, "observation", {"history_layout", "terms", "dim"});
+  const std::string layout = String(j["history_layout"], "observation.history_layout");
+  if (layout == "frame_major") {
+    obs.history_layout = HistoryLayout::kFrameMajor;
+  } else if (layout == "term_major") {
+    obs.history_layout = HistoryLayout::kTermMajor;
+  } else {
+    Fail("observation.history_layout", "expected \"frame_major\" or \"term_major\", got \"" + layout + "\"");
+  }
+  const json& terms = j["terms"];
+  if (!terms.is_array() || terms.empty()) Fail("observation.terms", "expected a non-empty array, got " + TypeName(terms));
+  std::set<std::string> seen;
+  long long total = 0;
+  for (size_t t = 0; t < terms.size(); ++t) {
+    const std::string path = "observation.terms[" + std::to_string(t) + "]";
+    Object(terms[t], path, {"name", "dim", "scale", "clip", "history_length"});
+    ObsTerm term;
+    term.name = String(terms[t]["name"], path + ".name");
+    const int known = KnownObsTermDim(term.name);
+    if (known < 0) Fail(path + ".name", "unknown observation term \"" + term.name + "\"");
+    if (!seen.insert(term.name).second) Fail(path + ".name", "duplicate term \"" + term.name + "\"");
+    const long long dim = Integer(terms[t]["dim"], path + ".dim");
+    if (dim != known) {
+      Fail(path + ".dim", "term \"" + term.name + "\" has dim " + std::to_string(known) + ", got " + std::to_string(dim));
+    }
+    term.dim = known;
+    term.scale = Floats(terms[t]["scale"], path + ".scale", term.dim);
+    if (terms[t]["clip"].is_null()) {
+      term.clip = std::nullopt;
+    } else {
+      term.clip = static_cast<float>(Positive(terms[t]["clip"], path + ".clip"));
+      if (!std::isfinite(*term.clip)) Fail(path + ".clip", "out of float32 range");
+    }
+    const long long h = Integer(terms[t]["history_length"], path + ".history_length");
+    if (h < 1 || h > 1000) Fail(path + ".history_length", "expected 1..1000, got " + std::to_string(h));
+    term.history_length = static_cast<int>(h);
+    if (obs.history_layout == HistoryLayout::kFrameMajor && !obs.terms.empty() &&
+        term.history_length != obs.terms.front().history_length) {
+      Fail(path + ".history_length",
+           "frame_major needs one history length for all terms: " + std::to_string(term.history_length) +
+               " != " + std::to_string(obs.terms.front().history_length));
+    }
+    total += static_cast<long long>(term.dim) * term.history_length;
+    obs.terms.push_back(std::move(term));
+  }
+  const long long dim = Integer(j["dim"], "observation.dim");
+  if (dim != total) {
+    Fail("observation.dim", "expected the sum of dim * history_length over terms = " + std::to_string(total) +
+                                ", got " + std::to_string(dim));
+  }
+  obs.dim = static_cast<int>(total);
+}
+
+}  // namespace
+
+int KnownObsTermDim(const std::string& name) {
+  if (name == "base_ang_vel" || name == "projected_gravity" || name == "velocity_commands") return 3;
+  if (name == "joint_pos_rel" || name == "joint_vel" || name == "last_action") return kNumJoints;
+  return -1;
+}
+
+Bundle ParseBundle(const std::string& json_text, const std::string& onnx_bytes, const std::string& dir) {
+  json root;
+  try {
+    root = json::parse(json_text);
+  } catch (const json::exception& e) {
+    throw BundleError(std::string(kJsonFile) + ": not valid JSON: " + e.what());
+  }
+  Object(root, "", {"schema_version", "name", "robot", "joint_names", "motor_index", "timing", "joints",
+                    "action_clip", "stand", "damping", "observation", "commands", "onnx", "selftest",
+                    "provenance"});
+  Bundle b;
+  b.dir = dir;
+
+  const long long version = Integer(root["schema_version"], "schema_version");
+  if (version != kSchemaVersion) {
+    Fail("schema_version", "expected " + std::to_string(kSchemaVersion) + ", got " + std::to_string(version));
+  }
+  b.schema_version = static_cast<int>(version);
+  b.name = String(root["name"], "name");
+  b.robot = String(root["robot"], "robot");
+  if (b.robot != "g1_29dof") Fail("robot", "expected \"g1_29dof\", got \"" + b.robot + "\"");
+
+  const json& names = root["joint_names"];
+  if (!names.is_array() || names.size() != kNumJoints) {
+    Fail("joint_names", "expected " + std::to_string(kNumJoints) + " strings, got " +
+                            (names.is_array() ? std::to_string(names.size()) : TypeName(names)));
+  }
+  std::set<std::string> seen_names;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const std::string at = "joint_names[" + std::to_string(i) + "]";
+    b.joint_names[i] = String(names[i], at);
+    if (MotorOf(b.joint_names[i]) < 0) Fail(at, "\"" + b.joint_names[i] + "\" is not a joint of the G1 motor table");
+    if (!seen_names.insert(b.joint_names[i]).second) Fail(at, "duplicate joint \"" + b.joint_names[i] + "\"");
+  }
+
+  const json& motors = root["motor_index"];
+  if (!motors.is_array() || motors.size() != kNumJoints) {
+    Fail("motor_index", "expected " + std::to_string(kNumJoints) + " integers, got " +
+                            (motors.is_array() ? std::to_string(motors.size()) : TypeName(motors)));
+  }
+  std::set<int> seen_motors;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const std::string at = "motor_index[" + std::to_string(i) + "]";
+    const long long m = Integer(motors[i], at);
+    if (m < 0 || m >= kNumMotors) Fail(at, "expected 0.." + std::to_string(kNumMotors - 1) + ", got " + std::to_string(m));
+    if (!seen_motors.insert(static_cast<int>(m)).second) Fail(at, "motor " + std::to_string(m) + " used twice (not a permutation)");
+    if (b.joint_names[i] != kMotorJointNames[m]) {
+      Fail(at, "motor " + std::to_string(m) + " drives \"" + kMotorJointNames[m] + "\", but joint_names[" +
+                   std::to_string(i) + "] is \"" + b.joint_names[i] + "\"");
+    }
+    b.motor_index[i] = static_cast<int>(m);
+  }
+
+  const json& timing = Object(root["timing"], "timing", {"policy_dt_s", "sim_dt_s", "decimation"});
+  b.timing.policy_dt_s = Positive(timing["policy_dt_s"], "timing.policy_dt_s");
+  b.timing.sim_dt_s = Positive(timing["sim_dt_s"], "timing.sim_dt_s");
+  const long long decimation = Integer(timing["decimation"], "timing.decimation");
+  if (decimation < 1) Fail("timing.decimation", "expected >= 1, got " + std::to_string(decimation));
+  b.timing.decimation = static_cast<int>(decimation);
+  if (std::abs(b.timing.sim_dt_s * decimation - b.timing.policy_dt_s) > 1e-9 * b.timing.policy_dt_s + 1e-12) {
+    Fail("timing.decimation", "policy_dt_s " + json(b.timing.policy_dt_s).dump() + " != sim_dt_s * decimation = " +
+                                  json(b.timing.sim_dt_s * decimation).dump());
+  }
+
+  const json& joints = Object(root["joints"], "joints",
+                              {"kp", "kd", "effort_limit", "default_pos", "action_scale", "action_offset",
+                               "pos_lower", "pos_upper"});
+  b.joints.kp = Joints(joints["kp"], "joints.kp", Sign::kNonNegative);
+  b.joints.kd = Joints(joints["kd"], "joints.kd", Sign::kNonNegative);
+  b.joints.effort_limit = Joints(joints["effort_limit"], "joints.effort_limit", Sign::kPositive);
+  b.joints.default_pos = Joints(joints["default_pos"], "joints.default_pos", Sign::kAny);
+  b.joints.action_scale = Joints(joints["action_scale"], "joints.action_scale", Sign::kAny);
+  b.joints.action_offset = Joints(joints["action_offset"], "joints.action_offset", Sign::kAny);
+  b.joints.pos_lower = Joints(joints["pos_lower"], "joints.pos_lower", Sign::kAny);
+  b.joints.pos_upper = Joints(joints["pos_upper"], "joints.pos_upper", Sign::kAny);
+  for (int i = 0; i < kNumJoints; ++i) {
+    const std::string idx = "[" + std::to_string(i) + "]";
+    const double peak = kMotorEffortLimit[b.motor_index[i]];
+    if (b.joints.effort_limit[i] > peak) {
+      Fail("joints.effort_limit" + idx, json(b.joints.effort_limit[i]).dump() + " N m exceeds the motor's peak " +
+                                            json(peak).dump() + " N m (" + b.joint_names[i] + ")");
+    }
+    if (!(b.joints.pos_lower[i] < b.joints.pos_upper[i])) {
+      Fail("joints.pos_upper" + idx, "expected > pos_lower " + json(b.joints.pos_lower[i]).dump() + ", got " +
+                                         json(b.joints.pos_upper[i]).dump());
+    }
+    if (b.joints.default_pos[i] < b.joints.pos_lower[i] || b.joints.default_pos[i] > b.joints.pos_upper[i]) {
+      Fail("joints.default_pos" + idx, json(b.joints.default_pos[i]).dump() + " outside [pos_lower, pos_upper] = [" +
+                                           json(b.joints.pos_lower[i]).dump() + ", " +
+                                           json(b.joints.pos_upper[i]).dump() + "]");
+    }
+  }
+
+  b.action_clip = OptionalPositive(root["action_clip"], "action_clip");
+
+  const json& stand = Object(root["stand"], "stand", {"kp", "kd", "duration_s"});
+  b.stand.kp = Joints(stand["kp"], "stand.kp", Sign::kNonNegative);
+  b.stand.kd = Joints(stand["kd"], "stand.kd", Sign::kNonNegative);
+  b.stand.duration_s = Positive(stand["duration_s"], "stand.duration_s");
+
+  const json& damping = Object(root["damping"], "damping", {"kd"});
+  b.damping.kd = Joints(damping["kd"], "damping.kd", Sign::kNonNegative);
+
+  ParseObservation(root["observation"], b.observation);
+
+  const json& commands = Object(root["commands"], "commands", {"normal", "fast"});
+  b.commands.normal = ParseCommands(commands["normal"], "commands.normal");
+  b.commands.fast = ParseCommands(commands["fast"], "commands.fast");
+
+  const json& onnx = Object(root["onnx"], "onnx",
+                            {"file", "sha256", "input_name", "output_name", "input_dim", "output_dim"});
+  b.onnx.file = String(onnx["file"], "onnx.file");
+  if (b.onnx.file.front() == '/' || b.onnx.file.find("..") != std::string::npos) {
+    Fail("onnx.file", "expected a file name inside the bundle directory, got \"" + b.onnx.file + "\"");
+  }
+  b.onnx.path = dir.empty() ? b.onnx.file : dir + "/" + b.onnx.file;
+  b.onnx.sha256 = String(onnx["sha256"], "onnx.sha256");
+  if (b.onnx.sha256.size() != 64 || !IsLowerHex(b.onnx.sha256)) {
+    Fail("onnx.sha256", "expected 64 lowercase hex digits, got \"" + b.onnx.sha256 + "\"");
+  }
+  b.onnx.input_name = String(onnx["input_name"], "onnx.input_name");
+  b.onnx.output_name = String(onnx["output_name"], "onnx.output_name");
+  const long long in_dim = Integer(onnx["input_dim"], "onnx.input_dim");
+  if (in_dim != b.observation.dim) {
+    Fail("onnx.input_dim", "expected observation.dim = " + std::to_string(b.observation.dim) + ", got " +
+                               std::to_string(in_dim));
+  }
+  b.onnx.input_dim = static_cast<int>(in_dim);
+  const long long out_dim = Integer(onnx["output_dim"], "onnx.output_dim");
+  if (out_dim != kNumJoints) {
+    Fail("onnx.output_dim", "expected " + std::to_string(kNumJoints) + ", got " + std::to_string(out_dim));
+  }
+  b.onnx.output_dim = kNumJoints;
+
+  const json& selftest = Object(root["selftest"], "selftest", {"obs", "actions"});
+  b.selftest.obs = Floats(selftest["obs"], "selftest.obs", b.observation.dim);
+  b.selftest.actions = Floats(selftest["actions"], "selftest.actions", kNumJoints);
+
+  const json& prov = Object(root["provenance"], "provenance", {"git_commit", "created_utc", "versions", "source"});
+  b.provenance.git_commit = String(prov["git_commit"], "provenance.git_commit");
+  b.provenance.created_utc = String(prov["created_utc"], "provenance.created_utc");
+  b.provenance.source = String(prov["source"], "provenance.source");
+  const json& versions = prov["versions"];
+  if (!versions.is_object()) Fail("provenance.versions", "expected an object, got " + TypeName(versions));
+  for (auto it = versions.begin(); it != versions.end(); ++it) {
+    b.provenance.versions[it.key()] = String(it.value(), "provenance.versions." + it.key());
+  }
+
+  const std::string digest = Sha256Hex(onnx_bytes);
+  if (digest != b.onnx.sha256) {
+    Fail("onnx.sha256", "does not match " + b.onnx.file + " (the file's sha256 is " + digest + ")");
+  }
+  return b;
+}
+
+namespace {
+
+bool ReadFile(const std::string& path, std::string& out) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return false;
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  if (f.bad()) return false;
+  out = ss.str();
+  return true;
+}
+
+}  // namespace
+
+Bundle LoadBundle(const std::string& dir) {
+  const std::string json_path = dir + "/" + kJsonFile;
+  std::string text;
+  if (!ReadFile(json_path, text)) throw BundleError(json_path + ": cannot read file");
+  // The ONNX file name comes from the JSON; peek it without validating (ParseBundle does).
+  std::string onnx_file = "policy.onnx";
+  try {
+    const json root = json::parse(text);
+    if (root.is_object() && root.contains("onnx") && root["onnx"].is_object() && root["onnx"].contains("file") &&
+        root["onnx"]["file"].is_string()) {
+      onnx_file = root["onnx"]["file"].get<std::string>();
+    }
+  } catch (const json::exception&) {
+    return ParseBundle(text, std::string(), dir);  // reports the JSON error
+  }
+  std::string onnx_bytes;
+  const bool have_onnx = !onnx_file.empty() && onnx_file.front() != '/' &&
+                         onnx_file.find("..") == std::string::npos &&
+                         ReadFile(dir + "/" + onnx_file, onnx_bytes);
+  if (!have_onnx) {
+    // Validate the JSON first so a bad field is reported as such, then the missing file.
+    try {
+      ParseBundle(text, std::string(), dir);
+    } catch (const BundleError& e) {
+      if (std::string(e.what()).find("onnx.sha256: does not match") == std::string::npos) throw;
+    }
+    throw BundleError(onnx_file + ": cannot read file " + dir + "/" + onnx_file);
+  }
+  return ParseBundle(text, onnx_bytes, dir);
+}
+
+}  // namespace g1::common

@@ -1,0 +1,148 @@
+// Policy bundle (docs/bundle.md, schema version 1): typed structs and the one loader.
+//
+// LoadBundle() parses <dir>/bundle.json once, validates every field and the ONNX file's
+// sha256, and returns plain structs; nothing is looked up by name after start-up. Every
+// failure throws BundleError whose what() names the file and the field, e.g.
+//   "bundle.json: joints.kp: expected 29 numbers, got 28".
+// The ONNX graph itself (operators, I/O dims) and the selftest pair are checked when a
+// g1::policy::PolicyRunner is built from the Bundle; it throws the same BundleError, so a
+// binary catches one type and exits with status 2.
+//
+// Units: SI (rad, rad/s, N m, s). Every per-joint array is in joint_names order (the
+// policy's action order); motor_index[i] is the motor (LCM array slot) of action entry i.
+#pragma once
+
+#include <array>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "g1_motor_table.h"
+
+namespace g1::common {
+
+inline constexpr int kSchemaVersion = 1;
+inline constexpr int kNumJoints = kNumMotors;
+
+// Bad bundle: what() is "<file>: <field>: <problem>".
+class BundleError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+using JointArray = std::array<double, kNumJoints>;
+
+enum class HistoryLayout {
+  kFrameMajor,  // [frame_0 | frame_1 | ... ], oldest first; every term has the same history
+  kTermMajor,   // [term_0 h_0..h_{H0-1} | term_1 h_0.. | ...], each term oldest first
+};
+
+// One observation term: value = clip(scale .* raw, -clip, clip) (clip optional).
+struct ObsTerm {
+  std::string name;          // registry key, see KnownObsTermDim()
+  int dim = 0;               // values per frame
+  std::vector<float> scale;  // [dim]
+  std::optional<float> clip; // symmetric clip after scaling; nullopt = none
+  int history_length = 1;    // frames kept, >= 1
+};
+
+// Returns the per-frame dim of a known term name ("base_ang_vel" 3, "projected_gravity" 3,
+// "velocity_commands" 3, "joint_pos_rel" 29, "joint_vel" 29, "last_action" 29), or -1.
+int KnownObsTermDim(const std::string& name);
+
+struct Range {
+  double lo = 0.0;
+  double hi = 0.0;
+};
+
+struct CommandRanges {
+  Range vx;  // m/s, body frame
+  Range vy;  // m/s, body frame
+  Range wz;  // rad/s
+};
+
+struct Bundle {
+  std::string dir;  // the directory it was loaded from
+
+  int schema_version = 0;
+  std::string name;
+  std::string robot;  // "g1_29dof"
+
+  std::array<std::string, kNumJoints> joint_names;
+  std::array<int, kNumJoints> motor_index{};  // a permutation of 0..28
+
+  struct Timing {
+    double policy_dt_s = 0.0;
+    double sim_dt_s = 0.0;
+    int decimation = 0;  // policy_dt_s / sim_dt_s
+  } timing;
+
+  struct Joints {
+    JointArray kp{};            // N m / rad
+    JointArray kd{};            // N m s / rad
+    JointArray effort_limit{};  // N m
+    JointArray default_pos{};   // rad
+    JointArray action_scale{};  // rad per unit action
+    JointArray action_offset{}; // rad; q_des = action_offset + action_scale * action
+    JointArray pos_lower{};     // rad
+    JointArray pos_upper{};     // rad
+  } joints;
+
+  std::optional<double> action_clip;  // symmetric clip of the raw action before scaling
+
+  struct Stand {
+    JointArray kp{};
+    JointArray kd{};
+    double duration_s = 0.0;
+  } stand;
+
+  struct Damping {
+    JointArray kd{};  // kp = 0 in PASSIVE and DAMP
+  } damping;
+
+  struct Observation {
+    HistoryLayout history_layout = HistoryLayout::kFrameMajor;
+    std::vector<ObsTerm> terms;  // in frame order
+    int dim = 0;                 // sum of dim * history_length
+  } observation;
+
+  struct Commands {
+    CommandRanges normal;
+    CommandRanges fast;
+  } commands;
+
+  struct Onnx {
+    std::string file;         // relative to dir, "policy.onnx"
+    std::string path;         // dir + "/" + file
+    std::string sha256;       // lowercase hex, verified against the file by LoadBundle
+    std::string input_name;   // "obs"
+    std::string output_name;  // "actions"
+    int input_dim = 0;        // == observation.dim
+    int output_dim = 0;       // == kNumJoints
+  } onnx;
+
+  struct Selftest {
+    std::vector<float> obs;      // [observation.dim]
+    std::vector<float> actions;  // [kNumJoints], from Python onnxruntime
+  } selftest;
+
+  struct Provenance {
+    std::string git_commit;
+    std::string created_utc;
+    std::string source;
+    std::map<std::string, std::string> versions;
+  } provenance;
+};
+
+// Loads and validates <dir>/bundle.json and the sha256 of <dir>/<onnx.file>.
+// Throws BundleError naming the file and the field.
+Bundle LoadBundle(const std::string& dir);
+
+// Same validation on an in-memory bundle.json text; onnx_bytes is the ONNX file's content
+// (its sha256 is checked). dir is only recorded (Bundle::dir, Bundle::onnx.path).
+Bundle ParseBundle(const std::string& json_text, const std::string& onnx_bytes,
+                   const std::string& dir);
+
+}  // namespace g1::common

@@ -1,0 +1,194 @@
+#include "cli.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+
+namespace g1::sim {
+namespace {
+
+bool ParseDouble(const std::string& s, double* out) {
+  if (s.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(s.c_str(), &end);
+  if (errno != 0 || end != s.c_str() + s.size() || !std::isfinite(v)) return false;
+  *out = v;
+  return true;
+}
+
+bool ParseU64(const std::string& s, uint64_t* out) {
+  if (s.empty() || s[0] == '-') return false;
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long long v = std::strtoull(s.c_str(), &end, 10);
+  if (errno != 0 || end != s.c_str() + s.size()) return false;
+  *out = v;
+  return true;
+}
+
+}  // namespace
+
+const char* ScenarioName(Scenario s) {
+  switch (s) {
+    case Scenario::kStand: return "stand";
+    case Scenario::kProne: return "prone";
+    case Scenario::kSupine: return "supine";
+    case Scenario::kFallen: return "fallen";
+    case Scenario::kBand: return "band";
+  }
+  return "?";
+}
+
+std::string HelpText() {
+  return R"(g1_sim: MuJoCo plant of the Unitree G1 29-DoF on LCM (stands in for the robot).
+
+usage: g1_sim [--model FILE] [--dt S] [--lockstep | --realtime | --freerun] [--lcm-url URL]
+              [--scenario NAME] [--seed S] [--duration S] [--headless] [--help] [options]
+
+  --model FILE         MJCF scene (default assets/g1/scene.xml)
+  --dt S               physics substep, s (default 0.002; replaces the MJCF timestep)
+  --realtime           pace to the wall clock, publish low_state at --state-rate (default mode)
+  --lockstep           publish one low_state per control period; advance one period when the
+                       low_cmd answering it arrives (cmd.seq == that low_state's seq; others are
+                       ignored): deterministic
+  --freerun            wait for a first low_cmd, then advance as fast as possible, one low_state
+                       per control period, applying the latest command (benchmark of the plant)
+  --control-period S   lockstep/freerun: simulated time per low_state, s (default 0.02)
+  --state-rate HZ      realtime: low_state and sim_truth rate, Hz (default 500)
+  --resend S           lockstep: re-publish the last low_state after S wall seconds without a
+                       command (default 0.1)
+  --lcm-url URL        LCM provider URL (default: LCM's default)
+  --scenario NAME      start as: stand (default), prone, supine, fallen (random, --seed), band
+                       (standing pose hanging from the elastic band)
+  --seed S             seed of the fallen pose and of sensor noise (default 0)
+  --duration S         stop after S simulated seconds (default 0: run until stopped)
+  --command-timeout S  a command older than S simulated seconds makes the motors limp (0.05)
+  --latency S          measurement latency of low_state, s, whole substeps (default 0)
+  --noise-q STD        Gaussian noise on q, rad (default 0); also --noise-dq (rad/s),
+                       --noise-gyro (rad/s), --noise-acc (m/s^2)
+  --push-impulse NS    keyboard push magnitude, N s (default 20)
+  --no-keyboard        do not read the terminal
+  --headless           no viewer (this build has none: always headless)
+  --list-motors        print the motor order (motor index, joint name, effort range) and exit
+  --help               this text
+
+LCM: subscribes G1_LOW_CMD (low_cmd_t), G1_SIM_CONTROL (sim_control_t); publishes
+G1_LOW_STATE (low_state_t) and G1_SIM_TRUTH (sim_truth_t, same seq). See docs/sim.md.
+Keys (terminal): 1 stand  2 prone  3 supine  4 random fallen  i/k/j/l push +x/-x/+y/-y
+                 b band on  n band lower  m band off  h help  q quit
+Exit status: 0 done, 1 runtime failure (LCM), 2 bad flag, value or model.
+)";
+}
+
+ParseResult ParseArgs(const std::vector<std::string>& argv) {
+  ParseResult r;
+  SimArgs& a = r.args;
+  auto fail = [&](const std::string& msg) {
+    r.ok = false;
+    r.error = msg;
+    return r;
+  };
+  int modes = 0;
+  for (size_t i = 0; i < argv.size(); ++i) {
+    const std::string& flag = argv[i];
+    auto value = [&](std::string* out) {
+      if (i + 1 >= argv.size()) return false;
+      *out = argv[++i];
+      return true;
+    };
+    auto number = [&](double* out, double lo, bool lo_inclusive, const char* what) -> std::string {
+      std::string v;
+      if (!value(&v)) return flag + ": missing value (" + what + ")";
+      double x = 0.0;
+      if (!ParseDouble(v, &x) || (lo_inclusive ? x < lo : x <= lo)) {
+        return flag + ": expected " + what + ", got '" + v + "'";
+      }
+      *out = x;
+      return "";
+    };
+    std::string err;
+    if (flag == "--help" || flag == "-h") {
+      a.help = true;
+    } else if (flag == "--model") {
+      if (!value(&a.model_path) || a.model_path.empty()) return fail("--model: missing FILE");
+    } else if (flag == "--dt") {
+      err = number(&a.plant.dt_s, 0.0, false, "a positive number of seconds");
+    } else if (flag == "--lockstep") {
+      a.mode = Mode::kLockstep;
+      ++modes;
+    } else if (flag == "--realtime") {
+      a.mode = Mode::kRealtime;
+      ++modes;
+    } else if (flag == "--freerun") {
+      a.mode = Mode::kFreerun;
+      ++modes;
+    } else if (flag == "--control-period") {
+      err = number(&a.control_period_s, 0.0, false, "a positive number of seconds");
+    } else if (flag == "--state-rate") {
+      err = number(&a.state_rate_hz, 0.0, false, "a positive rate in Hz");
+    } else if (flag == "--resend") {
+      err = number(&a.resend_s, 0.0, false, "a positive number of seconds");
+    } else if (flag == "--lcm-url") {
+      if (!value(&a.lcm_url) || a.lcm_url.empty()) return fail("--lcm-url: missing URL");
+    } else if (flag == "--scenario") {
+      std::string v;
+      if (!value(&v)) return fail("--scenario: missing NAME (stand, prone, supine, fallen, band)");
+      static const std::map<std::string, Scenario> kNames = {
+          {"stand", Scenario::kStand}, {"prone", Scenario::kProne}, {"supine", Scenario::kSupine},
+          {"fallen", Scenario::kFallen}, {"band", Scenario::kBand}};
+      auto it = kNames.find(v);
+      if (it == kNames.end()) {
+        return fail("--scenario: unknown scenario '" + v + "' (stand, prone, supine, fallen, band)");
+      }
+      a.scenario = it->second;
+    } else if (flag == "--seed") {
+      std::string v;
+      if (!value(&v) || !ParseU64(v, &a.seed)) {
+        return fail("--seed: expected a non-negative integer, got '" + v + "'");
+      }
+    } else if (flag == "--duration") {
+      err = number(&a.duration_s, 0.0, true, "a number of seconds >= 0");
+    } else if (flag == "--command-timeout") {
+      err = number(&a.plant.command_timeout_s, 0.0, false, "a positive number of seconds");
+    } else if (flag == "--latency") {
+      err = number(&a.plant.latency_s, 0.0, true, "a number of seconds >= 0");
+    } else if (flag == "--noise-q") {
+      err = number(&a.plant.noise.q, 0.0, true, "a standard deviation >= 0");
+    } else if (flag == "--noise-dq") {
+      err = number(&a.plant.noise.dq, 0.0, true, "a standard deviation >= 0");
+    } else if (flag == "--noise-gyro") {
+      err = number(&a.plant.noise.gyro, 0.0, true, "a standard deviation >= 0");
+    } else if (flag == "--noise-acc") {
+      err = number(&a.plant.noise.acc, 0.0, true, "a standard deviation >= 0");
+    } else if (flag == "--push-impulse") {
+      err = number(&a.push_impulse_ns, 0.0, true, "an impulse in N s >= 0");
+    } else if (flag == "--headless") {
+      a.headless = true;
+    } else if (flag == "--no-keyboard") {
+      a.keyboard = false;
+    } else if (flag == "--list-motors") {
+      a.list_motors = true;
+    } else {
+      return fail("unknown flag '" + flag + "' (see --help)");
+    }
+    if (!err.empty()) return fail(err);
+  }
+  if (modes > 1) return fail("--lockstep, --realtime and --freerun are exclusive: give one");
+  a.plant.seed = a.seed;
+  const double dt = a.plant.dt_s;
+  const double per_period = a.control_period_s / dt;
+  if (a.mode != Mode::kRealtime && std::fabs(per_period - std::round(per_period)) > 1e-6) {
+    return fail("--control-period: " + std::to_string(a.control_period_s) +
+                " s is not a whole number of --dt " + std::to_string(dt) + " s substeps");
+  }
+  const double per_state = 1.0 / (a.state_rate_hz * dt);
+  if (a.mode == Mode::kRealtime && (per_state < 1.0 - 1e-9 || std::fabs(per_state - std::round(per_state)) > 1e-6)) {
+    return fail("--state-rate: " + std::to_string(a.state_rate_hz) +
+                " Hz is not 1 / (a whole number of --dt " + std::to_string(dt) + " s substeps)");
+  }
+  return r;
+}
+
+}  // namespace g1::sim

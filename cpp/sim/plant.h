@@ -1,0 +1,194 @@
+// The G1 plant: MuJoCo model + motor PD + IMU/joint sampling + scenarios. No LCM, one thread.
+//
+// Clock: the plant's own simulated time, sim_time_s() = substeps * dt, monotonic over resets.
+// Frames: world z up; base velocities as MuJoCo's free joint (linear in world, angular in body).
+// Motor order: motor i is the hinge joint motor_joint_names[i] (given at load) driven by the
+// motor actuator named like that joint; with no names given, the model's actuator order.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <mujoco/mujoco.h>
+
+#include "motor_pd.h"
+
+namespace g1::sim {
+
+// The model is missing something the plant needs; what() names every missing or wrong item.
+class ModelError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Names the plant resolves in the MJCF (the team's fixed names, assets/g1/*.xml).
+struct ModelNames {
+  std::string base_joint = "floating_base_joint";
+  std::string base_body = "pelvis";
+  std::string imu_site = "imu_in_pelvis";
+  std::string imu_quat = "imu_quat";
+  std::string imu_gyro = "imu_gyro";
+  std::string imu_acc = "imu_acc";
+  std::array<std::string, 2> foot_touch = {"left_foot_touch", "right_foot_touch"};
+  std::string stand_key = "stand";
+};
+
+// Indices into mjModel/mjData, resolved once at load.
+struct ModelIndex {
+  int base_body = -1;
+  int base_qpos = -1;  // free joint: pos (3), quat wxyz (4)
+  int base_dof = -1;   // free joint: lin vel world (3), ang vel body (3)
+  std::array<std::string, kNumMotors> motor_names;
+  std::array<int, kNumMotors> joint = {};
+  std::array<int, kNumMotors> qpos = {};
+  std::array<int, kNumMotors> dof = {};
+  std::array<int, kNumMotors> actuator = {};
+  std::array<double, kNumMotors> tau_min = {};  // N m, actuator ctrlrange
+  std::array<double, kNumMotors> tau_max = {};  // N m
+  int imu_quat_adr = -1;
+  int imu_gyro_adr = -1;
+  int imu_acc_adr = -1;
+  std::array<int, 2> foot_touch_adr = {-1, -1};
+  int stand_key = -1;
+};
+
+// Resolves every name; throws ModelError listing all that are missing or of the wrong kind.
+ModelIndex ResolveModel(const mjModel* m, const std::vector<std::string>& motor_joint_names,
+                        const ModelNames& names = {});
+
+// One sample of the robot at time_s (a substep boundary): positions, velocities, orientation and
+// gyro of that instant (the state the next substep's motor PD acts on); the accelerometer and
+// the foot touch forces, which need the contact forces, are those of the substep that ended
+// at time_s; tau is the torque applied during that substep.
+struct Sample {
+  double time_s = 0.0;
+  int64_t step = 0;                        // substep index of the sample
+  std::array<double, kNumMotors> q = {};   // rad
+  std::array<double, kNumMotors> dq = {};  // rad/s
+  std::array<double, kNumMotors> tau = {}; // N m applied during that substep
+  std::array<double, 4> imu_quat_wxyz = {1, 0, 0, 0};  // imu site to world
+  std::array<double, 3> imu_gyro_b = {};   // rad/s, imu site frame
+  std::array<double, 3> imu_acc_b = {};    // specific force, m/s^2, imu site frame
+  std::array<double, 3> base_pos_w = {};   // m
+  std::array<double, 4> base_quat_wxyz = {1, 0, 0, 0};
+  std::array<double, 3> base_lin_vel_w = {};  // m/s
+  std::array<double, 3> base_ang_vel_b = {};  // rad/s
+  std::array<double, 2> foot_force_n = {};    // touch sensors, N
+};
+
+// Standard deviations of zero-mean Gaussian noise added to published measurements.
+struct NoiseOptions {
+  double q = 0.0;     // rad
+  double dq = 0.0;    // rad/s
+  double gyro = 0.0;  // rad/s
+  double acc = 0.0;   // m/s^2
+};
+
+// Elastic band (gantry rope) from an anchor above the pelvis to a harness point fixed on the
+// pelvis, attach_height_m above its origin (pelvis frame z), as the gantry's harness holds the
+// robot above its centre of mass so that it hangs upright. Pulls only when stretched:
+// F = (k (|d| - L) - c v.u) u, u = d / |d|, d = anchor - harness point, v its velocity; applied
+// at the harness point (force and moment about the pelvis CoM).
+struct BandOptions {
+  double stiffness = 1000.0;      // N/m
+  double damping = 200.0;         // N s/m, along the rope
+  double rope_length_m = 1.0;     // anchor height above the harness point when hanging
+  double attach_height_m = 0.4;   // harness point above the pelvis origin, pelvis frame
+  double hang_clearance_m = 0.1;  // band on: the pelvis hangs this much above its keyframe height
+  double lower_step_m = 0.05;     // default step of BandLower (keyboard)
+};
+
+struct PlantOptions {
+  double dt_s = 0.002;               // physics substep, replaces the MJCF timestep
+  double command_timeout_s = 0.05;   // older command (simulated time) -> limp
+  double latency_s = 0.0;            // measurement delay, rounded to whole substeps
+  NoiseOptions noise;
+  uint64_t seed = 0;                 // noise generator
+  BandOptions band;
+  ModelNames names;
+};
+
+class Plant {
+ public:
+  // Loads an MJCF file; throws ModelError (load error or missing names), std::invalid_argument
+  // for bad options. Starts at keyframe `stand`, limp, band off.
+  static std::unique_ptr<Plant> Load(const std::string& mjcf_path, const PlantOptions& options,
+                                     const std::vector<std::string>& motor_joint_names = {});
+  ~Plant();
+  Plant(const Plant&) = delete;
+  Plant& operator=(const Plant&) = delete;
+
+  // Takes in a command now (simulated time). A non-finite command is dropped, counted, and
+  // releases the held command (limp) until the next valid one. Returns whether it was taken.
+  bool SetCommand(const MotorCommand& cmd);
+
+  // One physics substep of dt: PD torque from the held command (zero if none or stale) on the
+  // current sample, band, pending push, mj_step2, then mj_step1 and the sample of the new state.
+  void Step();
+  void Advance(int substeps);
+
+  // Scenarios. Resets keep the clock, the held command and the band state.
+  void ResetStand();                   // keyframe `stand`, zero velocity
+  void ResetProne();                   // default joints, face down, on the floor
+  void ResetSupine();                  // default joints, face up, on the floor
+  void ResetFallen(uint64_t seed);     // random tilt and joints (a function of seed), on the floor
+  void Push(const std::array<double, 3>& impulse_w);  // N s on the pelvis, next substep
+  void BandOn();                       // anchor above the pelvis, hang height from BandOptions
+  void BandLower(double dz_m);         // hang height down by dz (> 0)
+  void BandOff();
+
+  // Latest sample (the current state, no latency, no noise).
+  const Sample& Truth() const { return truth_; }
+  // What the sensors report: the sample `latency` ago plus fresh noise (draws the generator).
+  Sample Measure();
+
+  double sim_time_s() const { return static_cast<double>(step_) * dt_; }
+  int64_t step_count() const { return step_; }
+  double dt_s() const { return dt_; }
+  bool motors_limp() const { return limp_; }
+  bool band_active() const { return band_on_; }
+  int64_t commands_applied() const { return commands_applied_; }
+  int64_t commands_dropped_nonfinite() const { return commands_dropped_; }
+  const ModelIndex& index() const { return index_; }
+  const mjModel* model() const { return m_; }
+  const mjData* data() const { return d_; }
+
+ private:
+  Plant(mjModel* m, const PlantOptions& options, ModelIndex index);
+  void AfterReset();
+  void PlaceOnFloor(double clearance_m);
+  void SetBasePoseDefaultJoints(const std::array<double, 4>& quat_wxyz);
+  void RecordSample();
+
+  mjModel* m_ = nullptr;
+  mjData* d_ = nullptr;
+  PlantOptions options_;
+  ModelIndex index_;
+  double dt_;
+  int64_t step_ = 0;
+  MotorCommand cmd_;
+  bool has_cmd_ = false;
+  int64_t cmd_step_ = 0;
+  int64_t timeout_steps_;
+  bool limp_ = true;
+  int64_t commands_applied_ = 0;
+  int64_t commands_dropped_ = 0;
+  std::array<double, kNumMotors> tau_ = {};
+  std::array<double, 3> pending_push_w_ = {};
+  bool push_pending_ = false;
+  bool band_on_ = false;
+  std::array<double, 3> band_anchor_w_ = {};
+  double band_length_m_ = 0.0;
+  double robot_mass_kg_ = 0.0;
+  Sample truth_;
+  std::vector<Sample> history_;  // ring of latency_steps_ + 1 samples
+  int latency_steps_ = 0;
+  std::mt19937_64 rng_;
+};
+
+}  // namespace g1::sim

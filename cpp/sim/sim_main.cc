@@ -1,0 +1,450 @@
+// g1_sim: the G1 plant on LCM. One thread: wait for LCM (and the keyboard) with a timeout,
+// step the physics, publish. See docs/sim.md for the modes and the lockstep rule.
+#include <poll.h>
+#include <signal.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "cli.h"
+#include "g1lcm/low_cmd_t.hpp"
+#include "g1lcm/low_state_t.hpp"
+#include "g1lcm/sim_control_t.hpp"
+#include "g1lcm/sim_truth_t.hpp"
+#include "plant.h"
+
+#if __has_include("../common/g1_motor_table.h")
+#include "../common/g1_motor_table.h"
+#define G1_SIM_HAVE_MOTOR_TABLE 1
+#endif
+
+namespace g1::sim {
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+void OnSignal(int) { g_stop = 1; }
+
+using Clock = std::chrono::steady_clock;
+
+double WallSince(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+int64_t EpochMicros() {
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+
+// Raw, non-echoing terminal while alive; restores the original mode on destruction.
+class RawTerminal {
+ public:
+  RawTerminal() {
+    if (tcgetattr(STDIN_FILENO, &saved_) != 0) return;
+    termios raw = saved_;
+    raw.c_lflag &= ~(ICANON | ECHO);
+    raw.c_cc[VMIN] = 0;
+    raw.c_cc[VTIME] = 0;
+    active_ = tcsetattr(STDIN_FILENO, TCSANOW, &raw) == 0;
+  }
+  ~RawTerminal() {
+    if (active_) tcsetattr(STDIN_FILENO, TCSANOW, &saved_);
+  }
+  bool active() const { return active_; }
+
+ private:
+  termios saved_{};
+  bool active_ = false;
+};
+
+class SimNode {
+ public:
+  SimNode(lcm::LCM* lcm, Plant* plant, const SimArgs& args, bool keyboard)
+      : lcm_(lcm), plant_(plant), args_(args), keyboard_(keyboard) {
+    lcm_->subscribe("G1_LOW_CMD", &SimNode::OnLowCmd, this);
+    lcm_->subscribe("G1_SIM_CONTROL", &SimNode::OnControl, this);
+  }
+
+  int Run() {
+    start_ = Clock::now();
+    switch (args_.mode) {
+      case Mode::kRealtime: RunRealtime(); break;
+      case Mode::kLockstep: RunLockstep(); break;
+      case Mode::kFreerun: RunFreerun(); break;
+    }
+    const double wall = WallSince(start_);
+    const double sim = plant_->sim_time_s();
+    double rtf_cmd = 0.0;
+    if (first_cmd_sim_s_) {
+      const double w = WallSince(first_cmd_wall_);
+      rtf_cmd = w > 0 ? (sim - *first_cmd_sim_s_) / w : 0.0;
+    }
+    std::fprintf(stderr,
+                 "g1_sim: done: %.3f s simulated in %.3f s wall, real-time factor %.3f "
+                 "(%.3f since the first command); "
+                 "commands taken %lld, dropped %lld (non-finite %lld, undecodable %lld), "
+                 "ignored %lld; controls dropped %lld\n",
+                 sim, wall, wall > 0 ? sim / wall : 0.0, rtf_cmd,
+                 static_cast<long long>(plant_->commands_applied()),
+                 static_cast<long long>(CommandsDropped()),
+                 static_cast<long long>(plant_->commands_dropped_nonfinite()),
+                 static_cast<long long>(cmd_undecodable_), static_cast<long long>(cmd_ignored_),
+                 static_cast<long long>(controls_dropped_));
+    return lcm_error_ ? 1 : 0;
+  }
+
+ private:
+  bool Done() const {
+    return g_stop || quit_ || lcm_error_ ||
+           (args_.duration_s > 0 && plant_->sim_time_s() >= args_.duration_s - 1e-9);
+  }
+
+  int64_t CommandsDropped() const { return plant_->commands_dropped_nonfinite() + cmd_undecodable_; }
+
+  // Waits up to timeout_s for LCM or keyboard input and handles at most one LCM message.
+  void WaitAndHandle(double timeout_s) {
+    pollfd fds[2] = {{lcm_->getFileno(), POLLIN, 0}, {STDIN_FILENO, POLLIN, 0}};
+    const nfds_t n = keyboard_ ? 2 : 1;
+    timespec ts;
+    timeout_s = std::max(0.0, timeout_s);
+    ts.tv_sec = static_cast<time_t>(timeout_s);
+    ts.tv_nsec = static_cast<long>((timeout_s - static_cast<double>(ts.tv_sec)) * 1e9);
+    const int r = ppoll(fds, n, &ts, nullptr);
+    if (r <= 0) return;
+    if (fds[0].revents & POLLIN) {
+      if (lcm_->handle() != 0) lcm_error_ = true;
+    }
+    if (n > 1 && (fds[1].revents & POLLIN)) ReadKeys();
+  }
+
+  void DrainLcm() {
+    for (int k = 0; k < 1000 && !lcm_error_; ++k) {
+      pollfd fd = {lcm_->getFileno(), POLLIN, 0};
+      if (poll(&fd, 1, 0) <= 0 || !(fd.revents & POLLIN)) break;
+      if (lcm_->handle() != 0) lcm_error_ = true;
+    }
+  }
+
+  void RunRealtime() {
+    const int every = static_cast<int>(std::lround(1.0 / (args_.state_rate_hz * plant_->dt_s())));
+    Publish();
+    auto deadline = Clock::now();
+    const auto dt = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(plant_->dt_s()));
+    double next_report = 10.0;
+    double report_sim0 = 0.0, report_wall0 = 0.0;
+    while (!Done()) {
+      deadline += dt;
+      for (auto now = Clock::now(); now < deadline && !Done(); now = Clock::now()) {
+        WaitAndHandle(std::chrono::duration<double>(deadline - now).count());
+      }
+      if (Clock::now() - deadline > std::chrono::milliseconds(100)) deadline = Clock::now();
+      plant_->Step();
+      if (plant_->step_count() % every == 0) Publish();
+      const double wall = WallSince(start_);
+      if (wall >= next_report) {
+        std::fprintf(stderr, "g1_sim: t=%.1f s, real-time factor %.3f\n", plant_->sim_time_s(),
+                     (plant_->sim_time_s() - report_sim0) / (wall - report_wall0));
+        report_sim0 = plant_->sim_time_s();
+        report_wall0 = wall;
+        next_report = wall + 10.0;
+      }
+    }
+  }
+
+  void RunLockstep() {
+    const int substeps = static_cast<int>(std::lround(args_.control_period_s / plant_->dt_s()));
+    Publish();
+    while (!Done()) {
+      got_cmd_ = false;
+      auto resend_at = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                          std::chrono::duration<double>(args_.resend_s));
+      while (!got_cmd_ && !g_stop && !quit_ && !lcm_error_) {
+        const auto now = Clock::now();
+        if (now >= resend_at) {
+          Republish();
+          resend_at = now + std::chrono::duration_cast<Clock::duration>(
+                                std::chrono::duration<double>(args_.resend_s));
+        }
+        WaitAndHandle(std::chrono::duration<double>(resend_at - Clock::now()).count());
+      }
+      if (!got_cmd_) break;
+      plant_->Advance(substeps);
+      Publish();
+    }
+  }
+
+  void RunFreerun() {
+    const int substeps = static_cast<int>(std::lround(args_.control_period_s / plant_->dt_s()));
+    Publish();
+    auto resend_at = Clock::now();
+    while (!first_cmd_sim_s_ && !g_stop && !quit_ && !lcm_error_) {
+      if (Clock::now() >= resend_at) {
+        Republish();
+        resend_at = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                       std::chrono::duration<double>(args_.resend_s));
+      }
+      WaitAndHandle(std::chrono::duration<double>(resend_at - Clock::now()).count());
+    }
+    while (!Done()) {
+      DrainLcm();
+      while (keyboard_ && !quit_) {
+        pollfd fd = {STDIN_FILENO, POLLIN, 0};
+        if (poll(&fd, 1, 0) <= 0) break;
+        ReadKeys();
+      }
+      plant_->Advance(substeps);
+      Publish();
+    }
+  }
+
+  void Publish() {
+    ++seq_;
+    const Sample m = plant_->Measure();
+    const Sample& t = plant_->Truth();
+    const int64_t utime = args_.mode == Mode::kRealtime ? EpochMicros()
+                                                        : static_cast<int64_t>(std::llround(t.time_s * 1e6));
+    g1lcm::sim_truth_t truth{};
+    truth.utime = utime;
+    truth.seq = seq_;
+    truth.sim_time_s = t.time_s;
+    for (int k = 0; k < 3; ++k) {
+      truth.base_pos_w[k] = t.base_pos_w[k];
+      truth.base_lin_vel_w[k] = t.base_lin_vel_w[k];
+      truth.base_ang_vel_b[k] = t.base_ang_vel_b[k];
+    }
+    for (int k = 0; k < 4; ++k) truth.base_quat_wxyz[k] = t.base_quat_wxyz[k];
+    for (int k = 0; k < 2; ++k) {
+      truth.foot_force_n[k] = static_cast<float>(t.foot_force_n[k]);
+      truth.foot_contact[k] = t.foot_force_n[k] > 0.0 ? 1 : 0;
+    }
+    truth.motors_limp = plant_->motors_limp();
+    truth.band_active = plant_->band_active();
+    truth.commands_applied = plant_->commands_applied();
+    truth.commands_dropped = CommandsDropped();
+    truth.controls_dropped = controls_dropped_;
+
+    state_ = g1lcm::low_state_t{};
+    state_.utime = utime;
+    state_.seq = seq_;
+    for (int i = 0; i < kNumMotors; ++i) {
+      state_.q[i] = static_cast<float>(m.q[i]);
+      state_.dq[i] = static_cast<float>(m.dq[i]);
+      state_.tau_est[i] = static_cast<float>(m.tau[i]);
+    }
+    for (int k = 0; k < 4; ++k) state_.imu_quat_wxyz[k] = static_cast<float>(m.imu_quat_wxyz[k]);
+    for (int k = 0; k < 3; ++k) {
+      state_.imu_gyro_b[k] = static_cast<float>(m.imu_gyro_b[k]);
+      state_.imu_acc_b[k] = static_cast<float>(m.imu_acc_b[k]);
+    }
+    truth_ = truth;
+    lcm_->publish("G1_SIM_TRUTH", &truth_);
+    lcm_->publish("G1_LOW_STATE", &state_);
+  }
+
+  void Republish() {
+    lcm_->publish("G1_SIM_TRUTH", &truth_);
+    lcm_->publish("G1_LOW_STATE", &state_);
+  }
+
+  void OnLowCmd(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    g1lcm::low_cmd_t msg;
+    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) != static_cast<int>(rbuf->data_size)) {
+      ++cmd_undecodable_;
+      return;
+    }
+    if (args_.mode == Mode::kLockstep) {
+      if (msg.seq != seq_ || (last_cmd_seq_ && *last_cmd_seq_ == msg.seq)) {
+        ++cmd_ignored_;
+        return;
+      }
+      last_cmd_seq_ = msg.seq;
+      got_cmd_ = true;
+    }
+    if (!first_cmd_sim_s_) {
+      first_cmd_sim_s_ = plant_->sim_time_s();
+      first_cmd_wall_ = Clock::now();
+    }
+    MotorCommand cmd;
+    for (int i = 0; i < kNumMotors; ++i) {
+      cmd.q_des[i] = msg.q_des[i];
+      cmd.dq_des[i] = msg.dq_des[i];
+      cmd.kp[i] = msg.kp[i];
+      cmd.kd[i] = msg.kd[i];
+      cmd.tau_ff[i] = msg.tau_ff[i];
+    }
+    if (!plant_->SetCommand(cmd) && plant_->commands_dropped_nonfinite() <= 10) {
+      std::fprintf(stderr, "g1_sim: low_cmd seq %lld has a non-finite value: dropped, motors limp\n",
+                   static_cast<long long>(msg.seq));
+    }
+  }
+
+  void OnControl(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    g1lcm::sim_control_t msg;
+    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) != static_cast<int>(rbuf->data_size)) {
+      ++controls_dropped_;
+      std::fprintf(stderr, "g1_sim: undecodable message on G1_SIM_CONTROL dropped\n");
+      return;
+    }
+    std::string why;
+    switch (msg.action) {
+      case g1lcm::sim_control_t::RESET_STAND: plant_->ResetStand(); break;
+      case g1lcm::sim_control_t::RESET_PRONE: plant_->ResetProne(); break;
+      case g1lcm::sim_control_t::RESET_SUPINE: plant_->ResetSupine(); break;
+      case g1lcm::sim_control_t::RESET_FALLEN: plant_->ResetFallen(static_cast<uint64_t>(msg.seed)); break;
+      case g1lcm::sim_control_t::PUSH:
+        if (!std::isfinite(msg.push_impulse_w[0]) || !std::isfinite(msg.push_impulse_w[1]) ||
+            !std::isfinite(msg.push_impulse_w[2])) {
+          why = "push_impulse_w is not finite";
+        } else {
+          plant_->Push({msg.push_impulse_w[0], msg.push_impulse_w[1], msg.push_impulse_w[2]});
+        }
+        break;
+      case g1lcm::sim_control_t::BAND_ON: plant_->BandOn(); break;
+      case g1lcm::sim_control_t::BAND_LOWER:
+        if (!(msg.band_lower_m > 0.0) || !std::isfinite(msg.band_lower_m)) {
+          why = "band_lower_m must be a positive number of metres";
+        } else if (!plant_->band_active()) {
+          why = "the band is off";
+        } else {
+          plant_->BandLower(msg.band_lower_m);
+        }
+        break;
+      case g1lcm::sim_control_t::BAND_OFF: plant_->BandOff(); break;
+      default: why = "unknown action " + std::to_string(msg.action);
+    }
+    if (!why.empty()) {
+      ++controls_dropped_;
+      std::fprintf(stderr, "g1_sim: sim_control seq %lld refused: %s\n", static_cast<long long>(msg.seq),
+                   why.c_str());
+    }
+  }
+
+  void ReadKeys() {
+    char buf[64];
+    const ssize_t n = read(STDIN_FILENO, buf, sizeof(buf));
+    if (n <= 0) {
+      keyboard_ = false;
+      return;
+    }
+    const double j = args_.push_impulse_ns;
+    for (ssize_t k = 0; k < n; ++k) {
+      switch (buf[k]) {
+        case '1': plant_->ResetStand(); break;
+        case '2': plant_->ResetProne(); break;
+        case '3': plant_->ResetSupine(); break;
+        case '4': plant_->ResetFallen(args_.seed + (++fallen_count_)); break;
+        case 'i': plant_->Push({j, 0, 0}); break;
+        case 'k': plant_->Push({-j, 0, 0}); break;
+        case 'j': plant_->Push({0, j, 0}); break;
+        case 'l': plant_->Push({0, -j, 0}); break;
+        case 'b': plant_->BandOn(); break;
+        case 'n': plant_->BandLower(args_.plant.band.lower_step_m); break;
+        case 'm': plant_->BandOff(); break;
+        case 'q': quit_ = true; break;
+        case 'h': std::fprintf(stderr, "%s", HelpText().c_str()); break;
+        default: break;
+      }
+    }
+  }
+
+  lcm::LCM* lcm_;
+  Plant* plant_;
+  const SimArgs& args_;
+  bool keyboard_;
+  Clock::time_point start_;
+  int64_t seq_ = -1;
+  std::optional<int64_t> last_cmd_seq_;
+  std::optional<double> first_cmd_sim_s_;
+  Clock::time_point first_cmd_wall_;
+  bool got_cmd_ = false;
+  bool quit_ = false;
+  bool lcm_error_ = false;
+  int64_t cmd_undecodable_ = 0;
+  int64_t cmd_ignored_ = 0;  // lockstep: seq not the last published one, or already answered
+  int64_t controls_dropped_ = 0;
+  uint64_t fallen_count_ = 0;
+  g1lcm::low_state_t state_{};
+  g1lcm::sim_truth_t truth_{};
+};
+
+std::string DefaultModel() {
+  const std::string rel = "assets/g1/scene.xml";
+  if (access(rel.c_str(), R_OK) == 0) return rel;
+#ifdef SDAMP_SOURCE_DIR
+  return std::string(SDAMP_SOURCE_DIR) + "/" + rel;
+#else
+  return rel;
+#endif
+}
+
+int Main(int argc, char** argv) {
+  const ParseResult parsed = ParseArgs(std::vector<std::string>(argv + 1, argv + argc));
+  if (!parsed.ok) {
+    std::fprintf(stderr, "g1_sim: %s\n", parsed.error.c_str());
+    return 2;
+  }
+  const SimArgs& args = parsed.args;
+  if (args.help) {
+    std::fputs(HelpText().c_str(), stdout);
+    return 0;
+  }
+  const std::string model = args.model_path.empty() ? DefaultModel() : args.model_path;
+  std::vector<std::string> motor_names;
+#ifdef G1_SIM_HAVE_MOTOR_TABLE
+  static_assert(g1::common::kNumMotors == kNumMotors, "motor table and LCM arrays disagree");
+  for (const char* n : g1::common::kMotorJointNames) motor_names.emplace_back(n);
+#endif
+  std::unique_ptr<Plant> plant;
+  try {
+    plant = Plant::Load(model, args.plant, motor_names);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "g1_sim: %s\n", e.what());
+    return 2;
+  }
+  if (args.list_motors) {
+    const ModelIndex& ix = plant->index();
+    for (int i = 0; i < kNumMotors; ++i) {
+      std::printf("%d %s %.17g %.17g\n", i, ix.motor_names[i].c_str(), ix.tau_min[i], ix.tau_max[i]);
+    }
+    return 0;
+  }
+  switch (args.scenario) {
+    case Scenario::kStand: break;
+    case Scenario::kProne: plant->ResetProne(); break;
+    case Scenario::kSupine: plant->ResetSupine(); break;
+    case Scenario::kFallen: plant->ResetFallen(args.seed); break;
+    case Scenario::kBand: plant->BandOn(); break;
+  }
+
+  lcm::LCM lcm(args.lcm_url);
+  if (!lcm.good()) {
+    std::fprintf(stderr, "g1_sim: cannot open LCM (url '%s')\n", args.lcm_url.c_str());
+    return 1;
+  }
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  std::optional<RawTerminal> term;
+  if (args.keyboard && isatty(STDIN_FILENO)) term.emplace();
+  const bool keyboard = term && term->active();
+  const char* mode = args.mode == Mode::kRealtime ? "realtime" : args.mode == Mode::kLockstep ? "lockstep" : "freerun";
+  std::fprintf(stderr, "g1_sim: %s, MuJoCo %s, dt %g s, %s, scenario %s, %s\n", model.c_str(),
+               mj_versionString(), plant->dt_s(), mode, ScenarioName(args.scenario),
+               keyboard ? "keyboard on (h: help)" : "no keyboard");
+  SimNode node(&lcm, plant.get(), args, keyboard);
+  return node.Run();
+}
+
+}  // namespace
+}  // namespace g1::sim
+
+int main(int argc, char** argv) { return g1::sim::Main(argc, argv); }

@@ -1,0 +1,5 @@
+find_package(nlohmann_json 3 REQUIRED)
+add_executable(g1_common_test bundle_test.cc)
+target_include_directories(g1_common_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(g1_common_test PRIVATE g1_common nlohmann_json::nlohmann_json GTest::gtest_main)
+gtest_discover_tests(g1_common_test DISCOVERY_TIMEOUT 30)

@@ -1,0 +1,355 @@
+"""Policy bundle: the exporter (sdamp.export), the Python validator, and the C++ loader through
+sdamp_cpp agree; the generated C++ motor table equals its generator's output."""
+
+from __future__ import annotations
+
+import copy
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import onnx
+import onnxruntime as ort
+import pytest
+import torch
+
+import make_fixture_bundle
+import make_motor_table
+import sdamp_cpp
+from sdamp.export import BundleError, ObsTermSpec, g1_bundle_spec, load_bundle, write_bundle
+from sdamp.export import bundle as bundle_mod
+from sdamp.robot import g1
+
+ROOT = Path(__file__).resolve().parents[2]
+SUPPORTED_OPS = {"Gemm", "MatMul", "Add", "Sub", "Mul", "Div", "Relu", "Elu", "LeakyRelu", "Tanh", "Sigmoid",
+                 "Identity", "Flatten", "Reshape", "Concat", "Clip", "Constant", "Squeeze", "Unsqueeze", "Neg"}
+
+
+@pytest.fixture(scope="module")
+def fixture_dir(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("fixture")
+    assert make_fixture_bundle.main(["--out", str(out), "--seed", "3"]) == 0
+    return out
+
+
+def _copy_with(src: Path, dst: Path, mutate=None, onnx_bytes: bytes | None = None) -> Path:
+    dst.mkdir(parents=True, exist_ok=True)
+    doc = json.loads((src / "bundle.json").read_text())
+    if mutate is not None:
+        mutate(doc)
+    (dst / "bundle.json").write_text(json.dumps(doc))
+    (dst / "policy.onnx").write_bytes(onnx_bytes if onnx_bytes is not None else (src / "policy.onnx").read_bytes())
+    return dst
+
+
+def test_motor_table_header_equals_generator_output():
+    committed = (ROOT / "cpp" / "common" / "g1_motor_table.h").read_text()
+    assert committed == make_motor_table.render()
+    assert f'"{g1.JOINT_NAMES[0]}",' in committed and f'"{g1.JOINT_NAMES[28]}",' in committed
+
+
+def test_term_dims_match_the_env_registry():
+    from sdamp.envs.observations import OBS_TERMS
+
+    assert bundle_mod.TERM_DIMS == {name: term.dim for name, term in OBS_TERMS.items()}
+
+
+def test_fixture_loads_in_python_and_cpp_with_exact_facts(fixture_dir):
+    doc = load_bundle(fixture_dir)
+    cpp = sdamp_cpp.load_bundle(str(fixture_dir))
+    assert cpp["obs_dim"] == doc["observation"]["dim"] == 384
+    assert cpp["joint_names"] == list(g1.JOINT_NAMES) == doc["joint_names"]
+    assert cpp["motor_index"] == list(range(29))
+    # Exact floats: the JSON holds the float64 values of g1.py bit for bit.
+    assert doc["joints"]["kp"] == g1.KP.tolist()
+    assert doc["stand"]["kp"] == g1.STAND_KP.tolist()
+    assert doc["joints"]["action_scale"] == g1.ACTION_SCALE.tolist()
+    assert cpp["default_pos"] == g1.DEFAULT_JOINT_POS.tolist()
+    facts = bundle_mod.mjcf_joint_facts()
+    assert doc["joints"]["pos_lower"] == facts["pos_lower"].tolist()
+    assert doc["joints"]["effort_limit"] == g1.EFFORT_LIMIT.tolist()
+    assert doc["timing"] == {"policy_dt_s": 0.02, "sim_dt_s": 0.005, "decimation": 4}
+    assert [t["name"] for t in doc["observation"]["terms"]] == [
+        "base_ang_vel", "projected_gravity", "velocity_commands", "joint_pos_rel", "joint_vel", "last_action"]
+    assert doc["provenance"]["source"] == "fixture"
+    assert doc["provenance"]["versions"]["torch"] == torch.__version__
+
+
+def test_exported_graph_is_readable_by_libonnx_1_12(fixture_dir):
+    model = onnx.load(str(fixture_dir / "policy.onnx"))
+    assert model.ir_version <= 8
+    assert [(o.domain, o.version) for o in model.opset_import] == [("", 17)]
+    assert {n.op_type for n in model.graph.node} <= SUPPORTED_OPS
+    assert [i.name for i in model.graph.input] == ["obs"] and [o.name for o in model.graph.output] == ["actions"]
+
+
+def _random_policy(obs_dim: int, seed: int, act=torch.nn.ELU):
+    torch.manual_seed(seed)
+    actor = torch.nn.Sequential(torch.nn.Linear(obs_dim, 64), act(), torch.nn.Linear(64, 64), act(),
+                                torch.nn.Linear(64, 29))
+    norm = make_fixture_bundle.Normalizer(0.3 * torch.randn(obs_dim), 0.2 + torch.rand(obs_dim))
+    return actor.eval(), norm.eval()
+
+
+def _spec(history_layout="frame_major"):
+    terms = [ObsTermSpec(n, s, None, 4) for n, s in make_fixture_bundle.TERMS]
+    return g1_bundle_spec(name="t", source="test", terms=terms, sim_dt_s=0.005, decimation=4,
+                          commands_normal=make_fixture_bundle.COMMANDS_NORMAL,
+                          commands_fast=make_fixture_bundle.COMMANDS_FAST, history_layout=history_layout)
+
+
+def test_export_onnx_equals_torch_on_1000_random_inputs(tmp_path):
+    actor, norm = _random_policy(384, seed=11)
+    out = write_bundle(tmp_path / "b", _spec(), actor, norm, seed=5)
+    sess = ort.InferenceSession(str(out / "policy.onnx"), providers=["CPUExecutionProvider"])
+    x = np.random.default_rng(0).standard_normal((1000, 384)).astype(np.float32) * 2.0
+    with torch.no_grad():
+        ref = actor(norm(torch.from_numpy(x))).numpy()
+    got = np.concatenate([sess.run(["actions"], {"obs": x[i:i + 1]})[0] for i in range(1000)])
+    err = np.max(np.abs(got - ref))
+    print(f"export parity: max |onnxruntime - torch| = {err:.3g} over 1000 inputs (max |a| = {np.abs(ref).max():.3g})")
+    assert err <= 1e-5
+    assert np.abs(ref).max() > 0.5  # a meaningful comparison, not of near-zero outputs
+    doc = load_bundle(out)
+    assert np.allclose(sess.run(["actions"], {"obs": np.asarray(doc["selftest"]["obs"], np.float32)[None]})[0][0],
+                       doc["selftest"]["actions"], atol=0, rtol=0)
+
+
+def test_write_bundle_refuses_a_policy_with_the_wrong_output(tmp_path):
+    actor = torch.nn.Linear(384, 12)
+    with pytest.raises(BundleError, match="actions have shape"):
+        write_bundle(tmp_path / "b", _spec(), actor, None)
+
+
+def _set(path: str, value):
+    def mutate(doc):
+        node = doc
+        keys = path.split("/")
+        for k in keys[:-1]:
+            node = node[int(k)] if isinstance(node, list) else node[k]
+        last = keys[-1]
+        if isinstance(node, list):
+            node[int(last)] = value
+        else:
+            node[last] = value
+    return mutate
+
+
+def _drop_last(path: str):
+    def mutate(doc):
+        node = doc
+        for k in path.split("/"):
+            node = node[int(k)] if isinstance(node, list) else node[k]
+        node.pop()
+    return mutate
+
+
+def _delete(parent: str, key: str):
+    def mutate(doc):
+        node = doc
+        for k in parent.split("/") if parent else []:
+            node = node[int(k)] if isinstance(node, list) else node[k]
+        del node[key]
+    return mutate
+
+
+FIELD_CASES = [
+    (_set("schema_version", 2), "bundle.json: schema_version: expected 1, got 2"),
+    (_delete("", "robot"), "bundle.json: robot: missing"),
+    (_set("joint_names/3", "knee"), 'bundle.json: joint_names[3]: "knee" is not a joint of the G1 motor table'),
+    (_set("motor_index/5", 4), "bundle.json: motor_index[5]: motor 4 used twice (not a permutation)"),
+    (_set("motor_index/5", 5.0), "bundle.json: motor_index[5]: expected an integer, got a number"),
+    (_drop_last("joints/kp"), "bundle.json: joints.kp: expected 29 numbers, got 28"),
+    (_set("joints/kd/2", -1.0), "bundle.json: joints.kd[2]: expected >= 0, got -1.0"),
+    (_set("joints/effort_limit/0", 0), "bundle.json: joints.effort_limit[0]: expected > 0, got 0.0"),
+    (_set("timing/decimation", 5), "bundle.json: timing.decimation: policy_dt_s"),
+    (_set("action_clip", -1.0), "bundle.json: action_clip: expected > 0, got -1.0"),
+    (_drop_last("stand/kd"), "bundle.json: stand.kd: expected 29 numbers, got 28"),
+    (_drop_last("damping/kd"), "bundle.json: damping.kd: expected 29 numbers, got 28"),
+    (_set("observation/history_layout", "x"), 'bundle.json: observation.history_layout: expected "frame_major" or "term_major", got "x"'),
+    (_set("observation/terms/1/name", "gravity"), 'bundle.json: observation.terms[1].name: unknown observation term "gravity"'),
+    (_set("observation/terms/3/dim", 28), 'bundle.json: observation.terms[3].dim: term "joint_pos_rel" has dim 29, got 28'),
+    (_set("observation/terms/2/history_length", 3), "bundle.json: observation.terms[2].history_length: frame_major needs one history length for all terms: 3 != 4"),
+    (_set("observation/dim", 383), "bundle.json: observation.dim: expected the sum of dim * history_length over terms = 384, got 383"),
+    (_set("commands/fast/vx", [3.0, -1.5]), "bundle.json: commands.fast.vx: expected [lo, hi]"),
+    (_set("onnx/input_name", ""), "bundle.json: onnx.input_name: empty string"),
+    (_set("onnx/output_dim", 12), "bundle.json: onnx.output_dim: expected 29, got 12"),
+    (_set("onnx/sha256", "0" * 64), "bundle.json: onnx.sha256: does not match policy.onnx"),
+    (_drop_last("selftest/obs"), "bundle.json: selftest.obs: expected 384 numbers, got 383"),
+    (_set("provenance/extra", 1), "bundle.json: provenance.extra: unknown field"),
+]
+
+
+@pytest.mark.parametrize("mutate,expected", FIELD_CASES, ids=[c[1].split(":")[1].strip() for c in FIELD_CASES])
+def test_python_and_cpp_loaders_name_the_same_field(fixture_dir, tmp_path, mutate, expected):
+    bad = _copy_with(fixture_dir, tmp_path / "bad", mutate)
+    with pytest.raises(BundleError) as py_err:
+        load_bundle(bad)
+    with pytest.raises(sdamp_cpp.BundleError) as cpp_err:
+        sdamp_cpp.load_bundle(str(bad))
+    assert str(py_err.value).startswith(expected), str(py_err.value)
+    assert str(cpp_err.value).startswith(expected), str(cpp_err.value)
+
+
+def test_bad_selftest_refuses_in_python_and_cpp(fixture_dir, tmp_path):
+    bad = _copy_with(fixture_dir, tmp_path / "bad", lambda d: d["selftest"]["actions"].__setitem__(0, d["selftest"]["actions"][0] + 1e-3))
+    with pytest.raises(BundleError, match=r"^bundle\.json: selftest\.actions: onnxruntime differs"):
+        load_bundle(bad)
+    sdamp_cpp.load_bundle(str(bad))  # the JSON itself is valid; the runner re-runs the selftest
+    with pytest.raises(sdamp_cpp.BundleError, match=r"^bundle\.json: selftest\.actions: policy\.onnx evaluated here differs"):
+        sdamp_cpp.PolicyRunner(str(bad))
+
+
+def test_missing_and_corrupt_onnx_are_named(fixture_dir, tmp_path):
+    missing = _copy_with(fixture_dir, tmp_path / "missing")
+    (missing / "policy.onnx").unlink()
+    with pytest.raises(BundleError, match=r"^policy\.onnx: cannot read file"):
+        load_bundle(missing)
+    with pytest.raises(sdamp_cpp.BundleError, match=r"^policy\.onnx: cannot read file"):
+        sdamp_cpp.load_bundle(str(missing))
+    data = (fixture_dir / "policy.onnx").read_bytes()
+    truncated = data[: len(data) // 2]
+    sha = sdamp_cpp.sha256_hex(truncated)
+    assert sha == __import__("hashlib").sha256(truncated).hexdigest()
+    bad = _copy_with(fixture_dir, tmp_path / "trunc", _set("onnx/sha256", sha), onnx_bytes=truncated)
+    with pytest.raises(sdamp_cpp.BundleError, match=r"^policy\.onnx: "):
+        sdamp_cpp.PolicyRunner(str(bad))
+    with pytest.raises(BundleError, match=r"^policy\.onnx: onnxruntime cannot load it"):
+        load_bundle(bad)
+
+
+def test_fixture_cli_bad_arguments_exit_2(tmp_path):
+    r = subprocess.run([sys.executable, str(ROOT / "tools" / "make_fixture_bundle.py"), "--seed", "x"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "--seed" in r.stderr
+
+
+def _doc_fields() -> set[str]:
+    text = (ROOT / "docs" / "bundle.md").read_text()
+    table = text.split("| field | type | meaning |")[1].split("\n\n")[0]
+    fields = set()
+    for line in table.splitlines()[2:]:
+        first = line.split("|")[1]
+        fields |= {f for f in first.replace(" ", "").split(",") for f in [f.strip("`")] if f}
+    return fields
+
+
+def test_docs_field_table_lists_exactly_the_schema(fixture_dir):
+    doc = json.loads((fixture_dir / "bundle.json").read_text())
+    expected = set()
+    for key, value in doc.items():
+        if isinstance(value, dict) and key != "provenance":
+            expected |= {f"{key}.{sub}" for sub in value}
+        else:
+            expected.add(key)
+    assert _doc_fields() == expected
+
+
+def test_docs_term_table_and_operator_list_match_the_code():
+    text = (ROOT / "docs" / "bundle.md").read_text()
+    terms = text.split("| name | dim | definition")[1].split("\n\n")[0].splitlines()[2:]
+    documented = {row.split("|")[1].strip().strip("`"): int(row.split("|")[2]) for row in terms}
+    assert documented == bundle_mod.TERM_DIMS
+    assert set(sdamp_cpp.supported_operators) == SUPPORTED_OPS
+    ops_sentence = text.split("operators only from ")[1].split("(")[0]
+    assert {w.strip(" ,\n") for w in ops_sentence.replace("and", ",").split(",") if w.strip(" ,\n")} == SUPPORTED_OPS
+
+
+def test_bundle_from_the_training_env_loads_in_cpp(tmp_path):
+    """The export path of a trained policy: the env's live configs -> spec -> bundle -> C++."""
+    from sdamp.config.env_cfg import EnvCfg
+    from sdamp.envs.g1_env import G1Env
+    from sdamp.export import spec_from_env_info
+
+    cfg = EnvCfg()
+    cfg.sim.num_envs = 1
+    env = G1Env(cfg)
+    try:
+        info = env.bundle_info()
+    finally:
+        env.close()
+    spec = spec_from_env_info(info, name="env_test", source=str(tmp_path))
+    actor, norm = make_fixture_bundle.make_actor(spec.obs_dim, seed=4)
+    out = write_bundle(tmp_path / "b", spec, actor, norm)
+    doc = load_bundle(out)
+    runner = sdamp_cpp.PolicyRunner(str(out))
+    assert runner.obs_dim == info["observation"]["dim"] == doc["observation"]["dim"]
+    assert doc["joints"]["kp"] == info["joints"]["kp"] and doc["action_clip"] == cfg.sim.action_clip
+    assert [t["scale"] for t in doc["observation"]["terms"]] == [t["scale"] for t in info["observation"]["terms"]]
+
+
+def test_libonnx_1_12_accepts_our_export_and_refuses_the_dynamo_one(fixture_dir, tmp_path):
+    """Why dynamo=False: Debian's libonnx 1.12 checker accepts IR 8 and refuses the IR 10 that the
+    dynamo exporter writes (our evaluator parses both: protobuf skips unknown fields)."""
+    assert sdamp_cpp.libonnx_check_model((fixture_dir / "policy.onnx").read_bytes()) == 8
+    actor, norm = _random_policy(16, seed=0)
+    module = bundle_mod._ExportModule.build(actor, norm)
+    path = tmp_path / "dynamo.onnx"
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        torch.onnx.export(module, (torch.zeros(1, 16),), str(path), dynamo=True, input_names=["obs"],
+                          output_names=["actions"], verbose=False, external_data=False)
+    model = onnx.load(str(path))
+    assert model.ir_version > 8
+    with pytest.raises(RuntimeError, match="ir_version is higher than the checker's"):
+        sdamp_cpp.libonnx_check_model(path.read_bytes())
+    cpp = sdamp_cpp.OnnxModel(str(path), "obs", 16, "actions", 29)
+    x = np.random.default_rng(0).standard_normal((50, 16)).astype(np.float32)
+    sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    ref = np.concatenate([sess.run(["actions"], {"obs": x[i:i + 1]})[0] for i in range(50)])
+    assert np.max(np.abs(np.stack([cpp.run(r) for r in x]) - ref)) <= 1e-5
+
+
+def test_random_tree_mutations_python_and_cpp_agree(fixture_dir, tmp_path):
+    """Bounded fuzz of the JSON tree: both loaders accept or refuse the same documents, naming
+    the same field; only BundleError escapes."""
+    base = json.loads((fixture_dir / "bundle.json").read_text())
+    onnx_bytes = (fixture_dir / "policy.onnx").read_bytes()
+    rng = np.random.default_rng(2024)
+    junk = [None, True, -1, 0, 29, 1e300, -0.0, "", "x", [], {}, [1, 2], 0.5, "frame_major"]
+    refused = 0
+    for it in range(300):
+        doc = copy.deepcopy(base)
+        node, parent, key = doc, None, None
+        for _ in range(int(rng.integers(1, 5))):
+            if isinstance(node, dict) and node:
+                key = list(node)[int(rng.integers(len(node)))]
+            elif isinstance(node, list) and node:
+                key = int(rng.integers(len(node)))
+            else:
+                break
+            parent, node = node, node[key]
+        if parent is None:
+            continue
+        parent[key] = junk[int(rng.integers(len(junk)))]
+        d = tmp_path / f"m{it}"
+        d.mkdir()
+        (d / "bundle.json").write_text(json.dumps(doc))
+        (d / "policy.onnx").write_bytes(onnx_bytes)
+        py_msg = cpp_msg = None
+        try:
+            load_bundle(d, check_selftest=False)
+        except BundleError as e:
+            py_msg = str(e)
+        try:
+            sdamp_cpp.load_bundle(str(d))
+        except sdamp_cpp.BundleError as e:
+            cpp_msg = str(e)
+        assert (py_msg is None) == (cpp_msg is None), (py_msg, cpp_msg)
+        if py_msg is not None:
+            refused += 1
+            assert py_msg.split(":")[:2] == cpp_msg.split(":")[:2], (py_msg, cpp_msg)
+        shutil.rmtree(d)
+    assert refused > 200
+
+
+def test_fixture_is_deterministic_in_its_seed(fixture_dir, tmp_path):
+    assert make_fixture_bundle.main(["--out", str(tmp_path / "again"), "--seed", "3"]) == 0
+    assert (tmp_path / "again" / "policy.onnx").read_bytes() == (fixture_dir / "policy.onnx").read_bytes()
+    a = json.loads((tmp_path / "again" / "bundle.json").read_text())
+    b = json.loads((fixture_dir / "bundle.json").read_text())
+    assert a["selftest"] == b["selftest"] and a["onnx"]["sha256"] == b["onnx"]["sha256"]
