@@ -1,0 +1,292 @@
+"""Evaluation metrics as pure functions of sampled trajectories (numpy in, floats out).
+
+Conventions: time ``t_s`` in seconds, uniformly sampled (the policy rate); heights are pelvis
+heights above the floor (world z, m); quaternions are w, x, y, z, body to world. Results that
+cannot be computed (no successful trial, fewer than two touchdowns) are ``None``, never NaN, so
+``json.dump`` writes valid JSON.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CriteriaCfg:
+    """Thresholds of the evaluation (issue 7), in one place.
+
+    Attributes:
+        settle_s: time after a command change excluded from the tracking error, s.
+        stand_height_m: standing means pelvis height >= this, m.
+        stand_tilt_deg: ... and tilt from vertical <= this, deg.
+        stand_hold_s: ... held continuously for this long, s.
+        stand_horizon_s: ... with the hold completed within this time from the start, s.
+        host_high_m: HoST's criterion: the base height ever above this, m ...
+        host_low_m: ... and never below this afterwards, m.
+        fall_height_m: fallen when the pelvis is below this, m ...
+        gate_threshold: ... or when the gate is on the recovery branch, |g_z + 1| > this (paper: 0.6).
+    """
+
+    settle_s: float = 1.5
+    stand_height_m: float = 0.65
+    stand_tilt_deg: float = 25.0
+    stand_hold_s: float = 2.0
+    stand_horizon_s: float = 10.0
+    host_high_m: float = 0.7
+    host_low_m: float = 0.5
+    fall_height_m: float = 0.45
+    gate_threshold: float = 0.6
+
+
+def quat_rotate_inverse(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R(q)^T v: a world-frame vector expressed in the body frame.
+
+    Args:
+        quat_wxyz: body-to-world unit quaternions. Shape: (T, 4).
+        v: world-frame vectors. Shape: (T, 3) or (3,) (broadcast).
+
+    Returns:
+        Body-frame vectors. Shape: (T, 3).
+    """
+    q = np.asarray(quat_wxyz, dtype=np.float64)
+    w, u = q[:, :1], q[:, 1:]
+    v = np.broadcast_to(np.asarray(v, dtype=np.float64), u.shape)
+    # v' = v (2w^2 - 1) - 2w (u x v) + 2u (u . v), the inverse rotation of a unit quaternion.
+    return v * (2.0 * w**2 - 1.0) - 2.0 * w * np.cross(u, v) + 2.0 * u * np.sum(u * v, axis=1, keepdims=True)
+
+
+def projected_gravity(quat_wxyz: np.ndarray) -> np.ndarray:
+    """Unit gravity in the body frame, R^T [0, 0, -1] (the observation term). Shape: (T, 3)."""
+    return quat_rotate_inverse(quat_wxyz, np.array([0.0, 0.0, -1.0]))
+
+
+def tilt_rad(quat_wxyz: np.ndarray) -> np.ndarray:
+    """Angle between the body z axis and the world z axis, rad, in [0, pi]. Shape: (T,)."""
+    return np.arccos(np.clip(-projected_gravity(quat_wxyz)[:, 2], -1.0, 1.0))
+
+
+def gate_signal(gravity_z: np.ndarray) -> np.ndarray:
+    """|g_z + 1| (the paper's gate input; numpy twin of sdamp.amp.gate.gate_signal). Shape: (T,)."""
+    return np.abs(np.asarray(gravity_z, dtype=np.float64) + 1.0)
+
+
+def fallen_mask(height_m: np.ndarray, gate: np.ndarray, cfg: CriteriaCfg = CriteriaCfg()) -> np.ndarray:
+    """True where the robot is fallen: pelvis below ``fall_height_m`` or gate on the rec branch.
+
+    Args:
+        height_m: pelvis height, m. Shape: (T,).
+        gate: |g_z + 1|. Shape: (T,).
+
+    Returns:
+        Bool. Shape: (T,).
+    """
+    return (np.asarray(height_m) < cfg.fall_height_m) | (np.asarray(gate) > cfg.gate_threshold)
+
+
+def first_fall_time(t_s: np.ndarray, fallen: np.ndarray, after_s: float = -math.inf) -> float | None:
+    """Time of the first fallen sample at or after ``after_s``, s; None if it never falls."""
+    idx = np.flatnonzero(np.asarray(fallen) & (np.asarray(t_s) >= after_s))
+    return float(t_s[idx[0]]) if idx.size else None
+
+
+def window_tracking_error(t_s: np.ndarray, vel_b: np.ndarray, ang_vel_b: np.ndarray, target: np.ndarray,
+                          t0_s: float, t1_s: float, settle_s: float) -> dict:
+    """Velocity tracking error of one command window, averaged after the settle time.
+
+    err_mps = mean over samples t0 + settle <= t < t1 of || v_b,xy - (vx, vy)_cmd ||;
+    err_wz_rps = mean of | w_b,z - wz_cmd |; mean_vx_mps = mean of v_b,x.
+
+    Args:
+        t_s: times, s. Shape: (T,).
+        vel_b: pelvis linear velocity in the body frame, m/s. Shape: (T, 3).
+        ang_vel_b: pelvis angular velocity in the body frame, rad/s. Shape: (T, 3).
+        target: commanded (vx, vy, wz) of the window. Shape: (3,).
+        t0_s, t1_s: window bounds, s.
+        settle_s: excluded start of the window, s.
+
+    Returns:
+        {err_mps, err_wz_rps, mean_vx_mps, samples}; the errors are None for an empty window.
+    """
+    m = (t_s >= t0_s + settle_s - 1e-9) & (t_s < t1_s - 1e-9)
+    if not m.any():
+        return {"err_mps": None, "err_wz_rps": None, "mean_vx_mps": None, "samples": 0}
+    target = np.asarray(target, dtype=np.float64)
+    e_xy = np.linalg.norm(vel_b[m, :2] - target[:2], axis=1)
+    e_wz = np.abs(ang_vel_b[m, 2] - target[2])
+    return {"err_mps": float(e_xy.mean()), "err_wz_rps": float(e_wz.mean()),
+            "mean_vx_mps": float(vel_b[m, 0].mean()), "samples": int(m.sum())}
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Maximal runs of True as (start, end_exclusive) index pairs."""
+    m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
+    d = np.diff(m.astype(np.int8))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
+
+
+def time_to_stand(t_s: np.ndarray, height_m: np.ndarray, tilt: np.ndarray,
+                  cfg: CriteriaCfg = CriteriaCfg(), start_s: float | None = None) -> float | None:
+    """Time from ``start_s`` until the robot stands for good, s, or None (not a success).
+
+    Standing: pelvis height >= stand_height_m and tilt <= stand_tilt_deg. Success: standing at
+    every sample of [t_a, t_a + stand_hold_s] for some t_a with t_a + stand_hold_s <=
+    start_s + stand_horizon_s. Returns t_a - start_s of the first such t_a.
+
+    Args:
+        t_s: times, s. Shape: (T,).
+        height_m: pelvis height, m. Shape: (T,).
+        tilt: tilt from vertical, rad. Shape: (T,).
+        start_s: the trial's start, s (default: t_s[0]).
+    """
+    t_s = np.asarray(t_s, dtype=np.float64)
+    if start_s is None:
+        start_s = float(t_s[0])
+    ok = (np.asarray(height_m) >= cfg.stand_height_m) & (np.asarray(tilt) <= math.radians(cfg.stand_tilt_deg))
+    ok &= t_s >= start_s - 1e-9
+    eps = 1e-9
+    for a, b in _runs(ok):
+        t_a = t_s[a]
+        if t_a + cfg.stand_hold_s > start_s + cfg.stand_horizon_s + eps:
+            return None
+        if t_s[b - 1] - t_a >= cfg.stand_hold_s - eps:
+            return float(t_a - start_s)
+    return None
+
+
+def host_success(height_m: np.ndarray, cfg: CriteriaCfg = CriteriaCfg()) -> bool:
+    """HoST's standing-up success: the base height is ever above host_high_m and never below
+    host_low_m after the first time it is. Shape of height_m: (T,), m."""
+    h = np.asarray(height_m)
+    above = np.flatnonzero(h > cfg.host_high_m)
+    return bool(above.size) and bool(np.all(h[above[0]:] >= cfg.host_low_m))
+
+
+def summarize_times(times: list[float | None]) -> dict:
+    """success_rate, median_time_s, p90_time_s over trials (None = failed trial).
+
+    The time statistics are over the successful trials (numpy's linear-interpolation
+    percentile); None when no trial succeeded.
+    """
+    ok = np.array([x for x in times if x is not None], dtype=np.float64)
+    n = len(times)
+    return {
+        "trials": n,
+        "success_rate": float(ok.size / n) if n else None,
+        "median_time_s": float(np.median(ok)) if ok.size else None,
+        "p90_time_s": float(np.percentile(ok, 90)) if ok.size else None,
+    }
+
+
+def touchdowns(contact: np.ndarray) -> np.ndarray:
+    """Indices k >= 1 where a contact signal rises (False at k - 1, True at k). Shape: (T,) -> (K,)."""
+    c = np.asarray(contact, dtype=bool)
+    return np.flatnonzero(c[1:] & ~c[:-1]) + 1
+
+
+def _asym(a: float | None, b: float | None) -> float | None:
+    """|a - b| / mean(a, b), the usual symmetry index; None if undefined."""
+    if a is None or b is None or a + b == 0.0:
+        return None
+    return float(abs(a - b) / (0.5 * (a + b)))
+
+
+def gait_stats(t_s: np.ndarray, contact: np.ndarray, foot_pos_w: np.ndarray) -> dict:
+    """Gait figures of one steady window from foot contacts and foot positions.
+
+    double_support_fraction, single_support_fraction, flight_fraction: shares of samples with
+    both, one, no foot in contact. Per foot, a stride spans two consecutive touchdowns:
+    stride_time_s, stride_length_m (horizontal distance of the foot between the touchdowns),
+    averaged over both feet; cadence_spm = 2 * 60 / stride_time_s (steps per minute).
+    foot_slip_mps: mean horizontal foot speed (finite difference) over sample pairs with the foot
+    in contact at both ends. Asymmetry (|L - R| / mean): of the duty factor (contact share), of
+    the stride length, and of the step times (left touchdown to the next right one versus right
+    to the next left).
+
+    Args:
+        t_s: times, s, uniform. Shape: (T,).
+        contact: left, right in contact. Shape: (T, 2), bool.
+        foot_pos_w: left, right foot position, m. Shape: (T, 2, 3).
+
+    Returns:
+        A dict of floats (None where too few touchdowns).
+    """
+    t_s = np.asarray(t_s, dtype=np.float64)
+    c = np.asarray(contact, dtype=bool)
+    p = np.asarray(foot_pos_w, dtype=np.float64)
+    n = len(t_s)
+    out: dict = {"samples": int(n)}
+    if n < 2:
+        return out
+    both, none = c[:, 0] & c[:, 1], ~c[:, 0] & ~c[:, 1]
+    out["double_support_fraction"] = float(both.mean())
+    out["flight_fraction"] = float(none.mean())
+    out["single_support_fraction"] = float(1.0 - both.mean() - none.mean())
+    dt = np.diff(t_s)
+    per_foot = []
+    slips = []
+    for f in range(2):
+        td = touchdowns(c[:, f])
+        st = np.diff(t_s[td]) if td.size >= 2 else np.zeros(0)
+        sl = np.linalg.norm(np.diff(p[td, f, :2], axis=0), axis=1) if td.size >= 2 else np.zeros(0)
+        per_foot.append({"td": td, "stride_time": st, "stride_length": sl, "duty": float(c[:, f].mean())})
+        stance = c[:-1, f] & c[1:, f]
+        v = np.linalg.norm(np.diff(p[:, f, :2], axis=0), axis=1) / dt
+        slips.append(v[stance])
+    st_all = np.concatenate([pf["stride_time"] for pf in per_foot])
+    sl_all = np.concatenate([pf["stride_length"] for pf in per_foot])
+    out["stride_time_s"] = float(st_all.mean()) if st_all.size else None
+    out["stride_length_m"] = float(sl_all.mean()) if sl_all.size else None
+    out["cadence_spm"] = float(120.0 / st_all.mean()) if st_all.size else None
+    slip = np.concatenate(slips)
+    out["foot_slip_mps"] = float(slip.mean()) if slip.size else None
+    out["asymmetry_duty"] = _asym(per_foot[0]["duty"], per_foot[1]["duty"])
+    lens = [float(pf["stride_length"].mean()) if pf["stride_length"].size else None for pf in per_foot]
+    out["asymmetry_stride_length"] = _asym(*lens)
+    out["asymmetry_step_time"] = _asym(*_step_times(t_s, per_foot[0]["td"], per_foot[1]["td"]))
+    return out
+
+
+def _step_times(t_s: np.ndarray, td_left: np.ndarray, td_right: np.ndarray) -> tuple[float | None, float | None]:
+    """Mean time from each left touchdown to the next right one, and from right to next left."""
+    def mean_next(a: np.ndarray, b: np.ndarray) -> float | None:
+        gaps = []
+        for i in a:
+            later = b[b > i]
+            if later.size:
+                gaps.append(t_s[later[0]] - t_s[i])
+        return float(np.mean(gaps)) if gaps else None
+    return mean_next(td_left, td_right), mean_next(td_right, td_left)
+
+
+def gate_stats(gate_per_rollout: list[np.ndarray], threshold: float, num_bins: int = 40) -> dict:
+    """Histogram of |g_z + 1| over all samples and the share of transitions on each branch.
+
+    A transition (s_t, s_t+1) is routed by s_t (as in training), so each rollout contributes its
+    samples but its last to the branch shares; the histogram uses every sample.
+
+    Args:
+        gate_per_rollout: |g_z + 1| of each rollout. Shapes: (T_i,).
+        threshold: rec when |g_z + 1| > threshold.
+        num_bins: equal bins over [0, 2].
+
+    Returns:
+        {threshold, bin_edges, counts, samples, transitions, share_rec, share_loco}.
+    """
+    allg = np.concatenate([np.asarray(g, dtype=np.float64) for g in gate_per_rollout]) if gate_per_rollout else np.zeros(0)
+    edges = np.linspace(0.0, 2.0, num_bins + 1)
+    counts, _ = np.histogram(np.clip(allg, 0.0, 2.0), bins=edges)
+    first = [np.asarray(g)[:-1] for g in gate_per_rollout if len(g) > 1]
+    tr = np.concatenate(first) if first else np.zeros(0)
+    rec = float((tr > threshold).mean()) if tr.size else None
+    return {
+        "threshold": float(threshold),
+        "bin_edges": [float(e) for e in edges],
+        "counts": [int(c) for c in counts],
+        "samples": int(allg.size),
+        "transitions": int(tr.size),
+        "share_rec": rec,
+        "share_loco": None if rec is None else float(1.0 - rec),
+    }

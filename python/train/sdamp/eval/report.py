@@ -1,0 +1,323 @@
+"""metrics.json, report.md and the PNG plots of an evaluation (matplotlib, Agg backend).
+
+Floats go into metrics.json unrounded (``json.dump``); only report.md's tables round for reading.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from sdamp.eval import metrics as M
+from sdamp.eval.rollout import Rollout
+
+FSM_NAMES = {1: "PASSIVE", 2: "STAND", 3: "POLICY", 4: "FAST", 5: "DAMP"}
+
+
+def write_metrics(path: Path, metrics: dict) -> None:
+    """metrics.json with exact floats (allow_nan=False: a NaN is a bug, not a value)."""
+    path.write_text(json.dumps(metrics, indent=1, allow_nan=False) + "\n")
+
+
+def save_rollouts(path: Path, rollouts: list[Rollout]) -> None:
+    """All rollouts in one compressed npz: key ``<name>/<field>``."""
+    arrays = {}
+    for r in rollouts:
+        for k in ("t_s", "base_pos_w", "base_quat_wxyz", "base_lin_vel_w", "base_ang_vel_b", "foot_contact",
+                  "foot_pos_w", "cmd", "cmd_requested", "mode", "fsm_state"):
+            arrays[f"{r.name}/{k}"] = getattr(r, k)
+    np.savez_compressed(path, **arrays)
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _fmt(x, nd=3) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    return f"{x:.{nd}f}"
+
+
+def plot_tracking(metrics: dict, out: Path) -> Path:
+    """Mean measured forward speed against the command (forward checks), error bars = err_mps."""
+    plt = _plt()
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    tr = [t for t in metrics["tracking"] if t["cmd_vy"] == 0.0 and t["cmd_wz"] == 0.0]
+    for mode, c in (("normal", "tab:blue"), ("fast", "tab:orange")):
+        pts = [t for t in tr if t["mode"] == mode and t["mean_vx_mps"] is not None]
+        if pts:
+            x = [t["cmd_vx"] for t in pts]
+            ax[0].errorbar(x, [t["mean_vx_mps"] for t in pts], yerr=[t["err_mps"] for t in pts], fmt="o", color=c,
+                           label=mode, capsize=3)
+            ax[1].scatter(x, [t["err_mps"] for t in pts], color=c, label=mode,
+                          marker="o")
+            for t in pts:
+                if not t["survived"]:
+                    ax[1].scatter([t["cmd_vx"]], [t["err_mps"]], color="red", marker="x", s=80)
+    lim = [-1.7, 3.2]
+    ax[0].plot(lim, lim, "k--", lw=0.8, label="ideal")
+    ax[0].set_xlabel("commanded vx (m/s)")
+    ax[0].set_ylabel("measured vx, body frame (m/s)")
+    ax[0].legend(fontsize=8)
+    ax[0].set_title("forward tracking (after 1.5 s settle)")
+    ax[1].set_xlabel("commanded vx (m/s)")
+    ax[1].set_ylabel("mean |v_xy - cmd| (m/s)")
+    ax[1].set_title("tracking error (x = fell)")
+    fig.tight_layout()
+    p = out / "tracking.png"
+    fig.savefig(p, dpi=100)
+    plt.close(fig)
+    return p
+
+
+def plot_time_to_stand(metrics: dict, out: Path) -> Path:
+    """Distribution of the time to stand per start pose, and success rates (ours and HoST's)."""
+    plt = _plt()
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    poses = list(metrics["recovery"])
+    data = [[x for x in metrics["recovery"][p]["times_s"] if x is not None] for p in poses]
+    for i, (p, d) in enumerate(zip(poses, data)):
+        if d:
+            ax[0].scatter(np.full(len(d), i) + np.linspace(-0.15, 0.15, len(d)), d, s=12)
+            ax[0].boxplot([d], positions=[i], widths=0.5)
+    ax[0].set_xticks(range(len(poses)), poses)
+    ax[0].set_ylabel("time to stand (s)")
+    ax[0].set_ylim(0, 10)
+    ax[0].set_title("time to stand (successful trials)")
+    x = np.arange(len(poses))
+    ax[1].bar(x - 0.2, [metrics["recovery"][p]["success_rate"] for p in poses], 0.4, label="ours (0.65 m, 25 deg, 2 s)")
+    ax[1].bar(x + 0.2, [metrics["recovery"][p]["host_success_rate"] for p in poses], 0.4, label="HoST (0.7 m / 0.5 m)")
+    ax[1].set_xticks(x, poses)
+    ax[1].set_ylim(0, 1.05)
+    ax[1].set_ylabel("success rate")
+    ax[1].legend(fontsize=8)
+    fig.tight_layout()
+    p = out / "time_to_stand.png"
+    fig.savefig(p, dpi=100)
+    plt.close(fig)
+    return p
+
+
+def plot_gait(metrics: dict, rollouts: dict[str, Rollout], out: Path) -> Path:
+    """Support fractions, stride length and cadence against speed; contact diagrams of a walk
+    (1.0 m/s) and a run (2.5 m/s) window when those trials exist."""
+    plt = _plt()
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    g = [x for x in metrics["gait"] if x["stats"] is not None and "double_support_fraction" in x["stats"]]
+    v = [x["cmd_vx"] for x in g]
+    if g:
+        ax[0, 0].plot(v, [x["stats"]["double_support_fraction"] for x in g], "o-", label="double support")
+        ax[0, 0].plot(v, [x["stats"]["flight_fraction"] for x in g], "s-", label="flight")
+        ax[0, 0].legend(fontsize=8)
+        ax[0, 1].plot(v, [x["stats"]["stride_length_m"] if x["stats"]["stride_length_m"] is not None else np.nan for x in g],
+                      "o-", label="stride length (m)")
+        ax2 = ax[0, 1].twinx()
+        ax2.plot(v, [x["stats"]["cadence_spm"] if x["stats"]["cadence_spm"] is not None else np.nan for x in g],
+                 "s--", color="tab:red", label="cadence (steps/min)")
+        ax2.set_ylabel("cadence (steps/min)", color="tab:red")
+    ax[0, 0].set_xlabel("commanded vx (m/s)")
+    ax[0, 0].set_ylabel("share of time")
+    ax[0, 0].set_title("support phases (surviving trials)")
+    ax[0, 1].set_xlabel("commanded vx (m/s)")
+    ax[0, 1].set_ylabel("stride length (m)")
+    ax[0, 1].set_title("stride")
+    for axi, (label, vx, mode) in zip(ax[1], (("walk", 1.0, "normal"), ("run", 2.5, "fast"))):
+        r = next((r for n, r in rollouts.items() if n.startswith(f"track_{mode}_vx{vx:+.1f}_vy+0.0_wz+0.0")), None)
+        axi.set_title(f"foot contacts, {label} {vx} m/s")
+        axi.set_xlabel("t (s)")
+        if r is None:
+            continue
+        for f, nm in enumerate(("left", "right")):
+            c = r.foot_contact[:, f]
+            axi.fill_between(r.t_s, f + 0.1, f + 0.9, where=c, step="post", color=("tab:blue", "tab:green")[f])
+        axi.set_yticks([0.5, 1.5], ["left", "right"])
+        axi.set_xlim(r.t_s[0], r.t_s[-1])
+    fig.tight_layout()
+    p = out / "gait.png"
+    fig.savefig(p, dpi=100)
+    plt.close(fig)
+    return p
+
+
+def plot_gate(metrics: dict, out: Path) -> Path:
+    """Histogram of |g_z + 1| over all samples with the gate threshold."""
+    plt = _plt()
+    g = metrics["gate"]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    e = np.asarray(g["bin_edges"])
+    ax.bar(e[:-1], g["counts"], width=np.diff(e), align="edge", color="tab:gray")
+    ax.axvline(g["threshold"], color="red", ls="--", label=f"threshold {g['threshold']}")
+    ax.set_yscale("log")
+    ax.set_xlabel("|g_z + 1|")
+    ax.set_ylabel("samples")
+    sr = g["share_rec"]
+    ax.set_title(f"gate signal, all rollouts (rec share {_fmt(sr)})")
+    ax.legend()
+    fig.tight_layout()
+    p = out / "gate_hist.png"
+    fig.savefig(p, dpi=100)
+    plt.close(fig)
+    return p
+
+
+def plot_timeline(r: Rollout, out_file: Path, threshold: float, title: str = "") -> Path:
+    """Sequence timeline: command and measured forward speed, pelvis height, gate branch, FSM state."""
+    plt = _plt()
+    g = M.projected_gravity(r.base_quat_wxyz)
+    gate = M.gate_signal(g[:, 2])
+    vb = M.quat_rotate_inverse(r.base_quat_wxyz, r.base_lin_vel_w)
+    fig, ax = plt.subplots(4, 1, figsize=(11, 8), sharex=True)
+    ax[0].plot(r.t_s, r.cmd_requested[:, 0], "k--", lw=1, label="operator vx")
+    ax[0].plot(r.t_s, r.cmd[:, 0], "tab:blue", lw=1.5, label="command to policy")
+    ax[0].plot(r.t_s, vb[:, 0], "tab:orange", lw=1, label="measured vx (body)")
+    ax[0].set_ylabel("m/s")
+    ax[0].legend(fontsize=8, loc="upper left")
+    ax[1].plot(r.t_s, r.base_pos_w[:, 2], "tab:green")
+    ax[1].axhline(0.65, color="gray", ls=":", lw=1)
+    ax[1].set_ylabel("pelvis height (m)")
+    ax[2].plot(r.t_s, gate, "tab:purple", lw=1)
+    ax[2].axhline(threshold, color="red", ls="--", lw=1)
+    ax[2].fill_between(r.t_s, 0, 2, where=gate > threshold, step="post", color="red", alpha=0.15, label="rec branch")
+    ax[2].set_ylabel("|g_z + 1|")
+    ax[2].set_ylim(0, 2)
+    ax[2].legend(fontsize=8, loc="upper right")
+    ax[3].step(r.t_s, r.fsm_state, where="post")
+    ax[3].set_yticks(list(FSM_NAMES), list(FSM_NAMES.values()))
+    ax[3].set_ylim(0.5, 5.5)
+    ax[3].set_xlabel("t (s)")
+    ax[3].set_ylabel("FSM state")
+    for t, txt in r.events:
+        for a in ax:
+            a.axvline(t, color="k", lw=0.5, alpha=0.3)
+        ax[0].annotate(txt, (t, ax[0].get_ylim()[1]), fontsize=7, rotation=90, va="top")
+    fig.suptitle(title or r.name)
+    fig.tight_layout()
+    fig.savefig(out_file, dpi=100)
+    plt.close(fig)
+    return out_file
+
+
+def plot_push(metrics: dict, out: Path) -> Path:
+    """Survival and fall-and-recover rates against the impulse."""
+    plt = _plt()
+    b = metrics["push"]["by_impulse"]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    if b:
+        x = [e["impulse_ns"] for e in b]
+        ax.plot(x, [e["survival_rate"] for e in b], "o-", label="no fall")
+        ax.plot(x, [e["fall_and_recover_rate"] for e in b], "s--", label="fell, got up")
+        ax.legend()
+    ax.set_xlabel("impulse on the pelvis (N s)")
+    ax.set_ylabel("share of trials")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_title("pushes while walking 1 m/s")
+    fig.tight_layout()
+    p = out / "push.png"
+    fig.savefig(p, dpi=100)
+    plt.close(fig)
+    return p
+
+
+def make_plots(metrics: dict, rollouts: list[Rollout], out: Path) -> list[Path]:
+    """All PNGs of one backend's evaluation into ``out``."""
+    by = {r.name: r for r in rollouts}
+    paths = [plot_tracking(metrics, out), plot_time_to_stand(metrics, out), plot_gait(metrics, by, out),
+             plot_gate(metrics, out), plot_push(metrics, out)]
+    for pose in ("supine", "prone"):
+        r = next((r for n, r in by.items() if n.startswith(f"sequence_{pose}") or n == f"demo_{pose}"), None)
+        if r is not None:
+            paths.append(plot_timeline(r, out / f"sequence_{pose}.png", metrics["gate"]["threshold"],
+                                       f"{r.name}: supine/prone -> stand -> walk 1 m/s -> fast -> run 2.5 m/s -> walk -> stop"))
+    return paths
+
+
+def flatten_for_diff(m: dict) -> dict[str, float | None]:
+    """Scalar metrics of a metrics.json by a readable key (for the python-vs-cpp table)."""
+    out: dict[str, float | None] = {}
+    for t in m.get("tracking", []):
+        k = f"tracking err_mps {t['mode']} vx={t['cmd_vx']:+.1f} vy={t['cmd_vy']:+.1f} wz={t['cmd_wz']:+.1f}"
+        out.setdefault(k, t["err_mps"])
+        out.setdefault(k.replace("err_mps", "survived"), float(t["survived"]))
+        out.setdefault(k.replace("err_mps", "fall_time_s"), t.get("fall_time_s"))
+    for p, s in m.get("recovery", {}).items():
+        for f in ("success_rate", "median_time_s", "p90_time_s", "host_success_rate"):
+            out[f"recovery {p} {f}"] = s.get(f)
+    out["sequences success_rate"] = m.get("sequences", {}).get("success_rate")
+    for e in m.get("push", {}).get("by_impulse", []):
+        out[f"push {e['impulse_ns']:.0f} N s survival_rate"] = e["survival_rate"]
+    for g in m.get("gait", []):
+        if g["stats"]:
+            for f in ("double_support_fraction", "flight_fraction", "stride_length_m", "cadence_spm", "foot_slip_mps"):
+                out[f"gait vx={g['cmd_vx']:+.1f} {f}"] = g["stats"].get(f)
+    out["gate share_rec (over each backend's own trials)"] = m.get("gate", {}).get("share_rec")
+    return out
+
+
+def diff_table(a: dict, b: dict, name_a: str = "python", name_b: str = "cpp") -> str:
+    """Markdown table of every scalar metric of both runs and their difference (b - a)."""
+    fa, fb = flatten_for_diff(a), flatten_for_diff(b)
+    lines = [f"| metric | {name_a} | {name_b} | {name_b} - {name_a} |", "|---|---|---|---|"]
+    for k in list(dict.fromkeys(list(fa) + list(fb))):
+        x, y = fa.get(k), fb.get(k)
+        d = None if x is None or y is None else y - x
+        lines.append(f"| {k} | {_fmt(x)} | {_fmt(y)} | {_fmt(d)} |")
+    return "\n".join(lines)
+
+
+def write_report(out: Path, metrics: dict, plots: list[Path], compare: dict | None = None) -> Path:
+    """report.md: headline tables of every section, links to the plots, and the python-vs-cpp
+    table when ``compare`` (the other backend's metrics) is given."""
+    b = metrics["bundle"]
+    L = [f"# Evaluation of `{b['name']}`", "",
+         f"bundle `{b['path']}` (source: {b['source']}, onnx sha256 {b['onnx_sha256'][:12]}...), "
+         f"backend `{metrics['backend']}`, suite `{metrics['suite']}`, seed {metrics['seed']}", ""]
+    if metrics.get("notes"):
+        L += ["Notes:", ""] + [f"- {n}" for n in metrics["notes"]] + [""]
+    L += ["## Velocity tracking", "", "Error: mean body-frame |v_xy - cmd| after a 1.5 s settle in each command window.", "",
+          "| mode | cmd vx | cmd vy | cmd wz | err (m/s) | yaw err (rad/s) | mean vx (m/s) | survived | fell at (s) |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    for t in metrics["tracking"]:
+        L.append(f"| {t['mode']} | {t['cmd_vx']:+.1f} | {t['cmd_vy']:+.1f} | {t['cmd_wz']:+.1f} | {_fmt(t['err_mps'])} | "
+                 f"{_fmt(t['err_wz_rps'])} | {_fmt(t['mean_vx_mps'])} | {_fmt(t['survived'])} | {_fmt(t.get('fall_time_s'), 2)} |")
+    L += ["", "## Getting up", "",
+          "Success: pelvis >= 0.65 m and tilt <= 25 deg held 2 s, within 10 s. HoST: height ever > 0.7 m, never < 0.5 m after.", "",
+          "| start | trials | success | median time (s) | p90 time (s) | HoST success |", "|---|---|---|---|---|---|"]
+    for p, s in metrics["recovery"].items():
+        L.append(f"| {p} | {s['trials']} | {_fmt(s['success_rate'])} | {_fmt(s['median_time_s'])} | {_fmt(s['p90_time_s'])} | {_fmt(s['host_success_rate'])} |")
+    sq = metrics["sequences"]
+    L += ["", "## Sequences", "", "supine/prone -> stand -> walk 1 m/s -> fast -> run 2.5 m/s -> walk -> stop; success = stood up within 10 s, no fall after.", "",
+          "| start | trials | success |", "|---|---|---|"]
+    for p, s in sq.get("per_start", {}).items():
+        L.append(f"| {p} | {s['trials']} | {_fmt(s['success_rate'])} |")
+    L.append(f"| all | {sq['trials']} | {_fmt(sq['success_rate'])} |")
+    L += ["", "## Pushes while walking 1 m/s", "", "| impulse (N s) | trials | no fall | fell and got up |", "|---|---|---|---|"]
+    for e in metrics["push"]["by_impulse"]:
+        L.append(f"| {e['impulse_ns']:.0f} | {e['trials']} | {_fmt(e['survival_rate'])} | {_fmt(e['fall_and_recover_rate'])} |")
+    L += ["", "## Gait (forward tracking windows, surviving trials)", "",
+          "| cmd vx | double support | flight | stride (m) | cadence (steps/min) | slip (m/s) | asym. duty | asym. step time |",
+          "|---|---|---|---|---|---|---|---|"]
+    for g in metrics["gait"]:
+        s = g["stats"] or {}
+        L.append(f"| {g['cmd_vx']:+.1f} | {_fmt(s.get('double_support_fraction'))} | {_fmt(s.get('flight_fraction'))} | "
+                 f"{_fmt(s.get('stride_length_m'))} | {_fmt(s.get('cadence_spm'), 1)} | {_fmt(s.get('foot_slip_mps'))} | "
+                 f"{_fmt(s.get('asymmetry_duty'))} | {_fmt(s.get('asymmetry_step_time'))} |")
+    g = metrics["gate"]
+    L += ["", "## Gate", "", f"|g_z + 1| over {g['samples']} samples; threshold {g['threshold']}; "
+          f"share of transitions on rec {_fmt(g['share_rec'])}, on loco {_fmt(g['share_loco'])}.", ""]
+    if compare is not None:
+        L += ["## Python versus C++ (sim-to-sim)", "", diff_table(compare if metrics["backend"] == "cpp" else metrics,
+                                                                metrics if metrics["backend"] == "cpp" else compare), ""]
+    L += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in plots] + [""]
+    path = out / "report.md"
+    path.write_text("\n".join(L))
+    return path

@@ -1,0 +1,98 @@
+"""The evaluation's cpp backend end to end: g1_sim --lockstep + g1_fsm --sync on a fixture bundle,
+a few seconds of simulated time. Runs inside scripts/netns.sh (make test-integration)."""
+
+import json
+import os
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sdamp.eval.backend_cpp import CppBackend, default_build_dir, missing_binaries
+
+ROOT = Path(__file__).resolve().parents[2]
+BUILD = default_build_dir()
+MISSING = missing_binaries(BUILD)
+pytestmark = [
+    pytest.mark.skipif(bool(MISSING), reason="not built: " + ", ".join(MISSING)),
+    pytest.mark.skipif(os.environ.get("SDAMP_IN_NETNS") != "1", reason="LCM tests run only inside scripts/netns.sh"),
+]
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory):
+    from sdamp.eval.policy import load_bundle_json
+    out = tmp_path_factory.mktemp("bundle") / "fixture"
+    subprocess.run([sys.executable, str(ROOT / "tools" / "make_fixture_bundle.py"), "--out", str(out)], check=True,
+                   capture_output=True)
+    return out, load_bundle_json(out)
+
+
+@pytest.fixture(scope="module")
+def backend(bundle, tmp_path_factory):
+    d, b = bundle
+    be = CppBackend(d, b, build_dir=BUILD, log_dir=tmp_path_factory.mktemp("logs"), port_offset=10)
+    yield be
+    be.close()
+
+
+def short(b, name, seconds):
+    from sdamp.eval.suites import build_suite
+    s = [s for s in build_suite("quick", 0, b["commands"]["normal"], b["commands"]["fast"]) if s.name == name][0]
+    return replace(s, duration_s=seconds)
+
+
+def test_standing_start_runs_in_policy_from_the_keyframe_height(bundle, backend):
+    _, b = bundle
+    r = backend.run(short(b, "track_fast_vx+2.0_vy+0.0_wz+0.0", 1.5))
+    assert len(r.t_s) == 75 and r.t_s[1] == pytest.approx(0.02)
+    assert r.fsm_state[0] == 3                        # POLICY from t = 0
+    assert 4 in r.fsm_state                           # fast mode entered as the scenario asks
+    assert abs(r.base_pos_w[0, 2] - 0.757) < 0.03     # stood at the keyframe height when POLICY began
+    assert r.foot_contact[0].all()
+    # The foot sites by forward kinematics are under the hips, near the floor.
+    assert np.all(np.abs(r.foot_pos_w[0, :, 2]) < 0.06)
+
+
+def test_the_same_trial_twice_is_bit_identical(bundle, backend):
+    _, b = bundle
+    s = short(b, "recovery_supine_000", 1.0)
+    r1, r2 = backend.run(s), backend.run(s)
+    for k in ("base_pos_w", "base_quat_wxyz", "base_lin_vel_w", "foot_contact", "cmd"):
+        np.testing.assert_array_equal(getattr(r1, k), getattr(r2, k))
+
+
+def test_random_fallen_pose_is_the_python_backends(bundle, backend):
+    # g1_sim's RESET_FALLEN(seed) and sdamp.eval.startpose draw the same pose from the seed.
+    import mujoco
+
+    from sdamp import ASSETS_DIR
+    from sdamp.eval.startpose import set_start_pose
+    backend._to_passive()
+    seed = 1234567
+    backend._tick({}, [(4, (0.0, 0.0, 0.0), seed)])
+    m = mujoco.MjModel.from_xml_path(str(ASSETS_DIR / "scene.xml"))
+    d = mujoco.MjData(m)
+    set_start_pose(m, d, "random", seed, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "stand"))
+    # One control period (20 ms) of limp falling separates the two: agreement to a few mrad.
+    q_cpp = np.array(backend.truth.base_quat_wxyz)
+    assert abs(abs(float(np.dot(q_cpp, d.qpos[3:7]))) - 1.0) < 1e-3
+    np.testing.assert_allclose(np.array(backend.state.q), d.qpos[7:], atol=0.03)
+
+
+def test_cpp_evaluation_writes_metrics_and_the_difference_table(bundle, tmp_path):
+    d, b = bundle
+    from sdamp.eval.backend_python import PythonBackend
+    from sdamp.eval.runner import evaluate_backend
+    sc = [short(b, "track_normal_vx+1.0_vy+0.0_wz+0.0", 3.0), short(b, "recovery_prone_000", 3.0)]
+    py = evaluate_backend(PythonBackend(d, b), d, b, "quick", 0, tmp_path / "py", progress=False, scenarios=sc)
+    with CppBackend(d, b, build_dir=BUILD, log_dir=tmp_path, port_offset=20) as be:
+        cpp = evaluate_backend(be, d, b, "quick", 0, tmp_path / "cpp", progress=False, scenarios=sc, compare=py)
+    j = json.loads((tmp_path / "cpp" / "metrics.json").read_text())
+    assert j["backend"] == "cpp" and j == json.loads(json.dumps(cpp))
+    assert j["tracking"][0]["cmd_vx"] == 1.0 and j["recovery"]["prone"]["trials"] == 1
+    text = (tmp_path / "cpp" / "report.md").read_text()
+    assert "## Python versus C++" in text and "| recovery prone success_rate |" in text

@@ -1,0 +1,148 @@
+"""Evaluates a policy bundle: velocity tracking, getting up, the paper's sequences, pushes, gait
+and gate statistics, in the training simulator (python) or through the C++ deploy stack (cpp).
+
+Usage:
+    python tools/evaluate.py --bundle DIR --backend {python,cpp,both} --suite {quick,full}
+                             --seed S --out DIR [--kinds tracking,recovery,sequence,push]
+                             [--compare OTHER_OUT_DIR] [--build-dir DIR] [--no-progress]
+
+Writes into --out: metrics.json (exact floats), report.md, PNG plots, rollouts.npz. With
+``--backend both`` the two runs go to OUT/python and OUT/cpp, and OUT/report.md is the cpp report
+with the python-versus-cpp table (each backend's report also gets it). The cpp backend needs
+g1_sim and g1_fsm built (``make build``) and runs inside a private network namespace: this
+script re-executes itself under scripts/netns.sh. See docs/eval.md.
+
+Exit status 0 on success, 2 on bad arguments or a bundle that does not validate, 1 when the deploy
+stack fails during the run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "python" / "train"))
+
+KINDS = ("tracking", "recovery", "sequence", "push")
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--bundle", required=True, help="policy bundle directory (bundle.json + policy.onnx)")
+    p.add_argument("--backend", choices=("python", "cpp", "both"), default="python")
+    p.add_argument("--suite", choices=("quick", "full"), default="quick")
+    p.add_argument("--seed", type=int, default=0, help="evaluation seed (>= 0)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--kinds", default=",".join(KINDS), help="comma-separated subset of " + ",".join(KINDS))
+    p.add_argument("--compare", help="another evaluation's output directory (its metrics.json) for the difference table")
+    p.add_argument("--build-dir", help="CMake build folder with g1_sim and g1_fsm (default $SDAMP_BUILD_DIR or build/)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p.parse_args(argv)
+
+
+def fail(msg: str) -> int:
+    print(f"evaluate: {msg}", file=sys.stderr)
+    return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    args = parse_args(argv)
+    if args.seed < 0:
+        return fail(f"--seed must be >= 0, got {args.seed}")
+    kinds = [k for k in args.kinds.split(",") if k]
+    bad = [k for k in kinds if k not in KINDS]
+    if bad or not kinds:
+        return fail(f"--kinds: unknown {bad or args.kinds!r}; choose from {','.join(KINDS)}")
+    compare = None
+    if args.compare:
+        f = Path(args.compare) / "metrics.json" if Path(args.compare).is_dir() else Path(args.compare)
+        try:
+            compare = json.loads(f.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            return fail(f"--compare {f}: cannot read metrics.json ({e})")
+
+    from sdamp.eval.backend_cpp import CppBackendError, default_build_dir, missing_binaries
+    from sdamp.eval.policy import BundleError, load_bundle_json
+    try:
+        bundle = load_bundle_json(args.bundle)
+    except BundleError as e:
+        return fail(str(e))
+    build_dir = Path(args.build_dir).resolve() if args.build_dir else default_build_dir()
+    if args.backend in ("cpp", "both"):
+        miss = missing_binaries(build_dir)
+        if miss:
+            return fail("--backend cpp: not built: " + ", ".join(miss) + " (run `make build` or pass --build-dir)")
+        if os.environ.get("SDAMP_IN_NETNS") != "1":
+            netns = str(ROOT / "scripts" / "netns.sh")
+            if shutil.which("unshare") is None:
+                return fail("--backend cpp needs `unshare` (util-linux) for the private network namespace")
+            os.execv(netns, [netns, sys.executable, str(Path(__file__).resolve()), *argv])
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        return fail(f"--out {out}: cannot create ({e.strerror})")
+
+    from sdamp.eval.backend_cpp import CppBackend
+    from sdamp.eval.backend_python import PythonBackend
+    from sdamp.eval.runner import evaluate_backend
+    from sdamp.eval import report
+
+    progress = not args.no_progress
+    results = {}
+    try:
+        if args.backend in ("python", "both"):
+            od = out / "python" if args.backend == "both" else out
+            results["python"] = evaluate_backend(PythonBackend(args.bundle, bundle), args.bundle, bundle, args.suite,
+                                                 args.seed, od, kinds, progress, compare=compare)
+        if args.backend in ("cpp", "both"):
+            od = out / "cpp" if args.backend == "both" else out
+            od.mkdir(parents=True, exist_ok=True)
+            with CppBackend(args.bundle, bundle, build_dir=build_dir, log_dir=od) as be:
+                results["cpp"] = evaluate_backend(be, args.bundle, bundle, args.suite, args.seed, od, kinds, progress,
+                                                  compare=results.get("python", compare))
+    except CppBackendError as e:
+        print(f"evaluate: {e}", file=sys.stderr)
+        return 1
+    if args.backend == "both":
+        for name, other in (("python", "cpp"), ("cpp", "python")):
+            od = out / name
+            plots = sorted(od.glob("*.png"))
+            report.write_report(od, results[name], plots, results[other])
+        text = (out / "cpp" / "report.md").read_text()
+        text = text.replace("](", "](cpp/")
+        (out / "report.md").write_text(text)
+    for name, m in results.items():
+        print_summary(name, m)
+    where = out / "report.md"
+    print(f"report: {where}")
+    return 0
+
+
+def print_summary(name: str, m: dict) -> None:
+    """A few headline numbers on stdout."""
+    tr = [t for t in m["tracking"] if t["err_mps"] is not None]
+    surv = sum(t["survived"] for t in m["tracking"])
+    print(f"[{name}] tracking: {surv}/{len(m['tracking'])} survived, mean err "
+          f"{(sum(t['err_mps'] for t in tr) / len(tr)) if tr else float('nan'):.3f} m/s")
+    for p, s in m["recovery"].items():
+        print(f"[{name}] recovery {p}: success {s['success_rate']:.2f} (HoST {s['host_success_rate']:.2f}) "
+              f"median {s['median_time_s'] if s['median_time_s'] is not None else '-'} s")
+    sq = m["sequences"]
+    if sq["trials"]:
+        print(f"[{name}] sequences: {sq['success_rate']:.2f} of {sq['trials']}")
+    for e in m["push"]["by_impulse"]:
+        print(f"[{name}] push {e['impulse_ns']:.0f} N s: survival {e['survival_rate']:.2f}")
+    g = m["gate"]
+    if g["share_rec"] is not None:
+        print(f"[{name}] gate: rec share {g['share_rec']:.3f}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
