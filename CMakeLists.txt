@@ -26,3 +26,15 @@ endif()
 if(SDAMP_BUILD_TESTS)
   add_subdirectory(tests/cpp)
 endif()
+
+# The README's commands are ./build/g1_fsm and ./build/g1_sim: links to the binaries in their
+# target folders (tests and tools use the target folders).
+set(_g1_links)
+foreach(_bin g1_fsm g1_sim)
+  add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/${_bin}
+    COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:${_bin}> ${CMAKE_BINARY_DIR}/${_bin}
+    DEPENDS ${_bin}
+    VERBATIM)
+  list(APPEND _g1_links ${CMAKE_BINARY_DIR}/${_bin})
+endforeach()
+add_custom_target(g1_bin_links ALL DEPENDS ${_g1_links})
