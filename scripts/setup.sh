@@ -38,8 +38,9 @@ if [ -x "$VENV/bin/python" ] && [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$req_h
 else
   [ -x "$VENV/bin/python" ] || { say "creating .venv"; "$PYTHON" -m venv "$VENV"; }
   say "installing pinned Python packages into .venv (torch first: the CPU build)"
-  "$VENV/bin/pip" install -q --disable-pip-version-check "$(grep '^torch==' requirements.txt)"
-  "$VENV/bin/pip" install -q --disable-pip-version-check -r requirements.txt
+  pip_quiet() { "$VENV/bin/pip" install -q --disable-pip-version-check "$@" 2>&1 | { grep -v "^WARNING: Location 'file:" || true; }; return "${PIPESTATUS[0]}"; }
+  pip_quiet "$(grep '^torch==' requirements.txt)"
+  pip_quiet -r requirements.txt
   echo "$req_hash" > "$STAMP"
 fi
 
