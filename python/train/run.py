@@ -1,0 +1,216 @@
+"""Train the unified G1 policy with state-dependent AMP, or export a run's policy bundle.
+
+    python python/train/run.py [--preset smoke|full] [--envs N] [--max-iterations K] [--seed S]
+                               [--out DIR] [--resume RUN_DIR] [--distributed] [--threads T]
+                               [--save-interval K] [--device cpu|cuda] [--no-export]
+    python python/train/run.py export RUN_DIR [--out DIR]
+    torchrun --nnodes N --nproc_per_node P python/train/run.py --distributed ...
+
+A run directory holds train_cfg.json, env_cfg.json, env_bundle_info.json, TensorBoard events,
+progress.jsonl (one JSON record per iteration), checkpoints/model_<iterations>.pt and, at the
+end, bundle/ (policy.onnx + bundle.json). Ctrl-C / SIGTERM finish the current iteration, save a checkpoint and exit 130/143.
+Bad arguments exit with status 2 and a message naming the argument.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import signal
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """Bad command-line input; exits with status 2."""
+
+
+def _positive_int(name: str):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: {text!r} is not an integer") from None
+        if v < 1:
+            raise argparse.ArgumentTypeError(f"{name}: {v} must be >= 1")
+        return v
+    return parse
+
+
+def train_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="run.py",
+        description="Train the unified walk/run/recovery G1 policy with state-dependent AMP (rsl-rl-lib 5.5.1 PPO). "
+                    "Subcommand: 'run.py export RUN_DIR [--out DIR]' writes policy.onnx + bundle.json.",
+    )
+    p.add_argument("--preset", choices=("smoke", "full"), default="full", help="configuration preset (default full)")
+    p.add_argument("--envs", type=_positive_int("--envs"), default=None, help="robots per process (default: preset)")
+    p.add_argument("--max-iterations", type=_positive_int("--max-iterations"), default=None,
+                   help="total PPO iterations of the run, counting those before a resume (default: preset)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (rank r uses seed + r for its robots)")
+    p.add_argument("--out", type=Path, default=None, help="run directory (default runs/<utc time>_<preset>)")
+    p.add_argument("--resume", type=Path, default=None, metavar="RUN_DIR",
+                   help="continue RUN_DIR from its newest checkpoint with its saved configuration")
+    p.add_argument("--distributed", action="store_true",
+                   help="one learner per process under torchrun (gloo on CPU, NCCL on GPU)")
+    p.add_argument("--threads", type=_positive_int("--threads"), default=None, help="physics worker threads per process")
+    p.add_argument("--save-interval", type=_positive_int("--save-interval"), default=None,
+                   help="checkpoint every K iterations (default: preset; also at the end and on a stop)")
+    p.add_argument("--device", default=None, help="learner device, e.g. cpu or cuda (default: preset)")
+    p.add_argument("--no-export", action="store_true", help="do not export a bundle at the end")
+    return p
+
+
+def export_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="run.py export", description="Export a run's newest checkpoint as a policy bundle.")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="training run directory")
+    p.add_argument("--out", type=Path, default=None, help="bundle directory (default RUN_DIR/bundle)")
+    return p
+
+
+def _build_cfg(args):
+    from sdamp.config.train_cfg import PRESETS, from_dict
+
+    if args.resume is not None:
+        cfg_path = args.resume / "train_cfg.json"
+        if not cfg_path.is_file():
+            raise UsageError(f"--resume: {cfg_path} not found (is {args.resume} a run directory?)")
+        cfg = from_dict(json.loads(cfg_path.read_text()))
+    else:
+        cfg = PRESETS[args.preset]()
+    if args.envs is not None:
+        cfg.runner.num_envs = args.envs
+    if args.max_iterations is not None:
+        cfg.runner.max_iterations = args.max_iterations
+    if args.seed is not None:
+        cfg.runner.seed = args.seed
+    if args.threads is not None:
+        cfg.runner.threads = args.threads
+    if args.device is not None:
+        cfg.runner.device = args.device
+    if args.save_interval is not None:
+        cfg.runner.save_interval = args.save_interval
+    return cfg
+
+
+def train(args) -> int:
+    cfg = _build_cfg(args)
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank = int(os.environ.get("RANK", "0"))
+    local_rank = int(os.environ.get("LOCAL_RANK", "0"))
+    if args.distributed and "WORLD_SIZE" not in os.environ:
+        raise UsageError("--distributed: WORLD_SIZE/RANK not set; launch with torchrun --nproc_per_node P python/train/run.py --distributed")
+    if not args.distributed and world > 1:
+        raise UsageError("WORLD_SIZE > 1 but --distributed not given")
+    if world > 1 and args.out is None and args.resume is None:
+        raise UsageError("--out DIR is required with --distributed (every rank must use the same run directory)")
+
+    import torch
+
+    from sdamp.amp.glue import build_env, export_run, seed_everything
+    from sdamp.amp.runner import AmpRunner, latest_checkpoint
+    from sdamp.config.train_cfg import to_dict, to_rsl_rl_dict
+
+    device = cfg.runner.device
+    if device.startswith("cuda"):
+        if not torch.cuda.is_available():
+            raise UsageError(f"--device {device}: CUDA is not available")
+        device = f"cuda:{local_rank}" if world > 1 or device == "cuda" else device
+    torch.set_num_threads(max(1, cfg.runner.torch_threads))
+    seed_everything(cfg.runner.seed + rank)
+
+    if args.resume is not None:
+        run_dir = args.resume
+        ckpt = latest_checkpoint(run_dir)
+    else:
+        stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%d_%H%M%S")
+        run_dir = args.out if args.out is not None else Path("runs") / f"{stamp}_{cfg.preset}"
+        ckpt = None
+        if rank == 0:
+            if (run_dir / "checkpoints").is_dir() and any((run_dir / "checkpoints").iterdir()):
+                raise UsageError(f"--out: {run_dir} already has checkpoints; use --resume {run_dir} or another --out")
+            run_dir.mkdir(parents=True, exist_ok=True)
+            (run_dir / "train_cfg.json").write_text(json.dumps(to_dict(cfg), indent=2))
+
+    env, amp_interface, env_cfg = build_env(cfg, rank=rank, device=device)
+    if rank == 0 and args.resume is None:
+        (run_dir / "env_cfg.json").write_text(json.dumps(env_cfg.to_dict(), indent=2, default=str))
+        if hasattr(env, "bundle_info"):
+            (run_dir / "env_bundle_info.json").write_text(json.dumps(env.bundle_info(), indent=1))
+    runner = AmpRunner(env, to_rsl_rl_dict(cfg), amp_interface, log_dir=run_dir, device=device)
+    if ckpt is not None:
+        runner.load(ckpt)
+        if rank == 0:
+            print(f"resumed {ckpt} at iteration {runner.current_learning_iteration}", flush=True)
+
+    received: list[int] = []
+
+    def on_signal(signum, frame):
+        if received:
+            raise KeyboardInterrupt
+        received.append(signum)
+        runner.stop_requested = True
+        if rank == 0:
+            print(f"\n{signal.Signals(signum).name}: finishing this iteration, then saving a checkpoint "
+                  "(send again to abort without saving)", flush=True)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+    remaining = cfg.runner.max_iterations - runner.current_learning_iteration
+    if rank == 0:
+        print(f"run dir {run_dir} | preset {cfg.preset} | {cfg.runner.num_envs} robots x {world} processes | "
+              f"{remaining} iterations to go", flush=True)
+    if remaining > 0:
+        runner.learn(remaining)
+    if hasattr(env, "close"):
+        env.close()
+    status = 0
+    if runner.stop_requested:
+        status = 128 + received[0] if received else 130
+    elif rank == 0 and cfg.runner.export_at_end and not args.no_export:
+        out = export_run(run_dir, run_dir / "bundle")
+        print(f"exported {out}", flush=True)
+    if world > 1:
+        torch.distributed.destroy_process_group()
+    return status
+
+
+def export(args) -> int:
+    if not args.run_dir.is_dir():
+        raise UsageError(f"RUN_DIR: {args.run_dir} is not a directory")
+    import torch
+
+    from sdamp.amp.glue import export_run
+
+    torch.set_num_threads(1)
+    out = export_run(args.run_dir, args.out if args.out is not None else args.run_dir / "bundle")
+    print(f"exported {out}", flush=True)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if argv and argv[0] == "export":
+            return export(export_parser().parse_args(argv[1:]))
+        return train(train_parser().parse_args(argv))
+    except UsageError as e:
+        print(f"run.py: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except FileNotFoundError as e:
+        print(f"run.py: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("run.py: interrupted before a checkpoint could be saved", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

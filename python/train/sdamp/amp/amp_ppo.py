@@ -1,0 +1,301 @@
+"""State-dependent AMP on rsl-rl-lib 5.5.1's PPO, built the way its RND extension is.
+
+The subclass adds its own modules and optimizers (D_rec, D_loco, each with an Adam of its own;
+PPO's optimizer holds only actor and critic), adds the style reward in ``process_env_step``
+before PPO's time-out bootstrapping, and trains the discriminators in ``update`` after the
+rollout whose rewards they produced (so an iteration's rewards come from the pre-update
+discriminators).
+
+Per transition (s_t, s_t+1), s = the env's noise-free ``amp`` features, s_t+1 = the true terminal
+features for robots that just ended:
+    z = rec if |g_z(s_t) + 1| > threshold else loco
+    v_hat = clip(v_cmd_x / v_max, 0, 1)
+    r_style = -log(max(1 - D_z(s_t, s_t+1 [| v_hat]), 1e-4))
+    r_total = r_task + lambda_amp * r_style * (step_dt if the task terms are dt-scaled else 1)
+"""
+
+from __future__ import annotations
+
+from importlib import metadata
+
+import torch
+import torch.distributed as dist
+from tensordict import TensorDict
+
+from rsl_rl.algorithms import PPO
+from rsl_rl.env import VecEnv
+from rsl_rl.storage import RolloutStorage
+from rsl_rl.utils import resolve_class, resolve_obs_groups
+
+from sdamp.amp.discriminator import Discriminator
+from sdamp.amp.gate import route_rec, v_hat as compute_v_hat
+from sdamp.amp.interface import AmpInterface
+from sdamp.amp.replay import TransitionReplay
+
+DISC_KEYS = ("rec", "loco")
+RSL_RL_VERSION = "5.5.1"
+"""The rsl-rl-lib release this subclass is written against (process_env_step/update/save/load)."""
+
+if metadata.version("rsl-rl-lib") != RSL_RL_VERSION:
+    raise ImportError(f"sdamp.amp needs rsl-rl-lib=={RSL_RL_VERSION} (requirements.txt), found {metadata.version('rsl-rl-lib')}")
+
+
+class AmpPPO(PPO):
+    """PPO + two gated AMP discriminators.
+
+    ``amp_cfg`` keys: lambda_amp, gate_threshold, v_max, replay_capacity, disc_batch_size,
+    disc_updates_per_iter, disc_update_interval (train the discriminators every k-th iteration;
+    the replay still takes every rollout), disc_max_grad_norm, disc (Discriminator kwargs: hidden_dims,
+    activation, learning_rate, gp_weight, logit_reg_weight, weight_decay), seed.
+    """
+
+    def __init__(
+        self,
+        actor,
+        critic,
+        storage: RolloutStorage,
+        amp_cfg: dict,
+        amp_interface: AmpInterface,
+        num_steps_per_env: int,
+        **ppo_kwargs,
+    ) -> None:
+        super().__init__(actor, critic, storage, **ppo_kwargs)
+        self.amp = amp_interface
+        self.amp_cfg = dict(amp_cfg)
+        self.lambda_amp = float(amp_cfg["lambda_amp"])
+        self.gate_threshold = float(amp_cfg["gate_threshold"])
+        self.v_max = float(amp_cfg["v_max"])
+        self.disc_batch_size = int(amp_cfg["disc_batch_size"])
+        self.disc_updates_per_iter = int(amp_cfg["disc_updates_per_iter"])
+        self.disc_max_grad_norm = amp_cfg.get("disc_max_grad_norm")
+        self.disc_update_interval = int(amp_cfg.get("disc_update_interval", 1))
+        if self.disc_update_interval < 1:
+            raise ValueError(f"amp.disc_update_interval must be >= 1, got {self.disc_update_interval}")
+        self.num_amp_updates = 0
+        # Style reward on the task reward's dt footing.
+        self.style_scale = self.lambda_amp * (self.amp.step_dt if self.amp.task_reward_dt_scaled else 1.0)
+
+        f = self.amp.feature_dim
+        disc_kwargs = dict(amp_cfg["disc"])
+        self.disc = torch.nn.ModuleDict({
+            "rec": Discriminator(f, 0, device=self.device, **disc_kwargs),
+            "loco": Discriminator(f, 1, device=self.device, **disc_kwargs),
+        })
+        cap = int(amp_cfg["replay_capacity"])
+        self.replay = {
+            "rec": TransitionReplay(cap, f, 0, self.device),
+            "loco": TransitionReplay(cap, f, 1, self.device),
+        }
+        # Rollout buffers of this iteration's AMP transitions, allocated here, not under inference_mode.
+        n = storage.num_envs
+        self.num_steps_per_env = int(num_steps_per_env)
+        self.amp_s = torch.zeros(self.num_steps_per_env, n, f, device=self.device)
+        self.amp_s_next = torch.zeros(self.num_steps_per_env, n, f, device=self.device)
+        self.amp_v_hat = torch.zeros(self.num_steps_per_env, n, device=self.device)
+        self.amp_rec = torch.zeros(self.num_steps_per_env, n, dtype=torch.bool, device=self.device)
+        self.amp_style = torch.zeros(self.num_steps_per_env, n, device=self.device)
+        self.amp_step = 0
+        self._s_t: torch.Tensor | None = None
+        self._v_cmd_x: torch.Tensor | None = None
+        self.style_rewards = torch.zeros(n, device=self.device)
+        self.generator = torch.Generator(device=self.device)
+        self.generator.manual_seed(int(amp_cfg.get("seed", 0)) * 1000 + self.gpu_global_rank)
+
+    def act(self, obs: TensorDict) -> torch.Tensor:
+        """PPO's act, plus a record of s_t (noise-free features) and the forward command."""
+        self._s_t = obs[self.amp.obs_group].clone()
+        self._v_cmd_x = self.amp.forward_command().to(self.device).reshape(-1).clone()
+        return super().act(obs)
+
+    def process_env_step(self, obs: TensorDict, rewards: torch.Tensor, dones: torch.Tensor, extras: dict) -> None:
+        """Add lambda_amp * r_style to the task reward, then hand over to PPO (which bootstraps time-outs)."""
+        s_t = self._s_t
+        s_next = obs[self.amp.obs_group].clone()
+        done = dones.reshape(-1) > 0
+        if bool(done.any()):
+            # Never pair an episode's last state with the next episode's first.
+            terminal = self.amp.terminal_features(extras, dones).to(self.device)
+            s_next[done] = terminal[done]
+        rec = route_rec(s_t[:, self.amp.gravity_z_index], self.gate_threshold)
+        vh = compute_v_hat(self._v_cmd_x, self.v_max)
+        style = self.compute_style_reward(s_t, s_next, vh, rec)
+        self.style_rewards = style
+        k = self.amp_step
+        self.amp_s[k].copy_(s_t)
+        self.amp_s_next[k].copy_(s_next)
+        self.amp_v_hat[k].copy_(vh)
+        self.amp_rec[k].copy_(rec)
+        self.amp_style[k].copy_(style)
+        self.amp_step += 1
+        super().process_env_step(obs, rewards + self.style_scale * style, dones, extras)
+
+    @torch.no_grad()
+    def compute_style_reward(self, s: torch.Tensor, s_next: torch.Tensor, v_hat: torch.Tensor, rec: torch.Tensor) -> torch.Tensor:
+        """r_style of each transition by the discriminator its s_t routes to. Shape: (N,)."""
+        r_rec = self.disc["rec"].style_reward(s, s_next)
+        r_loco = self.disc["loco"].style_reward(s, s_next, v_hat.unsqueeze(-1))
+        return torch.where(rec, r_rec, r_loco)
+
+    def rollout_stats(self) -> dict[str, float]:
+        """Means over the stored rollout: style reward (unscaled and as added), rec occupancy."""
+        k = max(self.amp_step, 1)
+        style = self.amp_style[:k]
+        rec = self.amp_rec[:k].float()
+        return {
+            "style_reward": style.mean().item(),
+            "style_reward_scaled": self.style_scale * style.mean().item(),
+            "gate_rec_fraction": rec.mean().item(),
+            "v_hat_mean": self.amp_v_hat[:k].mean().item(),
+        }
+
+    def update(self) -> dict[str, float]:
+        """PPO update, then the discriminator updates on this rollout's transitions (+ replay)."""
+        loss_dict = super().update()
+        loss_dict.update(self.update_discriminators())
+        return loss_dict
+
+    def update_discriminators(self) -> dict[str, float]:
+        """Move the rollout into the replay buffers, then train D_rec and D_loco.
+
+        In a distributed run every rank takes part in every collective, whether or not it has
+        samples for a discriminator: the decision to train one is made on the all-reduced count.
+        """
+        k = self.amp_step
+        s = self.amp_s[:k].flatten(0, 1)
+        s_next = self.amp_s_next[:k].flatten(0, 1)
+        vh = self.amp_v_hat[:k].flatten(0, 1)
+        rec = self.amp_rec[:k].flatten(0, 1)
+        new = {
+            "rec": (s[rec], s_next[rec], torch.zeros(int(rec.sum()), 0, device=self.device)),
+            "loco": (s[~rec], s_next[~rec], vh[~rec].unsqueeze(-1)),
+        }
+        for key in DISC_KEYS:
+            self.replay[key].insert(*new[key])
+        self.amp_step = 0
+        self.num_amp_updates += 1
+        info: dict[str, float] = {}
+        if (self.num_amp_updates - 1) % self.disc_update_interval != 0:
+            return {f"{key}/trained": 0.0 for key in DISC_KEYS}
+        for key in DISC_KEYS:
+            info.update({f"{key}/{name}": v for name, v in self._train_one(key, new[key][0]).items()})
+        return info
+
+    def _sample_batches(self, key: str):
+        pol_s, pol_n, pol_c = self.replay[key].sample(self.disc_batch_size, self.generator)
+        if key == "rec":
+            expert = self.amp.expert.rec(self.disc_batch_size, self.generator)
+            return expert, (pol_s, pol_n, None)
+        expert = self.amp.expert.loco(pol_c.squeeze(-1), self.generator)
+        return expert, (pol_s, pol_n, pol_c)
+
+    def _global_sum(self, value: float) -> float:
+        if not self.is_multi_gpu:
+            return value
+        t = torch.tensor([value], dtype=torch.float64, device=self.device)
+        dist.all_reduce(t)
+        return float(t.item())
+
+    def _train_one(self, key: str, new_states: torch.Tensor) -> dict[str, float]:
+        disc = self.disc[key]
+        has_data = len(self.replay[key]) > 0
+        # Normalizer: raw features of this rollout's routed policy states and of expert states.
+        if has_data:
+            expert, _ = self._sample_batches(key)
+            disc.update_normalization(torch.cat([new_states, expert[0]]))
+        else:
+            disc.update_normalization(torch.zeros(0, disc.feature_dim, device=self.device))
+        ranks_with_data = self._global_sum(1.0 if has_data else 0.0)
+        sums: dict[str, float] = {}
+        if ranks_with_data == 0:
+            return {"trained": 0.0}
+        params = list(disc.trunk.parameters())
+        for _ in range(self.disc_updates_per_iter):
+            disc.optimizer.zero_grad()
+            if has_data:
+                expert, policy = self._sample_batches(key)
+                loss, step_info = disc.compute_loss(expert, policy)
+                loss.backward()
+                for name, v in step_info.items():
+                    sums[name] = sums.get(name, 0.0) + v
+            if self.is_multi_gpu:
+                # Mean gradient over the ranks that had data; ranks without data send zeros.
+                flat = torch.cat([
+                    (p.grad if p.grad is not None else torch.zeros_like(p)).reshape(-1) for p in params
+                ])
+                dist.all_reduce(flat)
+                flat /= ranks_with_data
+                offset = 0
+                for p in params:
+                    num = p.numel()
+                    p.grad = flat[offset:offset + num].view_as(p).clone()
+                    offset += num
+            elif not has_data:
+                continue
+            if self.disc_max_grad_norm is not None:
+                torch.nn.utils.clip_grad_norm_(params, float(self.disc_max_grad_norm))
+            disc.optimizer.step()
+        out = {name: v / self.disc_updates_per_iter for name, v in sums.items()}
+        out["trained"] = 1.0
+        out["replay_size"] = float(len(self.replay[key]))
+        return out
+
+    def train_mode(self) -> None:
+        super().train_mode()
+        self.disc.train()
+
+    def eval_mode(self) -> None:
+        super().eval_mode()
+        self.disc.eval()
+
+    def save(self) -> dict:
+        saved = super().save()
+        saved["amp_state_dict"] = {
+            "disc": {k: self.disc[k].state_dict() for k in DISC_KEYS},
+            "disc_optimizer": {k: self.disc[k].optimizer.state_dict() for k in DISC_KEYS},
+            "replay": {k: self.replay[k].state_dict() for k in DISC_KEYS},
+            "generator": self.generator.get_state(),
+            "num_amp_updates": self.num_amp_updates,
+        }
+        return saved
+
+    def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
+        it = super().load(loaded_dict, load_cfg, strict)
+        if load_cfg is None or load_cfg.get("amp", True):
+            amp = loaded_dict["amp_state_dict"]
+            for k in DISC_KEYS:
+                self.disc[k].load_state_dict(amp["disc"][k], strict=strict)
+                self.disc[k].optimizer.load_state_dict(amp["disc_optimizer"][k])
+            self.num_amp_updates = int(amp.get("num_amp_updates", 0))
+            self.load_rank_state(amp)
+        return it
+
+    def load_rank_state(self, amp: dict) -> None:
+        """Restore the per-rank parts (replay buffers, sampling generator)."""
+        for k in DISC_KEYS:
+            self.replay[k].load_state_dict(amp["replay"][k])
+        self.generator.set_state(amp["generator"])
+
+    def broadcast_parameters(self) -> None:
+        super().broadcast_parameters()
+        for k in DISC_KEYS:
+            for tensor in self.disc[k].state_dict().values():
+                dist.broadcast(tensor, src=0)
+
+    @staticmethod
+    def construct_algorithm(obs: TensorDict, env: VecEnv, cfg: dict, device: str, amp_interface: AmpInterface | None = None) -> "AmpPPO":
+        """Build actor, critic, storage and the AMP algorithm from an rsl-rl style train cfg dict."""
+        if amp_interface is None:
+            raise ValueError("AmpPPO.construct_algorithm needs an amp_interface")
+        alg_class, alg_cfg = resolve_class(cfg["algorithm"])
+        actor_class, actor_cfg = resolve_class(cfg["actor"])
+        critic_class, critic_cfg = resolve_class(cfg["critic"])
+        cfg["obs_groups"] = resolve_obs_groups(obs, cfg["obs_groups"], ["actor", "critic"])
+        if amp_interface.obs_group not in obs:
+            raise ValueError(f"observation group '{amp_interface.obs_group}' (AMP features) not in env observations {list(obs.keys())}")
+        actor = actor_class(obs, cfg["obs_groups"], "actor", env.num_actions, **actor_cfg).to(device)
+        critic = critic_class(obs, cfg["obs_groups"], "critic", 1, **critic_cfg).to(device)
+        storage = RolloutStorage("rl", env.num_envs, cfg["num_steps_per_env"], obs, [env.num_actions], device)
+        return alg_class(
+            actor, critic, storage, amp_interface=amp_interface, num_steps_per_env=cfg["num_steps_per_env"],
+            device=device, multi_gpu_cfg=cfg.get("multi_gpu"), **alg_cfg,
+        )

@@ -1,0 +1,63 @@
+"""End-to-end training throughput against the env alone, measured side by side in one process.
+
+    python -m sdamp.amp.bench_train [--preset full] [--envs 128] [--threads 2] [--seconds 20] [--iterations 3]
+
+Prints, as its last line,
+``train_steps_per_s=<x> collect_steps_per_s=<c> env_steps_per_s=<y> ratio=<x/y>``: env steps (policy
+steps x robots) per second of (a) the env stepped with random actions for ``--seconds``, and
+(b) ``--iterations`` full AMP-PPO iterations (rollout with policy + style reward, PPO update,
+discriminator updates) and their rollout part alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sdamp.amp.bench_train", description=__doc__.split("\n\n")[0])
+    p.add_argument("--preset", choices=("smoke", "full"), default="full")
+    p.add_argument("--envs", type=int, default=128)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--seconds", type=float, default=20.0)
+    p.add_argument("--iterations", type=int, default=3)
+    args = p.parse_args(argv)
+    if args.envs < 1 or args.threads < 1 or args.seconds <= 0 or args.iterations < 1:
+        print("bench_train: --envs, --threads, --iterations must be >= 1 and --seconds > 0", file=sys.stderr)
+        return 2
+    import torch
+
+    from sdamp.amp.glue import build_env, seed_everything
+    from sdamp.amp.runner import AmpRunner
+    from sdamp.config.train_cfg import PRESETS, to_rsl_rl_dict
+
+    cfg = PRESETS[args.preset]()
+    cfg.runner.num_envs, cfg.runner.threads = args.envs, args.threads
+    torch.set_num_threads(cfg.runner.torch_threads)
+    seed_everything(0)
+    env, iface, _ = build_env(cfg)
+    n = env.num_envs
+    steps, t0 = 0, time.time()
+    with torch.inference_mode():
+        while time.time() - t0 < args.seconds:
+            env.step(torch.randn(n, env.num_actions))
+            steps += n
+    env_sps = steps / (time.time() - t0)
+    runner = AmpRunner(env, to_rsl_rl_dict(cfg), iface, printer=lambda s: None)
+    runner.learn(args.iterations)
+    total = sum(r["total_steps"] for r in runner.history[-1:])
+    wall = runner.history[-1]["wall_s"]
+    collect = sum(cfg.runner.num_steps_per_env * n / r["collect_steps_per_s"] for r in runner.history)
+    train_sps = total / wall
+    collect_sps = total / collect
+    print(f"preset {args.preset}: {n} robots, {args.threads} physics threads, {cfg.runner.torch_threads} torch thread(s)")
+    print(f"train_steps_per_s={train_sps:.1f} collect_steps_per_s={collect_sps:.1f} env_steps_per_s={env_sps:.1f} "
+          f"ratio={train_sps / env_sps:.3f}")
+    env.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,153 @@
+"""Glue between the AMP algorithm and the project's env, motion library and exporter.
+
+Everything env-specific the algorithm needs goes through ``make_amp_interface``: the feature
+group, where g_z sits in the features (``sdamp.motions.features.GRAVITY_Z_INDEX``), the forward
+command, the terminal features of ended robots, the reward footing, and the expert clips.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from sdamp.amp.expert import ExpertSampler, SampleFn
+from sdamp.amp.interface import AmpInterface
+
+
+def motion_sample_fn(library) -> SampleFn:
+    """Adapter: ``MotionLibrary.sample_transitions`` (numpy Generator, numpy arrays) -> torch.
+
+    The numpy generator of each call is seeded from the caller's torch generator, so all of the
+    algorithm's sampling state is one torch generator (saved in checkpoints).
+    """
+    def sample(clip: str, n: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+        seed = int(torch.randint(0, 2**62, (1,), generator=generator, device=generator.device).item())
+        batch = library.sample_transitions(clip, n, np.random.default_rng(seed))
+        return torch.from_numpy(batch.state), torch.from_numpy(batch.next_state)
+    return sample
+
+
+def make_amp_interface(env, library, amp_cfg, device: str = "cpu") -> AmpInterface:
+    """``AmpInterface`` of a ``sdamp.envs.G1Env`` and a ``sdamp.motions.MotionLibrary``."""
+    from sdamp.motions.features import FEATURE_DIM, GRAVITY_Z_INDEX
+
+    for clip in (amp_cfg.rec_clip, amp_cfg.walk_clip, amp_cfg.run_clip):
+        if clip not in library.clip_names:
+            raise ValueError(f"amp clip {clip!r} not in the motion library (has {list(library.clip_names)})")
+    if library.feature_dim != FEATURE_DIM:
+        raise ValueError(f"motion library feature_dim {library.feature_dim} != {FEATURE_DIM}")
+    return AmpInterface(
+        obs_group="amp",
+        feature_dim=FEATURE_DIM,
+        gravity_z_index=GRAVITY_Z_INDEX,
+        forward_command=lambda: _forward_command(env),
+        terminal_features=_terminal_features,
+        expert=ExpertSampler(motion_sample_fn(library), amp_cfg.rec_clip, amp_cfg.walk_clip, amp_cfg.run_clip, device),
+        step_dt=float(env.step_dt),
+        task_reward_dt_scaled=bool(getattr(env, "task_reward_dt_scaled", False)),
+    )
+
+
+def _forward_command(env) -> torch.Tensor:
+    """v_cmd_x (m/s) of every robot, (N,) float32; ``env.commands`` is (N, 3) vx, vy, wz."""
+    return torch.as_tensor(env.commands[:, 0], dtype=torch.float32)
+
+
+TERMINAL_KEY = "amp_terminal"
+
+
+def _terminal_features(extras: dict, dones: torch.Tensor) -> torch.Tensor:
+    if TERMINAL_KEY not in extras:
+        raise KeyError(f"env reported dones but no extras[{TERMINAL_KEY!r}] with the pre-reset AMP features")
+    return torch.as_tensor(extras[TERMINAL_KEY], dtype=torch.float32)
+
+
+def seed_everything(seed: int) -> None:
+    """Seed python, numpy and torch global RNGs."""
+    import random
+
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch.manual_seed(seed)
+
+
+def build_env(cfg, rank: int = 0, device: str = "cpu"):
+    """The training env of one process (its own robots, seeded seed + rank) and its AmpInterface.
+
+    Returns (env, amp_interface, env_cfg).
+    """
+    from sdamp.config.env_cfg import EnvCfg
+    from sdamp.envs import G1Env
+    from sdamp.motions.library import MotionLibrary
+
+    env_cfg = EnvCfg()
+    env_cfg.sim.num_envs = int(cfg.runner.num_envs)
+    env_cfg.sim.num_threads = int(cfg.runner.threads)
+    env_cfg.sim.seed = int(cfg.runner.seed) + rank
+    env_cfg.validate()
+    library = MotionLibrary()
+    env = G1Env(env_cfg, motion_library=library)
+    return env, make_amp_interface(env, library, cfg.amp, device), env_cfg
+
+
+def actor_from_checkpoint(loaded: dict, train_cfg) -> torch.nn.Module:
+    """The rsl-rl ``MLPModel`` actor of a checkpoint dict, on CPU, in eval mode."""
+    from rsl_rl.models import MLPModel
+    from tensordict import TensorDict
+
+    from sdamp.config.train_cfg import to_rsl_rl_dict
+
+    sd = loaded["actor_state_dict"]
+    obs_dim = int(sd["mlp.0.weight"].shape[1])
+    num_actions = int(sd["distribution.std_param"].shape[0]) if "distribution.std_param" in sd else None
+    actor_cfg = dict(to_rsl_rl_dict(train_cfg)["actor"])
+    actor_cfg.pop("class_name")
+    obs = TensorDict({"policy": torch.zeros(1, obs_dim)}, batch_size=[1])
+    actor = MLPModel(obs, {"actor": ["policy"]}, "actor", num_actions, **actor_cfg)
+    actor.load_state_dict(sd)
+    return actor.eval()
+
+
+def export_run(run_dir, out_dir):
+    """Export the newest checkpoint of ``run_dir`` as a policy bundle (policy.onnx + bundle.json).
+
+    The spec comes from the run's ``env_bundle_info.json`` (``G1Env.bundle_info()`` written at
+    the start of training: the live term configs and the compiled training model) through
+    ``sdamp.export.spec_from_env_info``. A run dir without it (older runs) falls back to its
+    ``env_cfg.json`` (terms, timing, action clip, commands) and ``g1_bundle_spec`` (joint facts
+    from g1.py and the MJCF). Returns the bundle directory.
+    """
+    import json
+    from pathlib import Path
+
+    from sdamp.amp.runner import latest_checkpoint
+    from sdamp.config.train_cfg import from_dict
+    from sdamp.export import ObsTermSpec, g1_bundle_spec, spec_from_env_info, write_bundle
+
+    run_dir = Path(run_dir)
+    ckpt = latest_checkpoint(run_dir)
+    if not (run_dir / "train_cfg.json").is_file():
+        raise FileNotFoundError(f"{run_dir / 'train_cfg.json'} not found (is {run_dir} a run directory?)")
+    train_cfg = from_dict(json.loads((run_dir / "train_cfg.json").read_text()))
+    loaded = torch.load(ckpt, map_location="cpu", weights_only=False)
+    actor = actor_from_checkpoint(loaded, train_cfg)
+    source = str(ckpt.resolve())
+    if (run_dir / "env_bundle_info.json").is_file():
+        spec = spec_from_env_info(json.loads((run_dir / "env_bundle_info.json").read_text()),
+                                  name="g1_unified", source=source)
+    elif (run_dir / "env_cfg.json").is_file():
+        env_cfg = json.loads((run_dir / "env_cfg.json").read_text())
+        obs_cfg, cmd, sim = env_cfg["observations"], env_cfg["commands"], env_cfg["sim"]
+        spec = g1_bundle_spec(
+            name="g1_unified", source=source,
+            terms=[ObsTermSpec(t["name"], t["scale"], t["clip"], int(obs_cfg["history_length"])) for t in obs_cfg["terms"]],
+            sim_dt_s=sim["sim_dt_s"], decimation=sim["decimation"],
+            commands_normal={k: tuple(cmd["normal"][k]) for k in ("vx", "vy", "wz")},
+            commands_fast={k: tuple(cmd["fast"][k]) for k in ("vx", "vy", "wz")},
+            action_clip=sim.get("action_clip"),
+        )
+    else:
+        raise FileNotFoundError(f"{run_dir}: neither env_bundle_info.json nor env_cfg.json (is it a run directory?)")
+    if spec.obs_dim != actor.obs_dim:
+        raise ValueError(f"{ckpt}: actor input dim {actor.obs_dim} != observation dim {spec.obs_dim} of the run's env")
+    return write_bundle(out_dir, spec, actor.as_onnx(verbose=False), None, seed=int(train_cfg.runner.seed))

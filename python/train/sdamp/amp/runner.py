@@ -1,0 +1,312 @@
+"""Training loop around ``AmpPPO``: progress lines, TensorBoard, atomic checkpoints, exact resume,
+signal-safe stop, and multi-process training (gloo on CPU, NCCL on GPU).
+
+Subclasses rsl-rl-lib 5.5.1's ``OnPolicyRunner``; replaces its ``learn`` (own progress line and
+checkpoint policy), ``save``/``load`` (RNG, replay, env state) and ``_configure_multi_gpu``
+(the stock one only does NCCL on CUDA).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import random
+import re
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+import torch.distributed as dist
+
+from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils import check_nan
+
+from sdamp.amp.amp_ppo import AmpPPO
+from sdamp.amp.interface import AmpInterface
+
+CHECKPOINT_DIR = "checkpoints"
+_CKPT_RE = re.compile(r"^model_(\d+)\.pt$")
+
+
+def rng_state() -> dict:
+    """Global RNG states of python, numpy and torch (CPU and CUDA if present)."""
+    state = {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state()}
+    if torch.cuda.is_available():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def set_rng_state(state: dict) -> None:
+    """Inverse of ``rng_state``."""
+    random.setstate(state["python"])
+    np.random.set_state(state["numpy"])
+    torch.set_rng_state(state["torch"])
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def atomic_torch_save(obj, path: Path) -> None:
+    """torch.save to ``path`` via a temp file in the same folder and a rename (never a torn file)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.{os.getpid()}")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def latest_checkpoint(run_dir: Path) -> Path:
+    """Newest ``checkpoints/model_<iterations>.pt`` of a run dir; a clear error if there is none."""
+    ckpt_dir = Path(run_dir) / CHECKPOINT_DIR
+    found = []
+    if ckpt_dir.is_dir():
+        for p in ckpt_dir.iterdir():
+            m = _CKPT_RE.match(p.name)
+            if m:
+                found.append((int(m.group(1)), p))
+    if not found:
+        raise FileNotFoundError(f"no checkpoint model_<N>.pt in {ckpt_dir}")
+    return max(found)[1]
+
+
+def rank_sidecar(path: Path, rank: int) -> Path:
+    """Per-rank part of a checkpoint (replay buffers, RNG, env state) of rank > 0."""
+    return Path(path).with_name(Path(path).stem + f".rank{rank}.pt")
+
+
+class AmpRunner(OnPolicyRunner):
+    """On-policy runner for ``AmpPPO``.
+
+    Args:
+        env: an rsl-rl ``VecEnv`` with ``policy``, ``critic`` and the AMP feature group.
+        train_cfg: rsl-rl train cfg dict (``sdamp.config.train_cfg.to_rsl_rl_dict``).
+        amp_interface: what the algorithm reads from the env (``sdamp.amp.interface``).
+        log_dir: run directory (TensorBoard events and checkpoints); None = no files.
+        device: torch device of the learner.
+        printer: where the one-line-per-iteration progress goes.
+    """
+
+    alg: AmpPPO
+
+    def __init__(self, env, train_cfg: dict, amp_interface: AmpInterface, log_dir: str | Path | None = None,
+                 device: str = "cpu", printer: Callable[[str], None] | None = None) -> None:
+        self.env = env
+        self.cfg = train_cfg
+        self.device = device
+        self._configure_multi_gpu()
+        obs = self.env.get_observations()
+        self.alg = AmpPPO.construct_algorithm(obs, self.env, self.cfg, self.device, amp_interface)
+        self.log_dir = Path(log_dir) if log_dir is not None else None
+        self.writer = None
+        self.printer = printer or (lambda s: print(s, flush=True))
+        self.current_learning_iteration = 0
+        self.stop_requested = False
+        self.total_steps = 0
+        self.total_time_s = 0.0
+        self.history: list[dict] = []
+
+    def _configure_multi_gpu(self) -> None:
+        """WORLD_SIZE/RANK/LOCAL_RANK from torchrun; gloo for CPU learners, NCCL for CUDA ones."""
+        self.gpu_world_size = int(os.getenv("WORLD_SIZE", "1"))
+        self.is_distributed = self.gpu_world_size > 1
+        self.gpu_local_rank = int(os.getenv("LOCAL_RANK", "0"))
+        self.gpu_global_rank = int(os.getenv("RANK", "0"))
+        if not self.is_distributed:
+            self.gpu_global_rank = 0
+            self.cfg["multi_gpu"] = None
+            return
+        self.cfg["multi_gpu"] = {"global_rank": self.gpu_global_rank, "local_rank": self.gpu_local_rank,
+                                 "world_size": self.gpu_world_size}
+        if not dist.is_initialized():
+            backend = "nccl" if str(self.device).startswith("cuda") else "gloo"
+            if backend == "nccl":
+                torch.cuda.set_device(self.gpu_local_rank)
+            dist.init_process_group(backend=backend, rank=self.gpu_global_rank, world_size=self.gpu_world_size)
+
+    @property
+    def is_main(self) -> bool:
+        return self.gpu_global_rank == 0
+
+    def _any_rank(self, flag: bool) -> bool:
+        if not self.is_distributed:
+            return flag
+        t = torch.tensor([1.0 if flag else 0.0], device=self.device)
+        dist.all_reduce(t)
+        return bool(t.item() > 0)
+
+    def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
+        """Run ``num_learning_iterations`` iterations (or stop early on a signal), checkpointing
+        every ``save_interval`` iterations and at the end. ``init_at_random_ep_len`` spreads the
+        robots' episode clocks over [0, max_episode_length) as rsl-rl's runner does."""
+        if init_at_random_ep_len:
+            self.env.episode_length_buf = torch.randint_like(self.env.episode_length_buf, high=int(self.env.max_episode_length))
+        obs = self.env.get_observations().to(self.device)
+        self.alg.train_mode()
+        if self.is_distributed:
+            self.alg.broadcast_parameters()
+        if self.log_dir is not None and self.is_main and self.writer is None:
+            from torch.utils.tensorboard import SummaryWriter
+            self.writer = SummaryWriter(log_dir=str(self.log_dir), flush_secs=10)
+        start_it = self.current_learning_iteration
+        total_it = start_it + num_learning_iterations
+        bar = None
+        if self.is_main and sys.stdout.isatty():
+            from tqdm import tqdm
+            bar = tqdm(total=num_learning_iterations, unit="it", dynamic_ncols=True, leave=False)
+        world = self.gpu_world_size
+        n_steps = self.cfg["num_steps_per_env"]
+        for it in range(start_it, total_it):
+            t0 = time.time()
+            task_sum = torch.zeros((), device=self.device)
+            log_sums: dict[str, float] = {}
+            log_counts: dict[str, int] = {}
+            with torch.inference_mode():
+                for _ in range(n_steps):
+                    actions = self.alg.act(obs)
+                    obs, rewards, dones, extras = self.env.step(actions.to(self.env.device))
+                    if self.cfg.get("check_for_nan", True):
+                        check_nan(obs, rewards, dones)
+                    obs, rewards, dones = obs.to(self.device), rewards.to(self.device), dones.to(self.device)
+                    self.alg.process_env_step(obs, rewards, dones, extras)
+                    task_sum += rewards.mean()
+                    for k, v in extras.get("log", {}).items():
+                        val = float(v.float().mean()) if isinstance(v, torch.Tensor) else float(v)
+                        if math.isfinite(val):
+                            log_sums[k] = log_sums.get(k, 0.0) + val
+                            log_counts[k] = log_counts.get(k, 0) + 1
+                collect_s = time.time() - t0
+                t1 = time.time()
+                self.alg.compute_returns(obs)
+            stats = self.alg.rollout_stats()
+            loss = self.alg.update()
+            learn_s = time.time() - t1
+            self.current_learning_iteration = it + 1
+            steps = n_steps * self.env.num_envs * world
+            self.total_steps += steps
+            self.total_time_s += collect_s + learn_s
+            record = {
+                "iteration": it + 1,
+                "total_steps": self.total_steps,
+                "wall_s": self.total_time_s,
+                "steps_per_s": steps / max(collect_s + learn_s, 1e-9),
+                "collect_steps_per_s": steps / max(collect_s, 1e-9),
+                "task_reward": float(task_sum) / n_steps,
+                **stats,
+                **{f"loss/{k}": v for k, v in loss.items()},
+                **{f"env/{k}": log_sums[k] / log_counts[k] for k in log_sums},
+                "learning_rate": self.alg.learning_rate,
+                "action_std": self.alg.get_policy().output_std.mean().item(),
+            }
+            self.history.append(record)
+            if self.is_main:
+                line = self.format_line(record, total_it)
+                if bar is not None:
+                    bar.update(1)
+                    bar.write(line)
+                else:
+                    self.printer(line)
+                if self.log_dir is not None:
+                    with open(self.log_dir / "progress.jsonl", "a") as f:
+                        f.write(json.dumps(record) + "\n")
+                if self.writer is not None:
+                    for k, v in record.items():
+                        if k != "iteration":
+                            self.writer.add_scalar(k, v, it + 1)
+            stop = self._any_rank(self.stop_requested)
+            if self.log_dir is not None and (stop or (it + 1) % self.cfg["save_interval"] == 0 or it + 1 == total_it):
+                self.save(self.checkpoint_path(it + 1))
+            if stop:
+                if self.is_main:
+                    self.printer(f"stop requested: saved {self.checkpoint_path(it + 1)}")
+                break
+        if bar is not None:
+            bar.close()
+        if self.writer is not None:
+            self.writer.flush()
+
+    @staticmethod
+    def format_line(r: dict, total_it: int) -> str:
+        """One progress line: steps/s, task and style reward, D accuracies, gate, env terms."""
+        def acc(key: str) -> str:
+            if r.get(f"loss/{key}/trained", 0.0) == 0.0 or f"loss/{key}/acc_expert" not in r:
+                return "-/-"
+            return f"{r[f'loss/{key}/acc_expert']:.2f}/{r[f'loss/{key}/acc_policy']:.2f}"
+        env_terms = " ".join(
+            f"{k[len('env/Env/'):].removeprefix('rew_')}={v:.3g}" for k, v in r.items()
+            if k.startswith("env/Env/rew_") or k.startswith("env/Env/track_err") or k == "env/Env/fallen_frac"
+        ) or " ".join(f"{k[4:]}={v:.3g}" for k, v in r.items() if k.startswith("env/"))
+        return (
+            f"it {r['iteration']}/{total_it} | {r['steps_per_s']:.0f} steps/s | task {r['task_reward']:+.4f}"
+            f" style {r['style_reward']:.3f} (+{r['style_reward_scaled']:.4f}) | D_loco e/p {acc('loco')}"
+            f" D_rec e/p {acc('rec')} | rec {100 * r['gate_rec_fraction']:.1f}% | {env_terms}"
+            f" | {r['wall_s']:.1f}s"
+        )
+
+    def checkpoint_path(self, iterations: int) -> Path:
+        return self.log_dir / CHECKPOINT_DIR / f"model_{iterations}.pt"
+
+    def _rank_state(self) -> dict:
+        amp = self.alg.save()["amp_state_dict"]
+        state = {"replay": amp["replay"], "generator": amp["generator"], "rng": rng_state()}
+        if hasattr(self.env, "state_dict"):
+            state["env_state"] = self.env.state_dict()
+        return state
+
+    def save(self, path: str | Path, infos: dict | None = None) -> None:
+        """Atomic checkpoint: rank 0 writes everything; ranks > 0 write their replay/RNG/env sidecar."""
+        path = Path(path)
+        if self.is_main:
+            saved = self.alg.save()
+            saved.update(self._rank_state())
+            saved["iter"] = self.current_learning_iteration
+            saved["total_steps"] = self.total_steps
+            saved["total_time_s"] = self.total_time_s
+            saved["world_size"] = self.gpu_world_size
+            saved["train_cfg"] = {k: v for k, v in self.cfg.items() if k != "multi_gpu"}
+            saved["infos"] = infos
+            atomic_torch_save(saved, path)
+        else:
+            atomic_torch_save(self._rank_state(), rank_sidecar(path, self.gpu_global_rank))
+        if self.is_distributed:
+            dist.barrier()
+        self._prune_checkpoints(path.parent)
+
+    def _prune_checkpoints(self, ckpt_dir: Path) -> None:
+        """Delete this rank's checkpoint files older than its newest ``keep_checkpoints``."""
+        keep = int(self.cfg.get("keep_checkpoints", 0) or 0)
+        if keep <= 0 or not ckpt_dir.is_dir():
+            return
+        pattern = _CKPT_RE if self.is_main else re.compile(rf"^model_(\d+)\.rank{self.gpu_global_rank}\.pt$")
+        mine = sorted((int(m.group(1)), p) for p in ckpt_dir.iterdir() if (m := pattern.match(p.name)))
+        for _, p in mine[:-keep]:
+            p.unlink(missing_ok=True)
+
+    def load(self, path: str | Path, load_cfg: dict | None = None, strict: bool = True,
+             map_location: str | None = None) -> dict:
+        """Restore models, optimizers, normalizers, replay, RNG, env state and counters."""
+        path = Path(path)
+        # CPU first: RNG/generator states must stay CPU tensors; modules and optimizers copy to their device.
+        loaded = torch.load(path, weights_only=False, map_location=map_location or "cpu")
+        self.alg.load(loaded, load_cfg, strict)
+        rank_state = loaded
+        side = rank_sidecar(path, self.gpu_global_rank)
+        if self.gpu_global_rank > 0 and side.exists():
+            rank_state = torch.load(side, weights_only=False, map_location=map_location or "cpu")
+        self.alg.load_rank_state(rank_state)
+        if "env_state" in rank_state and hasattr(self.env, "load_state_dict"):
+            self.env.load_state_dict(rank_state["env_state"])
+        if self.gpu_global_rank == 0 or side.exists():
+            set_rng_state(rank_state["rng"])
+        self.current_learning_iteration = int(loaded["iter"])
+        self.total_steps = int(loaded.get("total_steps", 0))
+        self.total_time_s = float(loaded.get("total_time_s", 0.0))
+        progress = self.log_dir / "progress.jsonl" if self.log_dir is not None else None
+        if self.is_main and progress is not None and progress.is_file():
+            # Iterations after the checkpoint (a crash between checkpoints) are redone: drop their records.
+            keep = [ln for ln in progress.read_text().splitlines()
+                    if ln.strip() and json.loads(ln)["iteration"] <= self.current_learning_iteration]
+            progress.write_text("".join(ln + "\n" for ln in keep))
+        return loaded.get("infos") or {}

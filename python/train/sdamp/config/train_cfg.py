@@ -1,0 +1,190 @@
+"""PPO + AMP training configuration and the ``smoke`` and ``full`` presets.
+
+All values are plain dataclass fields; ``to_rsl_rl_dict`` turns a ``TrainCfg`` into the dict
+rsl-rl-lib 5.5.1's runner/algorithm expect (``class_name`` entries resolved by rsl-rl).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+
+@dataclass
+class PolicyCfg:
+    """Actor and critic MLPs (the paper: a three-layer MLP on the 384-d observation)."""
+
+    actor_hidden_dims: tuple[int, ...] = (512, 256, 128)
+    critic_hidden_dims: tuple[int, ...] = (512, 256, 128)
+    activation: str = "elu"
+    init_noise_std: float = 0.5
+    """1.0 (run A, docs/training.md) kept every robot on the floor flailing: joint_acc and
+    action_rate costs dominated the task reward and D saturated on the joint velocities."""
+    obs_normalization: bool = True
+
+
+@dataclass
+class PpoCfg:
+    """rsl-rl PPO hyper-parameters."""
+
+    num_learning_epochs: int = 5
+    num_mini_batches: int = 4
+    clip_param: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.005
+    learning_rate: float = 1e-3
+    max_grad_norm: float = 1.0
+    schedule: str = "adaptive"
+    desired_kl: float = 0.01
+
+
+@dataclass
+class DiscriminatorCfg:
+    """One discriminator (both use the same settings).
+
+    A small learning rate and few updates per iteration keep D from saturating; the gradient
+    penalty (0.5 * gp_weight * E_expert ||grad||^2) is what keeps the style reward informative.
+    """
+
+    hidden_dims: tuple[int, ...] = (512, 256)
+    activation: str = "relu"
+    learning_rate: float = 5e-5
+    gp_weight: float = 10.0
+    logit_reg_weight: float = 0.01
+    weight_decay: float = 0.0
+
+
+@dataclass
+class AmpCfg:
+    """State-dependent AMP: gate, condition, reward weight, replay, discriminator updates."""
+
+    lambda_amp: float = 0.5
+    gate_threshold: float = 0.6
+    v_max: float = 3.0
+    replay_capacity: int = 200_000
+    disc_batch_size: int = 1024
+    disc_updates_per_iter: int = 4
+    disc_update_interval: int = 1
+    """Train the discriminators every k-th iteration (the saturation remedy of updating D less often)."""
+    disc_max_grad_norm: float | None = 1.0
+    rec_clip: str = "fallAndGetUp2_subject2"
+    walk_clip: str = "walk1_subject1"
+    run_clip: str = "run1_subject2"
+    disc: DiscriminatorCfg = field(default_factory=DiscriminatorCfg)
+
+
+@dataclass
+class RunnerCfg:
+    """Rollout size, iterations, checkpoints, threads."""
+
+    num_envs: int = 128
+    num_steps_per_env: int = 24
+    max_iterations: int = 3000
+    save_interval: int = 50
+    keep_checkpoints: int = 3
+    """Newest checkpoints kept (older ones are deleted): each holds both replay buffers, about
+    0.5 GB at 200k transitions per discriminator."""
+    seed: int = 1
+    threads: int = 2
+    torch_threads: int = 1
+    """Intra-op threads of the learner. 1 on CPU: the physics pool owns the cores, and torch's own
+    pool fighting it for 2 cores made a smoke iteration 7x slower (measured)."""
+    device: str = "cpu"
+    export_at_end: bool = True
+
+
+@dataclass
+class TrainCfg:
+    """Everything a training run needs besides the env's own config."""
+
+    preset: str = "full"
+    runner: RunnerCfg = field(default_factory=RunnerCfg)
+    policy: PolicyCfg = field(default_factory=PolicyCfg)
+    ppo: PpoCfg = field(default_factory=PpoCfg)
+    amp: AmpCfg = field(default_factory=AmpCfg)
+
+
+def full() -> TrainCfg:
+    """The paper-sized run: 128 robots per rank, 24 steps per iteration, 3000 iterations."""
+    return TrainCfg(preset="full")
+
+
+def smoke() -> TrainCfg:
+    """A CI-sized run (< 3 min on 2 cores): few robots, short rollouts, small networks."""
+    cfg = TrainCfg(preset="smoke")
+    cfg.runner = RunnerCfg(num_envs=32, num_steps_per_env=24, max_iterations=20, save_interval=10)
+    cfg.policy = PolicyCfg(actor_hidden_dims=(128, 64), critic_hidden_dims=(128, 64))
+    cfg.ppo = PpoCfg(num_learning_epochs=2, num_mini_batches=2)
+    cfg.amp = AmpCfg(replay_capacity=20_000, disc_batch_size=256, disc_updates_per_iter=2,
+                     disc=DiscriminatorCfg(hidden_dims=(128, 64)))
+    return cfg
+
+
+PRESETS = {"smoke": smoke, "full": full}
+
+
+def to_dict(cfg) -> dict:
+    """Nested plain dict of a dataclass config (tuples kept)."""
+    return dataclasses.asdict(cfg)
+
+
+def from_dict(d: dict) -> TrainCfg:
+    """Inverse of ``to_dict``; an unknown key is an error naming it."""
+    def build(cls, data: dict, where: str):
+        names = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = set(data) - set(names)
+        if unknown:
+            raise ValueError(f"unknown config key(s) {sorted(unknown)} in {where}")
+        kwargs = {}
+        for k, v in data.items():
+            sub = {"runner": RunnerCfg, "policy": PolicyCfg, "ppo": PpoCfg, "amp": AmpCfg, "disc": DiscriminatorCfg}.get(k)
+            if sub is not None and isinstance(v, dict):
+                kwargs[k] = build(sub, v, f"{where}.{k}")
+            elif isinstance(v, list):
+                kwargs[k] = tuple(v)
+            else:
+                kwargs[k] = v
+        return cls(**kwargs)
+    return build(TrainCfg, d, "train_cfg")
+
+
+def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
+    """The train_cfg dict for rsl-rl-lib 5.5.1 (runner + ``sdamp.amp.amp_ppo:AmpPPO``)."""
+    p, a = cfg.policy, cfg.amp
+    actor = {
+        "class_name": "MLPModel",
+        "hidden_dims": list(p.actor_hidden_dims),
+        "activation": p.activation,
+        "obs_normalization": p.obs_normalization,
+        "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": p.init_noise_std, "std_type": "scalar"},
+    }
+    critic = {
+        "class_name": "MLPModel",
+        "hidden_dims": list(p.critic_hidden_dims),
+        "activation": p.activation,
+        "obs_normalization": p.obs_normalization,
+    }
+    amp_cfg = {
+        "lambda_amp": a.lambda_amp,
+        "gate_threshold": a.gate_threshold,
+        "v_max": a.v_max,
+        "replay_capacity": a.replay_capacity,
+        "disc_batch_size": a.disc_batch_size,
+        "disc_updates_per_iter": a.disc_updates_per_iter,
+        "disc_update_interval": a.disc_update_interval,
+        "disc_max_grad_norm": a.disc_max_grad_norm,
+        "seed": cfg.runner.seed,
+        "disc": {**dataclasses.asdict(a.disc), "hidden_dims": list(a.disc.hidden_dims)},
+    }
+    return {
+        "num_steps_per_env": cfg.runner.num_steps_per_env,
+        "save_interval": cfg.runner.save_interval,
+        "keep_checkpoints": cfg.runner.keep_checkpoints,
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "actor": actor,
+        "critic": critic,
+        "algorithm": {"class_name": "sdamp.amp.amp_ppo:AmpPPO", **dataclasses.asdict(cfg.ppo), "amp_cfg": amp_cfg},
+        "check_for_nan": True,
+    }

@@ -1,0 +1,55 @@
+"""The AMP interface of the real G1 env and motion library (what the algorithm reads from them)."""
+
+import numpy as np
+import pytest
+import torch
+
+from sdamp.amp.glue import build_env, motion_sample_fn
+from sdamp.amp.gate import route_rec
+from sdamp.config.train_cfg import smoke
+
+
+@pytest.fixture(scope="module")
+def env_and_iface():
+    cfg = smoke()
+    cfg.runner.num_envs = 4
+    cfg.runner.threads = 1
+    env, iface, _ = build_env(cfg)
+    yield env, iface
+    env.close()
+
+
+def test_interface_reads_the_env(env_and_iface):
+    env, iface = env_and_iface
+    obs = env.get_observations()
+    assert obs[iface.obs_group].shape == (4, iface.feature_dim)
+    assert torch.equal(iface.forward_command(), env.commands[:, 0].float())
+    # The gate read from the features is the env's own gate signal.
+    assert torch.allclose((obs["amp"][:, iface.gravity_z_index] + 1).abs(), env.gate_signal.float(), atol=1e-6)
+    assert iface.step_dt == pytest.approx(0.02) and iface.task_reward_dt_scaled is False
+    obs2, _, dones, extras = env.step(torch.zeros(4, env.num_actions))
+    assert torch.equal(iface.terminal_features(extras, dones)[~dones], obs2["amp"][~dones])
+
+
+def test_expert_transitions_come_from_the_named_clips(env_and_iface):
+    _, iface = env_and_iface
+    g = torch.Generator().manual_seed(0)
+    s, s_next, _ = iface.expert.rec(4000, g)
+    assert s.shape == s_next.shape == (4000, iface.feature_dim)
+    assert route_rec(s[:, iface.gravity_z_index], 0.6).float().mean() > 0.2  # the recovery clip lies down
+    s, _, cond = iface.expert.loco(torch.zeros(2000), g)  # v_hat 0: walk only
+    assert (s[:, iface.gravity_z_index] + 1).abs().max() < 0.13 + 1e-3  # walk1_subject1 max |g_z + 1| = 0.129
+    assert torch.equal(cond, torch.zeros(2000, 1))
+
+
+def test_motion_sample_fn_is_driven_by_the_torch_generator():
+    class Lib:
+        def sample_transitions(self, clip, n, rng):
+            x = rng.standard_normal((n, 2)).astype(np.float32)
+            return type("B", (), {"state": x, "next_state": x + 1})()
+
+    fn = motion_sample_fn(Lib())
+    a = fn("c", 5, torch.Generator().manual_seed(3))
+    b = fn("c", 5, torch.Generator().manual_seed(3))
+    c = fn("c", 5, torch.Generator().manual_seed(4))
+    assert torch.equal(a[0], b[0]) and not torch.equal(a[0], c[0]) and torch.equal(a[1], a[0] + 1)

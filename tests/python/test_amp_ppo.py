@@ -1,0 +1,177 @@
+"""AmpPPO on a toy VecEnv: optimizer separation, reward timing, routing, terminal states, dt footing."""
+
+import copy
+
+import pytest
+import torch
+
+from amp_toy_env import ToyEnv, toy_interface, toy_train_cfg
+from sdamp.amp.gate import route_rec, v_hat
+from sdamp.amp.runner import AmpRunner
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """Small nets: one intra-op thread is faster and does not fight other processes for the cores."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def _runner(num_envs=16, seed=0, dt_scaled=False, **amp):
+    torch.manual_seed(seed)
+    env = ToyEnv(num_envs, max_episode_length=5, seed=seed)
+    return AmpRunner(env, toy_train_cfg(**amp), toy_interface(env, task_reward_dt_scaled=dt_scaled))
+
+
+def _rollout(r: AmpRunner):
+    """One rollout like the runner's, recording what the env returned each step."""
+    obs = r.env.get_observations()
+    steps = []
+    with torch.inference_mode():
+        for _ in range(r.cfg["num_steps_per_env"]):
+            s_t = obs["amp"].clone()
+            v_cmd = r.env.commands[:, 0].clone()
+            actions = r.alg.act(obs)
+            values = r.alg.transition.values.clone()
+            obs, rew, dones, extras = r.env.step(actions)
+            steps.append(dict(s_t=s_t, v_cmd=v_cmd, values=values, rew=rew.clone(), dones=dones.clone(),
+                              extras={k: (v.clone() if torch.is_tensor(v) else v) for k, v in extras.items()},
+                              obs_amp=obs["amp"].clone()))
+            r.alg.process_env_step(obs, rew, dones, extras)
+        r.alg.compute_returns(obs)
+    return steps
+
+
+def test_ppo_optimizer_holds_no_discriminator_parameters():
+    r = _runner()
+    ppo_params = {id(p) for g in r.alg.optimizer.param_groups for p in g["params"]}
+    disc_params = {id(p) for k in ("rec", "loco") for p in r.alg.disc[k].parameters()}
+    assert ppo_params.isdisjoint(disc_params)
+    assert ppo_params == {id(p) for p in list(r.alg.actor.parameters()) + list(r.alg.critic.parameters())}
+    for k in ("rec", "loco"):
+        own = {id(p) for g in r.alg.disc[k].optimizer.param_groups for p in g["params"]}
+        assert own == {id(p) for p in r.alg.disc[k].trunk.parameters()}
+
+
+def test_rewards_come_from_pre_update_discriminators():
+    r = _runner()
+    r.alg.train_mode()
+    _rollout(r)  # iteration 0 (fills replay, normalizers)
+    r.alg.update()
+    _rollout(r)
+    before = copy.deepcopy(r.alg.disc)
+    k = r.alg.amp_step
+    s, s2 = r.alg.amp_s[:k].clone(), r.alg.amp_s_next[:k].clone()
+    vh, rec, stored = r.alg.amp_v_hat[:k].clone(), r.alg.amp_rec[:k].clone(), r.alg.amp_style[:k].clone()
+
+    def recompute(disc):
+        out = []
+        for t in range(k):
+            rr = disc["rec"].style_reward(s[t], s2[t])
+            rl = disc["loco"].style_reward(s[t], s2[t], vh[t][:, None])
+            out.append(torch.where(rec[t], rr, rl))
+        return torch.stack(out)
+
+    assert torch.allclose(recompute(before), stored, atol=1e-6)
+    r.alg.update()
+    after = recompute(r.alg.disc)
+    assert not torch.allclose(after, stored, atol=1e-4)  # the update changed D; the stored rewards did not
+
+
+def test_style_reward_added_before_time_out_bootstrap_and_routed_by_gate():
+    r = _runner()
+    steps = _rollout(r)
+    st = r.alg.storage
+    gamma = r.alg.gamma
+    scale = r.alg.style_scale
+    assert scale == pytest.approx(0.5)
+    saw_timeout = False
+    for t, d in enumerate(steps):
+        rec = route_rec(d["s_t"][:, 2], 0.6)
+        assert torch.equal(r.alg.amp_rec[t], rec)
+        assert torch.allclose(r.alg.amp_v_hat[t], v_hat(d["v_cmd"], 3.0))
+        s_next = r.alg.amp_s_next[t]
+        r_rec = r.alg.disc["rec"].style_reward(d["s_t"], s_next)
+        r_loco = r.alg.disc["loco"].style_reward(d["s_t"], s_next, v_hat(d["v_cmd"], 3.0)[:, None])
+        style = torch.where(rec, r_rec, r_loco)
+        assert torch.allclose(r.alg.amp_style[t], style, atol=1e-6)
+        timeout = d["extras"]["time_outs"]
+        saw_timeout |= bool(timeout.any())
+        expected = d["rew"] + scale * style + gamma * d["values"].squeeze(-1) * timeout
+        assert torch.allclose(st.rewards[t].squeeze(-1), expected, atol=1e-5)
+    assert saw_timeout
+
+
+def test_terminal_states_are_true_last_states():
+    r = _runner()
+    steps = _rollout(r)
+    ended = 0
+    for t, d in enumerate(steps):
+        done = d["dones"] > 0
+        s_next = r.alg.amp_s_next[t]
+        assert torch.equal(s_next[~done], d["obs_amp"][~done])
+        if done.any():
+            ended += int(done.sum())
+            assert torch.equal(s_next[done], d["extras"]["amp_terminal"][done])
+            assert not torch.allclose(s_next[done], d["obs_amp"][done])  # not the next episode's first state
+    assert ended > 0
+
+
+def test_style_reward_follows_task_reward_dt_footing():
+    assert _runner(dt_scaled=True).alg.style_scale == pytest.approx(0.5 * 0.02)
+    assert _runner(dt_scaled=False, lambda_amp=0.25).alg.style_scale == pytest.approx(0.25)
+
+
+def test_rank_without_recovery_samples_skips_d_rec_but_trains_d_loco():
+    r = _runner(gate_threshold=10.0)  # |g_z + 1| <= 2 < 10: nothing is ever routed to rec
+    r.alg.train_mode()
+    w_rec = [p.clone() for p in r.alg.disc["rec"].parameters()]
+    w_loco = [p.clone() for p in r.alg.disc["loco"].parameters()]
+    _rollout(r)
+    info = r.alg.update()
+    assert info["rec/trained"] == 0.0 and info["loco/trained"] == 1.0
+    assert all(torch.equal(a, b) for a, b in zip(w_rec, r.alg.disc["rec"].parameters()))
+    assert not all(torch.equal(a, b) for a, b in zip(w_loco, r.alg.disc["loco"].parameters()))
+    assert torch.isfinite(r.alg.disc["rec"].normalizer._std).all()
+
+
+def test_construct_rejects_missing_amp_group():
+    env = ToyEnv(4)
+    iface = toy_interface(env)
+    iface.obs_group = "nope"
+    with pytest.raises(ValueError, match="nope"):
+        AmpRunner(env, toy_train_cfg(), iface)
+
+
+def test_discriminator_normalizers_are_fed_raw_features():
+    r = _runner()
+    r.alg.train_mode()
+    _rollout(r)
+    k = r.alg.amp_step
+    s, rec = r.alg.amp_s[:k].flatten(0, 1).clone(), r.alg.amp_rec[:k].flatten(0, 1).clone()
+    r.alg.update()
+    b = r.alg.disc_batch_size
+    for key, sel, expert_gz in (("loco", ~rec, -1.0), ("rec", rec, -torch.cos(torch.tensor(1.5)).item())):
+        norm = r.alg.disc[key].normalizer
+        n_new = int(sel.sum())
+        assert int(norm.count) == n_new + b
+        # Toy expert clips have a constant g_z (walk/run upright: -1; rec: -cos 1.5), so the raw mean is known.
+        expected = (s[sel][:, 2].double().sum().item() + b * expert_gz) / (n_new + b)
+        assert norm.mean[2].item() == pytest.approx(expected, abs=1e-5)
+
+
+def test_discriminators_train_only_every_kth_iteration():
+    r = _runner(disc_update_interval=3)
+    r.alg.train_mode()
+    trained, sizes = [], []
+    for _ in range(6):
+        _rollout(r)
+        w = [p.clone() for p in r.alg.disc["loco"].parameters()]
+        info = r.alg.update()
+        changed = not all(torch.equal(a, b) for a, b in zip(w, r.alg.disc["loco"].parameters()))
+        trained.append((info["loco/trained"], changed))
+        sizes.append(r.alg.replay["loco"].size + r.alg.replay["rec"].size)
+    assert trained == [(1.0, True), (0.0, False), (0.0, False), (1.0, True), (0.0, False), (0.0, False)]
+    assert sizes == sorted(sizes) and sizes[2] > sizes[1] > sizes[0]  # the replay takes skipped rollouts too

@@ -1,0 +1,100 @@
+"""The CI training run: ``run.py --preset smoke`` end to end on the real env (marked ``smoke``).
+
+Deselect with ``-m "not smoke"``; the wall time of each run is printed (``-s``) for the report.
+"""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+RUN_PY = ROOT / "python" / "train" / "run.py"
+SMOKE_LIMIT_S = 180
+
+pytestmark = pytest.mark.smoke
+
+
+def _run(*args, timeout=SMOKE_LIMIT_S):
+    t0 = time.time()
+    out = subprocess.run([sys.executable, str(RUN_PY), *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+    return out, time.time() - t0
+
+
+def _progress(run: Path) -> list[dict]:
+    return [json.loads(line) for line in (run / "progress.jsonl").read_text().splitlines()]
+
+
+def test_smoke_preset_trains_checkpoints_exports_and_resumes(tmp_path):
+    from sdamp.export.bundle import load_bundle
+
+    run = tmp_path / "smoke"
+    out, wall = _run("--preset", "smoke", "--out", str(run))
+    print(f"\nsmoke run wall time: {wall:.1f} s")
+    assert out.returncode == 0, out.stderr[-3000:]
+    lines = [ln for ln in out.stdout.splitlines() if ln.startswith("it ")]
+    assert len(lines) == 20 and lines[-1].startswith("it 20/20 |")
+    for key in ("steps/s", "task", "style", "D_loco e/p", "D_rec e/p", "rec ", "track_err_xy_normal="):
+        assert key in lines[0], key
+    ckpts = sorted(p.name for p in (run / "checkpoints").iterdir())
+    assert ckpts == ["model_10.pt", "model_20.pt"]
+    assert list(run.glob("events.out.tfevents.*"))
+    doc = load_bundle(run / "bundle")
+    assert doc["observation"]["dim"] == 384 and doc["onnx"]["output_dim"] == 29
+    info = json.loads((run / "env_bundle_info.json").read_text())  # the live env facts the bundle is made of
+    assert doc["joints"]["kp"] == info["joints"]["kp"] and doc["commands"]["fast"] == info["commands"]["fast"]
+    progress = _progress(run)
+    assert [r["iteration"] for r in progress] == list(range(1, 21))
+    assert all(0.0 <= r["gate_rec_fraction"] <= 1.0 for r in progress)
+
+    out, wall = _run("--resume", str(run), "--max-iterations", "22", "--no-export")
+    print(f"resume (2 iterations) wall time: {wall:.1f} s")
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "resumed" in out.stdout and "it 22/22 |" in out.stdout
+    progress = _progress(run)
+    assert [r["iteration"] for r in progress][-2:] == [21, 22]
+    assert progress[-1]["total_steps"] == 22 * 32 * 24
+
+
+def test_sigterm_saves_a_checkpoint_before_exit(tmp_path):
+    run = tmp_path / "term"
+    proc = subprocess.Popen([sys.executable, str(RUN_PY), "--preset", "smoke", "--max-iterations", "1000", "--out", str(run)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        deadline = time.time() + SMOKE_LIMIT_S
+        while time.time() < deadline:
+            line = proc.stdout.readline()
+            if line.startswith("it 2/"):
+                break
+        proc.send_signal(signal.SIGTERM)
+        rc = proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert rc == 128 + signal.SIGTERM
+    ckpts = sorted(int(p.stem.split("_")[1]) for p in (run / "checkpoints").glob("model_*.pt"))
+    assert ckpts and ckpts[-1] >= 2
+    assert not list((run / "checkpoints").glob(".*tmp*"))
+
+
+def test_torchrun_two_processes_on_the_real_env(tmp_path):
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    run = tmp_path / "dist"
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nnodes", "1", "--nproc_per_node", "2",
+           "--master_addr", "127.0.0.1", "--master_port", str(port), str(RUN_PY), "--distributed", "--preset", "smoke",
+           "--envs", "8", "--max-iterations", "2", "--threads", "1", "--out", str(run), "--no-export"]
+    t0 = time.time()
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=SMOKE_LIMIT_S, cwd=ROOT)
+    print(f"\ntorchrun 2 x 8 robots, 2 iterations: {time.time() - t0:.1f} s")
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "8 robots x 2 processes" in out.stdout and "it 2/2 |" in out.stdout
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["model_2.pt", "model_2.rank1.pt"]
