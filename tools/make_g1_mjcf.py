@@ -478,7 +478,7 @@ class Builder:
         return min(idx) if idx else -1
 
     def build_robot(self) -> ET.Element:
-        root = ET.Element("mujoco", model="g1_29dof")
+        root = ET.Element("mujoco", model=g1.ROBOT_NAME)
         ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false",
                       **({"meshdir": str(self.visual_mesh_dir)} if self.visual_mesh_dir else {}))
         ET.SubElement(root, "option", timestep=fmt(TIMESTEP_S), integrator=INTEGRATOR)

@@ -81,7 +81,10 @@ def _build_cfg(args):
         cfg_path = args.resume / "train_cfg.json"
         if not cfg_path.is_file():
             raise UsageError(f"--resume: {cfg_path} not found (is {args.resume} a run directory?)")
-        cfg = from_dict(json.loads(cfg_path.read_text()))
+        try:
+            cfg = from_dict(json.loads(cfg_path.read_text()))
+        except ValueError as e:  # bad JSON or an unknown/ill-typed config key
+            raise UsageError(f"--resume: {cfg_path}: {e}") from e
     else:
         cfg = PRESETS[args.preset]()
     if args.envs is not None:

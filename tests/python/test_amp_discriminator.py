@@ -12,13 +12,7 @@ from sdamp.amp.normalizer import SyncedNormalization
 from sdamp.amp.replay import TransitionReplay
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    """Small nets: one intra-op thread is faster and does not fight other processes for the cores."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_style_reward_at_known_logits():

@@ -10,13 +10,7 @@ from sdamp.amp.gate import route_rec, v_hat
 from sdamp.amp.runner import AmpRunner
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    """Small nets: one intra-op thread is faster and does not fight other processes for the cores."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _runner(num_envs=16, seed=0, dt_scaled=False, **amp):

@@ -7,13 +7,7 @@ from amp_toy_env import ToyEnv, toy_interface, toy_train_cfg
 from sdamp.amp.runner import AmpRunner, latest_checkpoint
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    """Small nets: one intra-op thread is faster and does not fight other processes for the cores."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _make(run_dir, seed=0):

@@ -5,16 +5,25 @@ loco otherwise, where g_z is the z component of the unit gravity vector in the p
 (g_z = -1 upright, 0 lying on the side/face, +1 upside down). The paper's equation uses 0.6.
 |g_z + 1| = 1 - cos(theta) for a tilt theta, so 0.6 is theta = acos(0.4) = 66.4 deg; the paper's
 "about 37 deg" is sin(theta) = 0.6, i.e. |g_xy| > 0.6. ``tilt_deg_of_threshold`` converts.
+
+``gate_signal`` and ``route_rec`` take torch tensors or numpy arrays alike (the env, the motion
+library and the evaluation use them on numpy), so this module needs no torch at import time.
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-import torch
+if TYPE_CHECKING:
+    import torch
 
 REC = 1
 LOCO = 0
+
+GATE_THRESHOLD = 0.6
+"""The paper's gate threshold on |g_z + 1| (rec above it), the one place it is typed: the AMP
+config, the env's fallen criterion, the motion library and the evaluation default to it."""
 
 
 def gate_signal(gravity_z: torch.Tensor) -> torch.Tensor:
@@ -26,7 +35,7 @@ def gate_signal(gravity_z: torch.Tensor) -> torch.Tensor:
     Returns:
         The gate signal, in [0, 2]. Shape: (N,).
     """
-    return (gravity_z + 1.0).abs()
+    return abs(gravity_z + 1.0)
 
 
 def route_rec(gravity_z: torch.Tensor, threshold: float) -> torch.Tensor:

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import sdamp
+from sdamp.amp.gate import GATE_THRESHOLD
 
 
 class ConfigError(ValueError):
@@ -173,7 +174,7 @@ class RewardCfg:
     base_height_target_m: float = 0.76
     base_height_sigma_m: float = 0.1
     head_height_target_m: float = 1.2
-    fallen_gate_threshold: float = 0.6
+    fallen_gate_threshold: float = GATE_THRESHOLD
     """A robot counts as fallen when |g_z + 1| > this or the pelvis is below fallen_height_m."""
     fallen_height_m: float = 0.4
 

@@ -9,6 +9,9 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from sdamp.amp.gate import GATE_THRESHOLD
+from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
+
 
 @dataclass
 class PolicyCfg:
@@ -61,7 +64,7 @@ class AmpCfg:
     """State-dependent AMP: gate, condition, reward weight, replay, discriminator updates."""
 
     lambda_amp: float = 0.5
-    gate_threshold: float = 0.6
+    gate_threshold: float = GATE_THRESHOLD
     v_max: float = 3.0
     replay_capacity: int = 200_000
     disc_batch_size: int = 1024
@@ -69,9 +72,9 @@ class AmpCfg:
     disc_update_interval: int = 1
     """Train the discriminators every k-th iteration (the saturation remedy of updating D less often)."""
     disc_max_grad_norm: float | None = 1.0
-    rec_clip: str = "fallAndGetUp2_subject2"
-    walk_clip: str = "walk1_subject1"
-    run_clip: str = "run1_subject2"
+    rec_clip: str = RECOVERY_CLIP
+    walk_clip: str = WALK_CLIP
+    run_clip: str = RUN_CLIP
     disc: DiscriminatorCfg = field(default_factory=DiscriminatorCfg)
 
 
@@ -130,6 +133,9 @@ def to_dict(cfg) -> dict:
     return dataclasses.asdict(cfg)
 
 
+_SECTIONS = {"runner": RunnerCfg, "policy": PolicyCfg, "ppo": PpoCfg, "amp": AmpCfg, "disc": DiscriminatorCfg}
+
+
 def from_dict(d: dict) -> TrainCfg:
     """Inverse of ``to_dict``; an unknown key is an error naming it."""
     def build(cls, data: dict, where: str):
@@ -139,8 +145,10 @@ def from_dict(d: dict) -> TrainCfg:
             raise ValueError(f"unknown config key(s) {sorted(unknown)} in {where}")
         kwargs = {}
         for k, v in data.items():
-            sub = {"runner": RunnerCfg, "policy": PolicyCfg, "ppo": PpoCfg, "amp": AmpCfg, "disc": DiscriminatorCfg}.get(k)
-            if sub is not None and isinstance(v, dict):
+            sub = _SECTIONS.get(k)
+            if sub is not None:
+                if not isinstance(v, dict):
+                    raise ValueError(f"{where}.{k}: expected a mapping of {sub.__name__} fields, got {v!r}")
                 kwargs[k] = build(sub, v, f"{where}.{k}")
             elif isinstance(v, list):
                 kwargs[k] = tuple(v)

@@ -14,6 +14,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from sdamp.amp.gate import gate_signal as _gate_signal
 from sdamp.config.env_cfg import EnvCfg
 from sdamp.envs import resets as R
 from sdamp.envs.commands import CommandManager
@@ -237,14 +238,18 @@ class G1Env(VecEnv):
         ep[ids] = 0
         self.episode_length_buf = torch.as_tensor(ep, device=self.device)
 
-    def _observe(self, ids: np.ndarray, first: bool = False, m: dict | None = None) -> None:
+    def _observe(self, ids: np.ndarray, first: bool = False, m: dict | None = None,
+                 fallen: np.ndarray | None = None) -> None:
         """Recompute the cached observation rows of robots ``ids`` from their current state.
-        ``first``: those rows start a new history (every slot = the current frame)."""
+        ``first``: those rows start a new history (every slot = the current frame). ``m`` and
+        ``fallen``: the step's measurements and fallen mask of ``ids`` when already computed."""
         m = self._measure(ids) if m is None else m
         noise_rng = self.rng if self.cfg.observations.add_noise else None
         pol = self.obs_builder.frame(self._low_state(m, ids, biased=True), noise_rng)
         cri = self.critic_builder.frame(self._low_state(m, ids, biased=False))
-        fallen = is_fallen(m["gravity_b"], m["base_height"], self.cfg.rewards.fallen_gate_threshold, self.cfg.rewards.fallen_height_m)
+        if fallen is None:
+            fallen = is_fallen(m["gravity_b"], m["base_height"], self.cfg.rewards.fallen_gate_threshold,
+                               self.cfg.rewards.fallen_height_m)
         priv = np.concatenate([
             m["lin_vel_b"], m["base_height"][:, None], self._contact[ids], self.params.friction[ids, None],
             self.push_vel[ids] * np.exp(-self.push_age_s[ids])[:, None],
@@ -288,7 +293,7 @@ class G1Env(VecEnv):
     @property
     def gate_signal(self) -> torch.Tensor:
         """(N,) |g_z + 1| of the current (noise-free) state: the paper's gate signal."""
-        return torch.from_numpy(np.abs(self._gravity_z + 1.0)).float().to(self.device)
+        return torch.from_numpy(_gate_signal(self._gravity_z)).float().to(self.device)
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         """One policy step (``decimation`` physics substeps). actions: (N, 29) raw policy output.
@@ -360,10 +365,9 @@ class G1Env(VecEnv):
         self.commands_mgr.step(vx_err, ~fallen)
         self.push_age_s += self.step_dt
 
-        self.fallen[:] = fallen
         done_ids = np.flatnonzero(done)
         ended_len_s = ep[done_ids] * self.step_dt
-        self._observe(all_ids, m=m)
+        self._observe(all_ids, m=m, fallen=fallen)  # also sets self.fallen
         amp_terminal = self._amp.copy()
         if len(done_ids):
             self._reset(done_ids)
@@ -402,7 +406,7 @@ class G1Env(VecEnv):
         """Scalars for rsl-rl's logger (keys with '/' are written as they are)."""
         log = {f"Env/rew_{k}": float(v.mean()) for k, v in parts.items()}
         log["Env/fallen_frac"] = float(fallen.mean())
-        gate = np.abs(m["gravity_b"][:, 2] + 1.0)
+        gate = _gate_signal(m["gravity_b"][:, 2])
         hist, _ = np.histogram(np.clip(gate, 0.0, 2.0), bins=GATE_BINS)
         for lo, hi, c in zip(GATE_BINS[:-1], GATE_BINS[1:], hist):
             log[f"Env/gate_frac_{lo:.1f}_{hi:.1f}"] = float(c / len(gate))

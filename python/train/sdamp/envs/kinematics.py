@@ -12,6 +12,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from sdamp.motions.model import body_ids
+
 
 def quat_to_mat(q_wxyz: np.ndarray) -> np.ndarray:
     """Rotation matrices of unit quaternions (w, x, y, z); normalizes first. Shape: (..., 4) -> (..., 3, 3)."""
@@ -30,16 +32,16 @@ class BatchedFK:
     Args:
         model: compiled model whose tree has a free joint at the root and hinges elsewhere
             (at most one joint per body).
-        bodies: names of the bodies to report.
+        bodies: names of the bodies to report (at least one).
+
+    Raises:
+        sdamp.motions.model.ModelError (a ValueError) naming a body the model lacks.
     """
 
     def __init__(self, model: mujoco.MjModel, bodies: tuple[str, ...]):
-        ids = []
-        for n in bodies:
-            b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n)
-            if b < 0:
-                raise KeyError(f"body {n!r} is not in the model")
-            ids.append(b)
+        if not bodies:
+            raise ValueError("BatchedFK: no bodies to report")
+        ids = [int(b) for b in body_ids(model, bodies)]
         needed = set()
         for b in ids:
             while b > 0:

@@ -15,6 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from sdamp.amp.gate import GATE_THRESHOLD, gate_signal
 from sdamp.envs.sim import BatchedPhysics, Layout
 from sdamp.motions.quat import projected_gravity, quat_mul
 
@@ -84,7 +85,7 @@ def _drop(model: mujoco.MjModel, layout: Layout, count: int, rng: np.random.Gene
 
 def generate_fallen_states(model: mujoco.MjModel, layout: Layout, count: int, rng: np.random.Generator,
                            settle_s: float = 3.0, drop_height_m: float = 0.9, joint_noise_rad: float = 0.4,
-                           nthread: int = 2, min_gate: float = 0.6, max_speed: float = 0.5) -> dict[str, np.ndarray]:
+                           nthread: int = 2, min_gate: float = GATE_THRESHOLD, max_speed: float = 0.5) -> dict[str, np.ndarray]:
     """Drop robots from uniformly random orientations with a random pose (default pose plus
     U(+-joint_noise_rad)) held by the PD, let them settle for ``settle_s``, and keep the states that
     are fallen (|g_z + 1| > min_gate) and at rest (every |qvel| < max_speed), until ``count``.
@@ -97,7 +98,7 @@ def generate_fallen_states(model: mujoco.MjModel, layout: Layout, count: int, rn
         batch = max(8, 2 * (count - have))
         qpos, qvel = _drop(model, layout, batch, rng, settle_s, drop_height_m, joint_noise_rad, nthread)
         g = projected_gravity(qpos[:, 3:7])
-        keep = (np.abs(g[:, 2] + 1.0) > min_gate) & (np.abs(qvel).max(axis=1) < max_speed) & np.isfinite(qpos).all(axis=1)
+        keep = (gate_signal(g[:, 2]) > min_gate) & (np.abs(qvel).max(axis=1) < max_speed) & np.isfinite(qpos).all(axis=1)
         got_q.append(qpos[keep])
         got_v.append(qvel[keep])
         have += int(keep.sum())

@@ -18,6 +18,8 @@ from typing import Callable
 
 import numpy as np
 
+from sdamp.amp.gate import gate_signal
+
 
 @dataclass
 class RewardInputs:
@@ -59,7 +61,7 @@ class RewardInputs:
 
 def is_fallen(gravity_b: np.ndarray, base_height: np.ndarray, gate_threshold: float, min_height_m: float) -> np.ndarray:
     """Fallen = |g_z + 1| > gate_threshold or pelvis below min_height_m. Shapes: (N, 3), (N,) -> (N,) bool."""
-    return (np.abs(gravity_b[:, 2] + 1.0) > gate_threshold) | (base_height < min_height_m)
+    return (gate_signal(gravity_b[:, 2]) > gate_threshold) | (base_height < min_height_m)
 
 
 def track_lin_vel_xy(x: RewardInputs, cfg) -> np.ndarray:

@@ -13,6 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sdamp.amp import gate as _gate
+from sdamp.motions import quat as _quat
+
 
 @dataclass(frozen=True)
 class CriteriaCfg:
@@ -38,11 +41,11 @@ class CriteriaCfg:
     host_high_m: float = 0.7
     host_low_m: float = 0.5
     fall_height_m: float = 0.45
-    gate_threshold: float = 0.6
+    gate_threshold: float = _gate.GATE_THRESHOLD
 
 
 def quat_rotate_inverse(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """R(q)^T v: a world-frame vector expressed in the body frame.
+    """R(q)^T v: a world-frame vector expressed in the body frame (``sdamp.motions.quat``, float64).
 
     Args:
         quat_wxyz: body-to-world unit quaternions. Shape: (T, 4).
@@ -51,16 +54,12 @@ def quat_rotate_inverse(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     Returns:
         Body-frame vectors. Shape: (T, 3).
     """
-    q = np.asarray(quat_wxyz, dtype=np.float64)
-    w, u = q[:, :1], q[:, 1:]
-    v = np.broadcast_to(np.asarray(v, dtype=np.float64), u.shape)
-    # v' = v (2w^2 - 1) - 2w (u x v) + 2u (u . v), the inverse rotation of a unit quaternion.
-    return v * (2.0 * w**2 - 1.0) - 2.0 * w * np.cross(u, v) + 2.0 * u * np.sum(u * v, axis=1, keepdims=True)
+    return _quat.quat_rotate_inverse(np.asarray(quat_wxyz, dtype=np.float64), np.asarray(v, dtype=np.float64))
 
 
 def projected_gravity(quat_wxyz: np.ndarray) -> np.ndarray:
     """Unit gravity in the body frame, R^T [0, 0, -1] (the observation term). Shape: (T, 3)."""
-    return quat_rotate_inverse(quat_wxyz, np.array([0.0, 0.0, -1.0]))
+    return _quat.projected_gravity(np.asarray(quat_wxyz, dtype=np.float64))
 
 
 def tilt_rad(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -69,8 +68,8 @@ def tilt_rad(quat_wxyz: np.ndarray) -> np.ndarray:
 
 
 def gate_signal(gravity_z: np.ndarray) -> np.ndarray:
-    """|g_z + 1| (the paper's gate input; numpy twin of sdamp.amp.gate.gate_signal). Shape: (T,)."""
-    return np.abs(np.asarray(gravity_z, dtype=np.float64) + 1.0)
+    """|g_z + 1| (the paper's gate input, ``sdamp.amp.gate.gate_signal``) as float64. Shape: (T,)."""
+    return _gate.gate_signal(np.asarray(gravity_z, dtype=np.float64))
 
 
 def fallen_mask(height_m: np.ndarray, gate: np.ndarray, cfg: CriteriaCfg = CriteriaCfg()) -> np.ndarray:

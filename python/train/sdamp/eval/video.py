@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from sdamp.eval.report import FSM_NAMES
+from sdamp.robot import g1
 
 
 def ensure_gl() -> str:
@@ -67,7 +68,9 @@ class VideoWriter:
         self.renderer = mujoco.Renderer(self.model, height=height, width=width)
         self.cam = mujoco.MjvCamera()
         self.cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-        self.cam.trackbodyid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
+        self.cam.trackbodyid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, g1.BASE_BODY)
+        if self.cam.trackbodyid < 0:
+            raise ValueError(f"{model_path}: no body {g1.BASE_BODY!r} for the tracking camera")
         self.cam.distance = 3.0
         self.cam.azimuth = 135.0
         self.cam.elevation = -15.0
@@ -179,7 +182,6 @@ def write_video(poses: list, out: Path, fps: float, meshes: str | None, width: i
 
     from tqdm import tqdm
 
-    from sdamp.robot import g1
     tmp = Path(tempfile.mkdtemp(prefix="sdamp_render_"))
     try:
         model = visual_scene(Path(meshes), tmp, repo_root) if meshes else repo_root / "assets" / "g1" / "scene.xml"

@@ -340,7 +340,7 @@ def write_bundle(out_dir: str | os.PathLike, spec: BundleSpec, actor, obs_normal
     doc = {
         "schema_version": SCHEMA_VERSION,
         "name": spec.name,
-        "robot": "g1_29dof",
+        "robot": g1.ROBOT_NAME,
         "joint_names": list(spec.joint_names),
         "motor_index": [int(i) for i in spec.motor_index],
         "timing": {"policy_dt_s": float(spec.policy_dt_s), "sim_dt_s": float(spec.sim_dt_s),
@@ -482,8 +482,8 @@ def validate(doc: dict, onnx_bytes: bytes | None) -> None:
     if v != SCHEMA_VERSION:
         c.fail("schema_version", f"expected {SCHEMA_VERSION}, got {v}")
     c.str_(doc["name"], "name")
-    if c.str_(doc["robot"], "robot") != "g1_29dof":
-        c.fail("robot", f'expected "g1_29dof", got "{doc["robot"]}"')
+    if c.str_(doc["robot"], "robot") != g1.ROBOT_NAME:
+        c.fail("robot", f'expected "{g1.ROBOT_NAME}", got "{doc["robot"]}"')
     names = doc["joint_names"]
     if not isinstance(names, list) or len(names) != g1.NUM_JOINTS:
         c.fail("joint_names", f"expected {g1.NUM_JOINTS} strings, got {len(names) if isinstance(names, list) else _type(names)}")

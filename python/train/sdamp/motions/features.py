@@ -28,6 +28,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from sdamp.amp import gate as _gate
+from sdamp.amp.gate import GATE_THRESHOLD
 from sdamp.motions.model import body_ids
 from sdamp.motions.quat import projected_gravity, quat_rotate_inverse
 from sdamp.robot import g1
@@ -39,9 +41,7 @@ __all__ = [
     "key_body_pos_b_from_xpos",
 ]
 
-KEY_BODIES: tuple[str, ...] = (
-    g1.FEET_BODIES[0], g1.FEET_BODIES[1], "left_wrist_yaw_link", "right_wrist_yaw_link",
-)
+KEY_BODIES: tuple[str, ...] = (*g1.FEET_BODIES, *g1.HAND_BODIES)
 """Bodies whose pelvis-relative positions are features: the feet and the hands (wrist yaw links,
 the last bodies of the arms). The head is not used: in the URDF it is fixed to the torso 4 cm
 below the torso origin, so it adds nothing that the waist joints do not already say."""
@@ -70,9 +70,6 @@ FEATURE_LAYOUT: dict[str, slice] = _layout()
 FEATURE_DIM: int = FEATURE_LAYOUT["key_body_pos_b"].stop
 GRAVITY_Z_INDEX: int = FEATURE_LAYOUT["projected_gravity"].start + 2
 """Index of g_z in the feature vector: ``gate = |features[..., GRAVITY_Z_INDEX] + 1|``."""
-GATE_THRESHOLD = 0.6
-"""The paper's gate: recovery discriminator when |g_z + 1| > 0.6. With g_z = -cos(tilt) that is a tilt
-from vertical beyond acos(0.4) = 66.4 deg (the paper's "about 37 deg" is sin(tilt) = 0.6)."""
 
 
 def feature_names(joint_names) -> tuple[str, ...]:
@@ -124,7 +121,7 @@ def amp_features(qpos, qvel, key_body_pos_b):
 
 def gate_signal(features):
     """The paper's gate signal |g_z + 1| of feature rows. Shape: (..., FEATURE_DIM) -> (...)."""
-    return abs(features[..., GRAVITY_Z_INDEX] + 1.0)
+    return _gate.gate_signal(features[..., GRAVITY_Z_INDEX])
 
 
 def key_body_pos_b_from_xpos(body_pos_w, base_pos_w, base_quat_wxyz):

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 import sdamp
+from sdamp.amp.gate import gate_signal
 from sdamp.motions.dataset import CLIP_NAMES, clip_filename
 from sdamp.motions.features import (FEATURE_DIM, FEATURE_LAYOUT, KEY_BODIES, feature_names, amp_features,
                                     key_body_pos_b)
@@ -106,9 +107,9 @@ def load_clip(path: str | Path, model: mujoco.MjModel, info: ModelInfo, rate_hz:
     feats = amp_features(motion.qpos, motion.qvel, key_body_pos_b(model, motion.qpos))
     return ClipData(
         name=name, rate_hz=rate_hz, qpos=motion.qpos, qvel=motion.qvel, features=feats,
-        gate=np.abs(projected_gravity(motion.qpos[:, 3:7])[:, 2] + 1.0),
+        gate=gate_signal(projected_gravity(motion.qpos[:, 3:7])[:, 2]),
         speed=np.linalg.norm(motion.qvel[:, 0:2], axis=1),
-        source_gate=np.abs(projected_gravity(src.qpos[:, 3:7])[:, 2] + 1.0),
+        source_gate=gate_signal(projected_gravity(src.qpos[:, 3:7])[:, 2]),
         limits=src.limits, sha256=src.sha256,
     )
 

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sdamp.amp.gate import GATE_THRESHOLD, gate_signal
 from sdamp.motions.dataset import COLUMN_NAMES, DATASET_JOINT_NAMES, NUM_COLUMNS, SOURCE_FPS
 from sdamp.motions.model import ModelInfo
 from sdamp.motions.quat import make_continuous, projected_gravity, quat_conjugate, quat_log, quat_mul, xyzw_to_wxyz
@@ -144,13 +145,13 @@ def _check_quat_order(path: Path, root_z: np.ndarray, q_xyzw: np.ndarray) -> Non
     high = root_z > UPRIGHT_HEIGHT
     if np.count_nonzero(high) < 10:
         return
-    tilted = lambda q_wxyz: float(np.mean(np.abs(projected_gravity(q_wxyz[high])[:, 2] + 1.0) > 0.6))
+    tilted = lambda q_wxyz: float(np.mean(gate_signal(projected_gravity(q_wxyz[high])[:, 2]) > GATE_THRESHOLD))
     as_xyzw = tilted(xyzw_to_wxyz(q_xyzw))
     as_wxyz = tilted(q_xyzw)
     if as_xyzw > MAX_TILTED_HIGH_FRACTION and as_wxyz < as_xyzw:
         raise MotionFormatError(
             path, f"implausible gravity: read as x,y,z,w, {as_xyzw:.0%} of the frames with the pelvis above "
-            f"{UPRIGHT_HEIGHT} m are tilted past the gate |g_z + 1| > 0.6 ({as_wxyz:.0%} if read as w,x,y,z); the quaternion "
+            f"{UPRIGHT_HEIGHT} m are tilted past the gate |g_z + 1| > {GATE_THRESHOLD} ({as_wxyz:.0%} if read as w,x,y,z); the quaternion "
             "looks stored in w,x,y,z order (load it with quat_order='wxyz' if it is)", None, 4)
 
 

@@ -27,6 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+ROBOT_NAME = "g1_29dof"
+"""Robot id: the MJCF model name and the policy bundle's ``robot`` field."""
+
 NUM_JOINTS = 29
 
 JOINT_NAMES: tuple[str, ...] = (
@@ -130,3 +133,4 @@ TORSO_BODY = "torso_link"
 HEAD_BODY = "head_link"  # fixed to the torso in the URDF
 IMU_SITE = "imu_in_pelvis"
 FEET_BODIES = ("left_ankle_roll_link", "right_ankle_roll_link")
+HAND_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link")  # the last bodies of the arms
