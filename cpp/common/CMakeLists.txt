@@ -1,11 +1,16 @@
 # g1_common: policy bundle schema + loader, G1 motor table, quaternion math (no LCM/MuJoCo/ONNX).
 find_package(nlohmann_json 3 REQUIRED)
 
+# g1_motor_table: the generated motor table header alone (g1_motor_table.h: no code, no
+# dependencies), for g1_sim, which must not link the bundle loader, ONNX or the policy code.
+add_library(g1_motor_table INTERFACE)
+target_include_directories(g1_motor_table INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
 add_library(g1_common STATIC
   bundle.cc
   quat.cc
   sha256.cc
 )
 target_include_directories(g1_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(g1_common PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(g1_common PUBLIC g1_motor_table PRIVATE nlohmann_json::nlohmann_json)
 set_target_properties(g1_common PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -2,12 +2,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
+#include <string>
 
 #include "quat.h"
 
 namespace g1::fsm {
 
 namespace {
+
+bool IsPolicyState(FsmState s) { return s == FsmState::kPolicy || s == FsmState::kFast; }
+
+}  // namespace
 
 bool AllFinite(const float* v, int n) {
   for (int i = 0; i < n; ++i) {
@@ -16,13 +22,15 @@ bool AllFinite(const float* v, int n) {
   return true;
 }
 
-bool IsPolicyState(FsmState s) { return s == FsmState::kPolicy || s == FsmState::kFast; }
-
-}  // namespace
-
 bool IsFinite(const policy::RobotState& s) {
   return AllFinite(s.q, kNumJoints) && AllFinite(s.dq, kNumJoints) &&
          AllFinite(s.imu_quat_wxyz, 4) && AllFinite(s.imu_gyro_b, 3);
+}
+
+bool IsFinite(const JointCommand& c) {
+  return AllFinite(c.q_des.data(), kNumJoints) && AllFinite(c.dq_des.data(), kNumJoints) &&
+         AllFinite(c.kp.data(), kNumJoints) && AllFinite(c.kd.data(), kNumJoints) &&
+         AllFinite(c.tau_ff.data(), kNumJoints);
 }
 
 Fsm::Fsm(const common::Bundle& bundle, std::unique_ptr<Policy> policy, FsmOptions options)
@@ -158,6 +166,39 @@ void Fsm::ApplyInput(const OperatorInput& in, ControlContext& ctx) {
 }
 
 bool Fsm::Tick(int64_t control_us, int64_t wall_us, JointCommand* cmd) {
+  try {
+    return RunTick(control_us, wall_us, cmd);
+  } catch (const std::exception& e) {
+    return DampAfterException(e.what(), wall_us, cmd);
+  } catch (...) {
+    return DampAfterException("unknown exception", wall_us, cmd);
+  }
+}
+
+bool Fsm::DampAfterException(const char* what, int64_t wall_us, JointCommand* cmd) {
+  status_.fault_bits |= kFaultPolicyError;
+  queue_len_ = 0;
+  estop_pending_ = false;
+  if (current_ != &damp_) {
+    shaper_.Reset();
+    current_ = &damp_;
+  }
+  bool publish = false;
+  if (have_state_) {
+    MotorArray q{};
+    std::copy(robot_.q, robot_.q + kNumJoints, q.begin());
+    DampingCommand(params_, q, cmd);
+    publish = true;
+  }
+  UpdateStatus(wall_us);
+  try {
+    if (log_) log_(std::string("exception in the tick (") + what + "): DAMP");
+  } catch (...) {
+  }
+  return publish;
+}
+
+bool Fsm::RunTick(int64_t control_us, int64_t wall_us, JointCommand* cmd) {
   const double max_dt_s = 2.0 * static_cast<double>(period_us_) * 1e-6;
   const double dt_s =
       ticked_ ? std::clamp(static_cast<double>(control_us - last_control_us_) * 1e-6, 0.0, max_dt_s)
@@ -174,6 +215,11 @@ bool Fsm::Tick(int64_t control_us, int64_t wall_us, JointCommand* cmd) {
   ctx.now_us = control_us;
   ctx.dt_s = dt_s;
   ctx.robot = &robot_;
+
+  // Operator inputs first: the faults and the e-stop below have the last word in this tick.
+  const int queued = queue_len_;
+  queue_len_ = 0;
+  for (int i = 0; i < queued; ++i) ApplyInput(queue_[i], ctx);
 
   int32_t faults = 0;
   if (have_state_ && wall_us - last_rx_wall_us_ > options_.stale_limit_us) faults |= kFaultStaleState;
@@ -196,8 +242,6 @@ bool Fsm::Tick(int64_t control_us, int64_t wall_us, JointCommand* cmd) {
     status_.fault_bits |= kFaultEstop;
     Fire(Event::kEstop, ctx);
   }
-  for (int i = 0; i < queue_len_; ++i) ApplyInput(queue_[i], ctx);
-  queue_len_ = 0;
 
   bool publish = false;
   if (have_state_) {
@@ -210,13 +254,7 @@ bool Fsm::Tick(int64_t control_us, int64_t wall_us, JointCommand* cmd) {
     } else if (ctx.fast_ramp_done) {
       Fire(Event::kFastRampDone, ctx);
     }
-    bool finite = true;
-    for (int m = 0; m < kNumJoints; ++m) {
-      finite = finite && std::isfinite(cmd->q_des[m]) && std::isfinite(cmd->dq_des[m]) &&
-               std::isfinite(cmd->kp[m]) && std::isfinite(cmd->kd[m]) &&
-               std::isfinite(cmd->tau_ff[m]);
-    }
-    if (!finite) {
+    if (!IsFinite(*cmd)) {
       RaiseFault(kFaultNanAction, ctx);
       MotorArray q{};
       std::copy(robot_.q, robot_.q + kNumJoints, q.begin());
@@ -227,14 +265,17 @@ bool Fsm::Tick(int64_t control_us, int64_t wall_us, JointCommand* cmd) {
     }
     publish = true;
   }
+  UpdateStatus(wall_us);
+  return publish;
+}
 
+void Fsm::UpdateStatus(int64_t wall_us) {
   status_.state = state();
   status_.fast_mode = state() == FsmState::kFast;
   status_.fast_exit_ramp = status_.fast_mode && fast_state_.exiting();
   status_.last_low_state_seq = have_state_ ? last_seq_ : -1;
   status_.low_state_age_us = have_state_ ? wall_us - last_rx_wall_us_ : -1;
   status_.cmd = shaper_.command();
-  return publish;
 }
 
 }  // namespace g1::fsm

@@ -4,10 +4,13 @@
 // Use, once per control tick (50 Hz, bundle timing.policy_dt_s):
 //   OnLowState() for each decoded low state, OnOperator() for each operator input (keyboard
 //   or G1_OPERATOR, queued in arrival order), then Tick(), then publish the command.
-// Tick order: safety pre-check (stale state, non-finite state, e-stop, upright timeout)
-// -> operator inputs through the transition table -> the state's Run() -> safety post-check
-// (a fault raised by Run moves to DAMP and DAMP's command is sent in the same tick; q_des is
-// always within the joint limits).
+// Tick order: operator inputs through the transition table -> safety check (stale state,
+// non-finite state, upright timeout, e-stop) -> the state's Run() -> safety post-check (a
+// fault raised by Run moves to DAMP and DAMP's command is sent in the same tick; q_des is
+// always within the joint limits). Faults and e-stops act after the operator inputs, so a tick
+// that sees one always ends in DAMP: a request queued in the same tick cannot leave DAMP before
+// one damping command and one status with the fault bit have gone out. An exception thrown
+// inside a tick (the policy's or any other) is caught there: DAMP, FAULT_POLICY_ERROR.
 #pragma once
 
 #include <array>
@@ -59,7 +62,10 @@ struct LowState {
   bool other_fields_finite = true;  // tau_est, imu_acc_b (not used by the policy, still checked)
 };
 
+// True when none of the n values is NaN or infinite.
+bool AllFinite(const float* v, int n);
 bool IsFinite(const policy::RobotState& s);
+bool IsFinite(const JointCommand& c);
 
 class Fsm {
  public:
@@ -76,6 +82,7 @@ class Fsm {
   // upright timer); wall_us: the watchdog clock (equal in wall-clock mode; in --sync the
   // control clock advances one period per low state). Writes *cmd and returns true when a
   // command must be published; false before the first finite low state (nothing to act on).
+  // Never throws: an exception inside the tick damps (see the tick order above).
   bool Tick(int64_t control_us, int64_t wall_us, JointCommand* cmd);
 
   FsmState state() const { return current_->id(); }
@@ -89,6 +96,9 @@ class Fsm {
   void SetEventLog(std::function<void(const std::string&)> log) { log_ = std::move(log); }
 
  private:
+  bool RunTick(int64_t control_us, int64_t wall_us, JointCommand* cmd);
+  bool DampAfterException(const char* what, int64_t wall_us, JointCommand* cmd);
+  void UpdateStatus(int64_t wall_us);
   void Fire(Event e, ControlContext& ctx);
   void ApplyInput(const OperatorInput& in, ControlContext& ctx);
   void Refuse(Event e, RefuseReason reason);

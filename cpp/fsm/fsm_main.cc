@@ -117,7 +117,10 @@ class Node {
       if (g_stop_requested) break;
       if (pending_) {
         pending_ = false;
-        if (pending_seq_ == answered_seq_ && have_answer_) {
+        // A repeat of the state last answered gets the same command again. A state that got
+        // no command (nothing to act on yet, e.g. it was non-finite) is ticked again instead:
+        // a command is only ever one that a tick computed.
+        if (pending_seq_ == answered_seq_ && have_answer_ && have_cmd_) {
           Publish("G1_LOW_CMD", last_cmd_msg_);
           continue;
         }
@@ -228,6 +231,7 @@ class Node {
     if (publish) {
       const int64_t seq = sync_ ? answered_seq_ : ++cmd_seq_;
       FillLowCmd(cmd_, wall_us, seq, &last_cmd_msg_);
+      have_cmd_ = true;
       Publish("G1_LOW_CMD", last_cmd_msg_);
       timer_.Published(latency_ref_us, clock_->NowUs());
     }
@@ -282,6 +286,7 @@ class Node {
   JointCommand cmd_;
   std::vector<uint8_t> encode_buf_ = std::vector<uint8_t>(4096);
   g1lcm::low_cmd_t last_cmd_msg_{};
+  bool have_cmd_ = false;  // last_cmd_msg_ holds a command a tick computed
   g1lcm::fsm_status_t status_msg_{};
   DropCounts drops_;
   int64_t cmd_seq_ = 0;

@@ -1,24 +1,13 @@
 #include "messages.h"
 
 #include <algorithm>
-#include <cmath>
 
 namespace g1::fsm {
 
-namespace {
-
-bool AllFinite(const float* v, int n) {
-  for (int i = 0; i < n; ++i) {
-    if (!std::isfinite(v[i])) return false;
-  }
-  return true;
-}
-
-}  // namespace
-
+// LCM's decode returns the bytes it read or -1: a negative size would "match" an error.
 bool DecodeLowState(const void* data, int size, LowState* out) {
   g1lcm::low_state_t msg{};
-  if (msg.decode(data, 0, size) != size) return false;
+  if (size <= 0 || msg.decode(data, 0, size) != size) return false;
   out->seq = msg.seq;
   std::copy(msg.q, msg.q + kNumJoints, out->robot.q);
   std::copy(msg.dq, msg.dq + kNumJoints, out->robot.dq);
@@ -30,7 +19,7 @@ bool DecodeLowState(const void* data, int size, LowState* out) {
 
 bool DecodeOperator(const void* data, int size, OperatorInput* out) {
   g1lcm::operator_t msg{};
-  if (msg.decode(data, 0, size) != size) return false;
+  if (size <= 0 || msg.decode(data, 0, size) != size) return false;
   return OperatorFromFields(msg.request_state, msg.fast_mode, msg.vx, msg.vy, msg.wz,
                             msg.estop != 0, out);
 }

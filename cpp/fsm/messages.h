@@ -14,7 +14,8 @@
 
 namespace g1::fsm {
 
-// data/size: one LCM payload. True when it is exactly one low_state_t.
+// data/size: one LCM payload (size in bytes; <= 0 is rejected). True when it is exactly one
+// low_state_t.
 bool DecodeLowState(const void* data, int size, LowState* out);
 // True when it is exactly one operator_t with valid fields (OperatorFromFields).
 bool DecodeOperator(const void* data, int size, OperatorInput* out);

@@ -93,13 +93,17 @@ int DecodeKeys(const unsigned char* bytes, size_t n, int* keys_out, int max_keys
 
 bool OperatorFromFields(int8_t request_state, int8_t fast_mode, float vx, float vy, float wz,
                         bool estop, OperatorInput* out) {
+  if (estop || request_state == 5) {
+    *out = OperatorInput{};
+    out->estop = true;
+    return true;
+  }
   OperatorInput in;
   switch (request_state) {
     case 0: in.request = StateRequest::kNone; break;
     case 1: in.request = StateRequest::kPassive; break;
     case 2: in.request = StateRequest::kStand; break;
     case 3: in.request = StateRequest::kPolicy; break;
-    case 5: in.estop = true; break;
     default: return false;
   }
   switch (fast_mode) {
@@ -109,7 +113,6 @@ bool OperatorFromFields(int8_t request_state, int8_t fast_mode, float vx, float 
     default: return false;
   }
   if (!std::isfinite(vx) || !std::isfinite(vy) || !std::isfinite(wz)) return false;
-  in.estop = in.estop || estop;
   in.velocity_update = VelocityUpdate::kSet;
   in.velocity = {vx, vy, wz};
   *out = in;

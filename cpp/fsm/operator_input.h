@@ -48,7 +48,9 @@ OperatorInput KeyToOperatorInput(int key, bool* mapped);
 // Writes at most max_keys codes to keys_out and returns how many.
 int DecodeKeys(const unsigned char* bytes, size_t n, int* keys_out, int max_keys);
 
-// operator_t field values (g1lcm constants) -> input. Returns false (input untouched) when a
+// operator_t field values (g1lcm constants) -> input. An e-stop (estop true or request_state
+// STATE_DAMP) is always taken, as an e-stop alone, whatever the other fields hold: a message
+// that asks for damping is never dropped. Otherwise returns false (input untouched) when a
 // field is out of its range or a velocity is not finite: the message is dropped and counted.
 bool OperatorFromFields(int8_t request_state, int8_t fast_mode, float vx, float vy, float wz,
                         bool estop, OperatorInput* out);

@@ -92,6 +92,24 @@ const float* LastAction(const py::object& last_action, FloatArray& holder) {
   return Check(holder, kNumJoints, "last_action");
 }
 
+// ObservationBuilder.build (kFrameOnly false: pushes the frame into the history, [dim]) and
+// .frame (true: the current frame alone, history untouched, [frame_dim]).
+template <bool kFrameOnly>
+FloatArray BuilderCall(PyBuilder& b, const FloatArray& q, const FloatArray& dq, const FloatArray& quat,
+                       const FloatArray& gyro, const FloatArray& cmd, const py::object& last_action) {
+  const auto s = MakeState(q, dq, quat, gyro);
+  FloatArray holder;
+  const float* la = LastAction(last_action, holder);
+  const float* c = Check(cmd, 3, "cmd");
+  FloatArray out = NewVector(kFrameOnly ? b.builder.frame_dim() : b.builder.dim());
+  if (kFrameOnly) {
+    b.builder.Frame(s, c, la, out.mutable_data());
+  } else {
+    b.builder.Build(s, c, la, out.mutable_data());
+  }
+  return out;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(sdamp_cpp, m) {
@@ -186,28 +204,10 @@ libonnx_check_model(data: bytes) -> int
       .def_property_readonly("dim", [](const PyBuilder& b) { return b.builder.dim(); })
       .def_property_readonly("frame_dim", [](const PyBuilder& b) { return b.builder.frame_dim(); })
       .def("reset", [](PyBuilder& b) { b.builder.Reset(); })
-      .def("build",
-           [](PyBuilder& b, const FloatArray& q, const FloatArray& dq, const FloatArray& quat, const FloatArray& gyro,
-              const FloatArray& cmd, const py::object& last_action) {
-             const auto s = MakeState(q, dq, quat, gyro);
-             FloatArray holder;
-             const float* la = LastAction(last_action, holder);
-             FloatArray out = NewVector(b.builder.dim());
-             b.builder.Build(s, Check(cmd, 3, "cmd"), la, out.mutable_data());
-             return out;
-           },
+      .def("build", &BuilderCall<false>,
            py::arg("q"), py::arg("dq"), py::arg("imu_quat_wxyz"), py::arg("imu_gyro_b"), py::arg("cmd"),
            py::arg("last_action") = py::none())
-      .def("frame",
-           [](PyBuilder& b, const FloatArray& q, const FloatArray& dq, const FloatArray& quat, const FloatArray& gyro,
-              const FloatArray& cmd, const py::object& last_action) {
-             const auto s = MakeState(q, dq, quat, gyro);
-             FloatArray holder;
-             const float* la = LastAction(last_action, holder);
-             FloatArray out = NewVector(b.builder.frame_dim());
-             b.builder.Frame(s, Check(cmd, 3, "cmd"), la, out.mutable_data());
-             return out;
-           },
+      .def("frame", &BuilderCall<true>,
            py::arg("q"), py::arg("dq"), py::arg("imu_quat_wxyz"), py::arg("imu_gyro_b"), py::arg("cmd"),
            py::arg("last_action") = py::none());
 

@@ -35,6 +35,7 @@ const char* ScenarioName(Scenario s) {
     case Scenario::kStand: return "stand";
     case Scenario::kProne: return "prone";
     case Scenario::kSupine: return "supine";
+    case Scenario::kSide: return "side";
     case Scenario::kFallen: return "fallen";
     case Scenario::kBand: return "band";
   }
@@ -60,9 +61,10 @@ usage: g1_sim [--model FILE] [--dt S] [--lockstep | --realtime | --freerun] [--l
   --resend S           lockstep: re-publish the last low_state after S wall seconds without a
                        command (default 0.1)
   --lcm-url URL        LCM provider URL (default: LCM's default)
-  --scenario NAME      start as: stand (default), prone, supine, fallen (random, --seed), band
+  --scenario NAME      start as: stand (default), prone, supine, side (on the right flank for
+                       an even --seed, the left for an odd one), fallen (random, --seed), band
                        (standing pose hanging from the elastic band)
-  --seed S             seed of the fallen pose and of sensor noise (default 0)
+  --seed S             seed of the fallen pose, flank of side, seed of sensor noise (default 0)
   --duration S         stop after S simulated seconds (default 0: run until stopped)
   --command-timeout S  a command older than S simulated seconds makes the motors limp (0.05)
   --latency S          measurement latency of low_state, s, whole substeps (default 0)
@@ -76,7 +78,8 @@ usage: g1_sim [--model FILE] [--dt S] [--lockstep | --realtime | --freerun] [--l
 
 LCM: subscribes G1_LOW_CMD (low_cmd_t), G1_SIM_CONTROL (sim_control_t); publishes
 G1_LOW_STATE (low_state_t) and G1_SIM_TRUTH (sim_truth_t, same seq). See docs/sim.md.
-Keys (terminal): 1 stand  2 prone  3 supine  4 random fallen  i/k/j/l push +x/-x/+y/-y
+Keys (terminal): 1 stand  2 prone  3 supine  4 random fallen  5 side (flanks alternate)
+                 i/k/j/l push +x/-x/+y/-y
                  b band on  n band lower  m band off  h help  q quit
 Exit status: 0 done, 1 runtime failure (LCM), 2 bad flag, value or model.
 )";
@@ -134,13 +137,13 @@ ParseResult ParseArgs(const std::vector<std::string>& argv) {
       if (!value(&a.lcm_url) || a.lcm_url.empty()) return fail("--lcm-url: missing URL");
     } else if (flag == "--scenario") {
       std::string v;
-      if (!value(&v)) return fail("--scenario: missing NAME (stand, prone, supine, fallen, band)");
+      if (!value(&v)) return fail("--scenario: missing NAME (stand, prone, supine, side, fallen, band)");
       static const std::map<std::string, Scenario> kNames = {
           {"stand", Scenario::kStand}, {"prone", Scenario::kProne}, {"supine", Scenario::kSupine},
-          {"fallen", Scenario::kFallen}, {"band", Scenario::kBand}};
+          {"side", Scenario::kSide}, {"fallen", Scenario::kFallen}, {"band", Scenario::kBand}};
       auto it = kNames.find(v);
       if (it == kNames.end()) {
-        return fail("--scenario: unknown scenario '" + v + "' (stand, prone, supine, fallen, band)");
+        return fail("--scenario: unknown scenario '" + v + "' (stand, prone, supine, side, fallen, band)");
       }
       a.scenario = it->second;
     } else if (flag == "--seed") {

@@ -11,7 +11,7 @@ namespace g1::sim {
 
 enum class Mode { kRealtime, kLockstep, kFreerun };
 
-enum class Scenario { kStand, kProne, kSupine, kFallen, kBand };
+enum class Scenario { kStand, kProne, kSupine, kSide, kFallen, kBand };
 
 struct SimArgs {
   std::string model_path;                 // empty: assets/g1/scene.xml (cwd, then source tree)

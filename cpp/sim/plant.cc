@@ -349,6 +349,12 @@ void Plant::ResetSupine() {
   AfterReset();
 }
 
+void Plant::ResetSide(uint64_t seed) {
+  SetBasePoseDefaultJoints(AxisAngle(1, 0, 0, (seed % 2 == 0 ? 0.5 : -0.5) * M_PI));
+  PlaceOnFloor(0.02);
+  AfterReset();
+}
+
 void Plant::ResetFallen(uint64_t seed) {
   std::mt19937_64 gen(seed);
   std::uniform_real_distribution<double> u01(0.0, 1.0);

@@ -136,6 +136,9 @@ class Plant {
   void ResetStand();                   // keyframe `stand`, zero velocity
   void ResetProne();                   // default joints, face down, on the floor
   void ResetSupine();                  // default joints, face up, on the floor
+  // Default joints, rolled 90 deg about the pelvis x axis, on the floor: on the right flank
+  // (body +y up) for an even seed, on the left flank (body +y down) for an odd one.
+  void ResetSide(uint64_t seed);
   void ResetFallen(uint64_t seed);     // random tilt and joints (a function of seed), on the floor
   void Push(const std::array<double, 3>& impulse_w);  // N s on the pelvis, next substep
   void BandOn();                       // anchor above the pelvis, hang height from BandOptions

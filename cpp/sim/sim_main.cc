@@ -6,10 +6,13 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <ctime>
+#include <iterator>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -17,16 +20,12 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "cli.h"
+#include "g1_motor_table.h"
 #include "g1lcm/low_cmd_t.hpp"
 #include "g1lcm/low_state_t.hpp"
 #include "g1lcm/sim_control_t.hpp"
 #include "g1lcm/sim_truth_t.hpp"
 #include "plant.h"
-
-#if __has_include("../common/g1_motor_table.h")
-#include "../common/g1_motor_table.h"
-#define G1_SIM_HAVE_MOTOR_TABLE 1
-#endif
 
 namespace g1::sim {
 namespace {
@@ -44,6 +43,15 @@ int64_t EpochMicros() {
   timespec ts;
   clock_gettime(CLOCK_REALTIME, &ts);
   return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+
+// True when the payload is exactly one Msg: no truncation, no trailing bytes, the type's
+// fingerprint. LCM's decode returns -1 on error, so a size that is not a positive int fails first.
+template <typename Msg>
+bool DecodeExactly(const lcm::ReceiveBuffer* rbuf, Msg* msg) {
+  if (rbuf->data_size == 0 || rbuf->data_size > static_cast<uint32_t>(INT_MAX)) return false;
+  const int n = static_cast<int>(rbuf->data_size);
+  return msg->decode(rbuf->data, 0, n) == n;
 }
 
 // Raw, non-echoing terminal while alive; restores the original mode on destruction.
@@ -258,7 +266,7 @@ class SimNode {
 
   void OnLowCmd(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     g1lcm::low_cmd_t msg;
-    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) != static_cast<int>(rbuf->data_size)) {
+    if (!DecodeExactly(rbuf, &msg)) {
       ++cmd_undecodable_;
       return;
     }
@@ -290,7 +298,7 @@ class SimNode {
 
   void OnControl(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     g1lcm::sim_control_t msg;
-    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) != static_cast<int>(rbuf->data_size)) {
+    if (!DecodeExactly(rbuf, &msg)) {
       ++controls_dropped_;
       std::fprintf(stderr, "g1_sim: undecodable message on G1_SIM_CONTROL dropped\n");
       return;
@@ -301,6 +309,7 @@ class SimNode {
       case g1lcm::sim_control_t::RESET_PRONE: plant_->ResetProne(); break;
       case g1lcm::sim_control_t::RESET_SUPINE: plant_->ResetSupine(); break;
       case g1lcm::sim_control_t::RESET_FALLEN: plant_->ResetFallen(static_cast<uint64_t>(msg.seed)); break;
+      case g1lcm::sim_control_t::RESET_SIDE: plant_->ResetSide(static_cast<uint64_t>(msg.seed)); break;
       case g1lcm::sim_control_t::PUSH:
         if (!std::isfinite(msg.push_impulse_w[0]) || !std::isfinite(msg.push_impulse_w[1]) ||
             !std::isfinite(msg.push_impulse_w[2])) {
@@ -343,6 +352,7 @@ class SimNode {
         case '2': plant_->ResetProne(); break;
         case '3': plant_->ResetSupine(); break;
         case '4': plant_->ResetFallen(args_.seed + (++fallen_count_)); break;
+        case '5': plant_->ResetSide(++side_count_); break;
         case 'i': plant_->Push({j, 0, 0}); break;
         case 'k': plant_->Push({-j, 0, 0}); break;
         case 'j': plant_->Push({0, j, 0}); break;
@@ -373,6 +383,7 @@ class SimNode {
   int64_t cmd_ignored_ = 0;  // lockstep: seq not the last published one, or already answered
   int64_t controls_dropped_ = 0;
   uint64_t fallen_count_ = 0;
+  uint64_t side_count_ = 0;
   g1lcm::low_state_t state_{};
   g1lcm::sim_truth_t truth_{};
 };
@@ -399,11 +410,10 @@ int Main(int argc, char** argv) {
     return 0;
   }
   const std::string model = args.model_path.empty() ? DefaultModel() : args.model_path;
-  std::vector<std::string> motor_names;
-#ifdef G1_SIM_HAVE_MOTOR_TABLE
+  // Motor i (LCM slot i) is the joint kMotorJointNames[i] of the generated table (g1.py).
   static_assert(g1::common::kNumMotors == kNumMotors, "motor table and LCM arrays disagree");
-  for (const char* n : g1::common::kMotorJointNames) motor_names.emplace_back(n);
-#endif
+  const std::vector<std::string> motor_names(std::begin(g1::common::kMotorJointNames),
+                                             std::end(g1::common::kMotorJointNames));
   std::unique_ptr<Plant> plant;
   try {
     plant = Plant::Load(model, args.plant, motor_names);
@@ -422,6 +432,7 @@ int Main(int argc, char** argv) {
     case Scenario::kStand: break;
     case Scenario::kProne: plant->ResetProne(); break;
     case Scenario::kSupine: plant->ResetSupine(); break;
+    case Scenario::kSide: plant->ResetSide(args.seed); break;
     case Scenario::kFallen: plant->ResetFallen(args.seed); break;
     case Scenario::kBand: plant->BandOn(); break;
   }

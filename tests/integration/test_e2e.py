@@ -24,8 +24,8 @@ pytestmark = [
 
 
 @pytest.fixture(scope="module")
-def bundle(tmp_path_factory):
-    return harness.make_fixture_bundle(tmp_path_factory.mktemp("e2e") / "bundle")
+def bundle(fixture_bundle_dir):
+    return fixture_bundle_dir
 
 
 def test_fsm_stands_the_simulated_robot_estop_and_plant_loss(bundle):

@@ -3,17 +3,13 @@ a few seconds of simulated time. Runs inside scripts/netns.sh (make test-integra
 
 import json
 import os
-import subprocess
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sdamp.eval.backend_cpp import CppBackend, default_build_dir, missing_binaries
 
-ROOT = Path(__file__).resolve().parents[2]
 BUILD = default_build_dir()
 MISSING = missing_binaries(BUILD)
 pytestmark = [
@@ -23,12 +19,9 @@ pytestmark = [
 
 
 @pytest.fixture(scope="module")
-def bundle(tmp_path_factory):
+def bundle(fixture_bundle_dir):
     from sdamp.eval.policy import load_bundle_json
-    out = tmp_path_factory.mktemp("bundle") / "fixture"
-    subprocess.run([sys.executable, str(ROOT / "tools" / "make_fixture_bundle.py"), "--out", str(out)], check=True,
-                   capture_output=True)
-    return out, load_bundle_json(out)
+    return fixture_bundle_dir, load_bundle_json(fixture_bundle_dir)
 
 
 @pytest.fixture(scope="module")
@@ -65,22 +58,26 @@ def test_the_same_trial_twice_is_bit_identical(bundle, backend):
         np.testing.assert_array_equal(getattr(r1, k), getattr(r2, k))
 
 
-def test_random_fallen_pose_is_the_python_backends(bundle, backend):
-    # g1_sim's RESET_FALLEN(seed) and sdamp.eval.startpose draw the same pose from the seed.
+@pytest.mark.parametrize("start,seed", [("random", 1234567), ("side", 0), ("side", 1)])
+def test_g1_sim_start_pose_is_the_python_backends(bundle, backend, start, seed):
+    # g1_sim's RESET_FALLEN(seed) / RESET_SIDE(seed) and sdamp.eval.startpose draw the same pose.
     import mujoco
 
     from sdamp import ASSETS_DIR
     from sdamp.eval.startpose import set_start_pose
     backend._to_passive()
-    seed = 1234567
-    backend._tick({}, [(4, (0.0, 0.0, 0.0), seed)])
+    backend._tick({}, [(backend.reset_action[start], (0.0, 0.0, 0.0), seed)])
     m = mujoco.MjModel.from_xml_path(str(ASSETS_DIR / "scene.xml"))
     d = mujoco.MjData(m)
-    set_start_pose(m, d, "random", seed, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "stand"))
+    set_start_pose(m, d, start, seed, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "stand"))
     # One control period (20 ms) of limp falling separates the two: agreement to a few mrad.
     q_cpp = np.array(backend.truth.base_quat_wxyz)
     assert abs(abs(float(np.dot(q_cpp, d.qpos[3:7]))) - 1.0) < 1e-3
     np.testing.assert_allclose(np.array(backend.state.q), d.qpos[7:], atol=0.03)
+    if start == "side":
+        # R[2][1], the world z of the body's left (+y) axis: up on the right flank (even seed).
+        w, x, y, z = q_cpp
+        assert 2 * (y * z + w * x) == pytest.approx(1.0 if seed % 2 == 0 else -1.0, abs=0.02)
 
 
 def test_cpp_evaluation_writes_metrics_and_the_difference_table(bundle, tmp_path):

@@ -17,7 +17,6 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -81,20 +80,10 @@ def motor_order(bundle: dict, values) -> np.ndarray:
     return out
 
 
-def make_fixture(tmp_path_factory) -> Path:
-    """tools/make_fixture_bundle.py once per pytest session (shared with test_fsm_cli.py)."""
-    out = tmp_path_factory.getbasetemp() / "fsm_fixture_bundle"
-    if not (out / "bundle.json").is_file():
-        r = subprocess.run([sys.executable, str(ROOT / "tools" / "make_fixture_bundle.py"), "--out", str(out)],
-                           capture_output=True, text=True, timeout=120)
-        assert r.returncode == 0, f"tools/make_fixture_bundle.py failed:\n{r.stderr}"
-    return out
-
-
 @pytest.fixture(scope="module")
-def fixture_bundle(tmp_path_factory) -> tuple[Path, dict]:
+def fixture_bundle(fixture_bundle_dir, tmp_path_factory) -> tuple[Path, dict]:
     dst = tmp_path_factory.mktemp("bundle") / "permuted"
-    return dst, permuted_bundle(make_fixture(tmp_path_factory), dst)
+    return dst, permuted_bundle(fixture_bundle_dir, dst)
 
 
 class Robot:
@@ -481,6 +470,39 @@ def test_sync_mode_answers_each_low_state_once_and_is_deterministic(rig):
     s = robot.wait_status(lambda m: m.state == DAMP, since, timeout=1.0)
     TIMING["sync_stale_to_damp_ms"] = (s.utime - t_last) / 1000.0
     assert 50.0 < (s.utime - t_last) / 1000.0 <= 100.0
+
+
+@pytest.mark.parametrize("rig", [("--sync",)], indirect=True)
+def test_sync_mode_never_sends_a_command_no_tick_computed(rig):
+    # A first low state that is non-finite gives g1_fsm nothing to act on: its repeats (a plant
+    # re-sending it) must not be "answered again" with a command that was never computed.
+    robot, _fsm, b = rig
+    bad = robot.state_msg(0)
+    bad.dq[3] = float("nan")
+    deadline = time.monotonic() + 10.0
+    while robot.mark() == 0:
+        assert time.monotonic() < deadline, "g1_fsm never ticked on the non-finite low state"
+        robot.publish_state(bad)
+        time.sleep(0.01)
+    for _ in range(5):
+        robot.publish_state(bad)
+        time.sleep(0.005)
+    s = robot.wait_status(lambda m: m.nonfinite_low_states >= 6)
+    assert s.state == DAMP and s.fault_bits & FAULT_NAN_STATE and s.last_low_state_seq == -1
+    with robot.cond:
+        assert robot.cmds == [], [c.seq for c in robot.cmds]
+    # The first finite state is answered, once, with DAMP's command at its pose.
+    with robot.cond:
+        n = len(robot.cmds)
+    robot.publish_state(robot.state_msg(1))
+    with robot.cond:
+        assert robot.cond.wait_for(lambda: len(robot.cmds) > n, timeout=1.0), "no low_cmd for low_state 1"
+        c = robot.cmds[n]
+    assert c.seq == 1
+    np.testing.assert_array_equal(c.kp, np.zeros(29))
+    np.testing.assert_array_equal(np.float32(c.kd), motor_order(b, b["damping"]["kd"]))
+    np.testing.assert_array_equal(np.float32(c.q_des), np.clip(robot.q, motor_order(b, b["joints"]["pos_lower"]),
+                                                              motor_order(b, b["joints"]["pos_upper"])))
 
 
 def test_keyboard_in_a_terminal_drives_the_same_path_and_raw_mode_is_restored(fixture_bundle, tmp_path):

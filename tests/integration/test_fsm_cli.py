@@ -10,7 +10,6 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -25,17 +24,6 @@ def run_fsm(*args: str) -> subprocess.CompletedProcess:
         pytest.fail(f"g1_fsm not built: {FSM_BIN} (set SDAMP_BUILD_DIR or SDAMP_G1_FSM)")
     return subprocess.run([str(FSM_BIN), *args], capture_output=True, text=True, timeout=20,
                           stdin=subprocess.DEVNULL)
-
-
-@pytest.fixture(scope="module")
-def good_bundle(tmp_path_factory) -> Path:
-    """tools/make_fixture_bundle.py once per pytest session (shared with test_fsm.py)."""
-    out = tmp_path_factory.getbasetemp() / "fsm_fixture_bundle"
-    if not (out / "bundle.json").is_file():
-        r = subprocess.run([sys.executable, str(ROOT / "tools" / "make_fixture_bundle.py"), "--out", str(out)],
-                           capture_output=True, text=True, timeout=120)
-        assert r.returncode == 0, f"tools/make_fixture_bundle.py failed:\n{r.stderr}"
-    return out
 
 
 def _set(path: str, value):
@@ -64,9 +52,9 @@ BAD_FIELDS = [
 
 
 @pytest.mark.parametrize("field,mutate", BAD_FIELDS, ids=[f for f, _ in BAD_FIELDS])
-def test_bundle_with_a_bad_field_exits_2_naming_it(good_bundle, tmp_path, field, mutate):
+def test_bundle_with_a_bad_field_exits_2_naming_it(fixture_bundle_dir, tmp_path, field, mutate):
     bad = tmp_path / "bad"
-    shutil.copytree(good_bundle, bad)
+    shutil.copytree(fixture_bundle_dir, bad)
     b = json.loads((bad / "bundle.json").read_text())
     mutate(b)
     (bad / "bundle.json").write_text(json.dumps(b))
@@ -75,9 +63,9 @@ def test_bundle_with_a_bad_field_exits_2_naming_it(good_bundle, tmp_path, field,
     assert field in r.stderr, r.stderr
 
 
-def test_missing_or_truncated_onnx_exits_2(good_bundle, tmp_path):
+def test_missing_or_truncated_onnx_exits_2(fixture_bundle_dir, tmp_path):
     bad = tmp_path / "bad"
-    shutil.copytree(good_bundle, bad)
+    shutil.copytree(fixture_bundle_dir, bad)
     data = (bad / "policy.onnx").read_bytes()
     (bad / "policy.onnx").write_bytes(data[: len(data) // 3])
     r = run_fsm("--policy", str(bad), "--no-keyboard")
@@ -112,6 +100,6 @@ def test_help_prints_usage_and_exits_0():
         assert flag in r.stdout
 
 
-def test_unwritable_log_exits_2(good_bundle, tmp_path):
-    r = run_fsm("--policy", str(good_bundle), "--no-keyboard", "--log", str(tmp_path / "no" / "dir" / "f"))
+def test_unwritable_log_exits_2(fixture_bundle_dir, tmp_path):
+    r = run_fsm("--policy", str(fixture_bundle_dir), "--no-keyboard", "--log", str(tmp_path / "no" / "dir" / "f"))
     assert r.returncode == 2 and "--log" in r.stderr

@@ -312,6 +312,83 @@ TEST(Fsm, PolicyErrorForcesDamping) {
   EXPECT_EQ(h.fsm_.status().fault_bits, kFaultPolicyError);
 }
 
+// The command of a damping state: kp 0, the bundle's damping kd, q_des the measured pose.
+void ExpectDampingCommand(const Harness& h) {
+  const LowState measured = StandingState(0);
+  for (int m = 0; m < kNumJoints; ++m) {
+    EXPECT_EQ(h.cmd_.kp[m], 0.0f) << m;
+    EXPECT_EQ(h.cmd_.kd[m], h.fsm_.params().damping_kd[m]) << m;
+    EXPECT_EQ(h.cmd_.q_des[m], measured.robot.q[m]) << m;
+  }
+}
+
+TEST(Fsm, PolicyThrowingANonStdExceptionForcesDamping) {
+  Harness h;
+  h.DriveTo(FsmState::kPolicy);
+  h.policy_->throw_non_std = true;
+  ASSERT_TRUE(h.Tick());
+  EXPECT_EQ(h.fsm_.state(), FsmState::kDamp);
+  EXPECT_EQ(h.fsm_.status().fault_bits, kFaultPolicyError);
+  ExpectDampingCommand(h);
+}
+
+TEST(Fsm, AnExceptionOutsideRunIsCaughtInTheTickAndDamps) {
+  // Policy::Reset runs on entering POLICY, inside the transition, not inside a state's Run().
+  Harness h;
+  h.DriveTo(FsmState::kPassive);
+  h.policy_->throw_on_reset = true;
+  OperatorInput in;
+  in.request = StateRequest::kPolicy;
+  h.Send(in);
+  bool published = false;
+  ASSERT_NO_THROW(published = h.Tick());
+  EXPECT_TRUE(published);
+  EXPECT_EQ(h.policy_->resets, 1);
+  EXPECT_EQ(h.fsm_.state(), FsmState::kDamp);
+  EXPECT_EQ(h.fsm_.status().state, FsmState::kDamp);
+  EXPECT_EQ(h.fsm_.status().fault_bits, kFaultPolicyError);
+  ExpectDampingCommand(h);
+  // Still a working FSM: damped on the next tick, and DAMP -> PASSIVE as usual.
+  ASSERT_TRUE(h.Tick());
+  EXPECT_EQ(h.fsm_.state(), FsmState::kDamp);
+  ExpectDampingCommand(h);
+  h.Request(StateRequest::kPassive);
+  EXPECT_EQ(h.fsm_.state(), FsmState::kPassive);
+  EXPECT_EQ(h.fsm_.status().fault_bits, 0);
+}
+
+// Requests queued in the tick of a fault or an e-stop cannot leave DAMP in that tick (before,
+// DAMP -> PASSIVE -> POLICY could all run in the fault's own tick: no damping command at all).
+TEST(Fsm, AFaultOrEstopEndsItsTickInDampWhateverRequestsAreQueued) {
+  for (int cause = 0; cause < 2; ++cause) {
+    SCOPED_TRACE(cause == 0 ? "non-finite state in DAMP" : "e-stop in POLICY");
+    Harness h;
+    h.DriveTo(cause == 0 ? FsmState::kDamp : FsmState::kPolicy);
+    h.Tick();
+    const int steps = h.policy_->steps;
+    if (cause == 0) {
+      LowState bad = StandingState(999);
+      bad.robot.q[2] = NAN;
+      h.fsm_.OnLowState(bad, h.now_us_);
+    } else {
+      OperatorInput stop;
+      stop.estop = true;
+      h.Send(stop);
+    }
+    for (StateRequest r : {StateRequest::kPassive, StateRequest::kPolicy}) {
+      OperatorInput in;
+      in.request = r;
+      h.Send(in);
+    }
+    ASSERT_TRUE(h.Tick());
+    EXPECT_EQ(h.fsm_.state(), FsmState::kDamp);
+    EXPECT_EQ(h.fsm_.status().state, FsmState::kDamp);
+    EXPECT_TRUE(h.fsm_.status().fault_bits & (cause == 0 ? kFaultNanState : kFaultEstop));
+    EXPECT_EQ(h.policy_->steps, steps);  // the policy did not run in that tick
+    ExpectDampingCommand(h);
+  }
+}
+
 TEST(Fsm, EstopWorksFromEveryStateEvenWithAFullOperatorQueue) {
   for (FsmState from : kAllStates) {
     SCOPED_TRACE(StateName(from));

@@ -49,7 +49,9 @@ inline common::Bundle MakeBundle() {
 struct ScriptedPolicyState {
   std::array<float, kNumJoints> actions{};
   bool emit_nan = false;
-  bool throw_error = false;
+  bool throw_error = false;     // Step throws std::runtime_error
+  bool throw_non_std = false;   // Step throws an int (not a std::exception)
+  bool throw_on_reset = false;  // Reset (entering POLICY) throws std::runtime_error
   int resets = 0;
   int steps = 0;
   float last_cmd[3] = {0, 0, 0};
@@ -58,11 +60,15 @@ struct ScriptedPolicyState {
 class ScriptedPolicy : public Policy {
  public:
   explicit ScriptedPolicy(std::shared_ptr<ScriptedPolicyState> s) : s_(std::move(s)) {}
-  void Reset() override { ++s_->resets; }
+  void Reset() override {
+    ++s_->resets;
+    if (s_->throw_on_reset) throw std::runtime_error("scripted reset failure");
+  }
   void Step(const policy::RobotState& /*state*/, const float cmd[3], float* out) override {
     ++s_->steps;
     for (int k = 0; k < 3; ++k) s_->last_cmd[k] = cmd[k];
     if (s_->throw_error) throw std::runtime_error("scripted failure");
+    if (s_->throw_non_std) throw 42;
     for (int i = 0; i < kNumJoints; ++i) out[i] = s_->emit_nan && i == 3 ? NAN : s_->actions[i];
   }
 

@@ -54,6 +54,33 @@ TEST(Messages, WrongTypeTruncatedTrailingAndGarbageLowStatesAreRejected) {
   const std::string garbage = "not an lcm message at all";
   EXPECT_FALSE(DecodeLowState(garbage.data(), static_cast<int>(garbage.size()), &s));
   EXPECT_FALSE(DecodeLowState(garbage.data(), 0, &s));
+  // LCM's decode returns -1 on error: a size of -1 (a length that does not fit an int) must
+  // not read as "decoded exactly -1 bytes".
+  EXPECT_FALSE(DecodeLowState(buf.data(), -1, &s));
+  OperatorInput in;
+  EXPECT_FALSE(DecodeOperator(buf.data(), -1, &in));
+}
+
+TEST(Messages, AnEstopIsTakenEvenWhenTheOtherFieldsAreBad) {
+  g1lcm::operator_t op{};
+  op.request_state = 9;  // out of range
+  op.fast_mode = 7;      // out of range
+  op.vx = NAN;
+  op.estop = 1;
+  std::vector<uint8_t> buf = Encode(op);
+  OperatorInput in;
+  ASSERT_TRUE(DecodeOperator(buf.data(), static_cast<int>(buf.size()), &in));
+  EXPECT_TRUE(in.estop);
+  EXPECT_EQ(in.request, StateRequest::kNone);
+  EXPECT_EQ(in.velocity_update, VelocityUpdate::kNone);
+  op.estop = 0;
+  op.request_state = 5;  // STATE_DAMP asks for the same
+  buf = Encode(op);
+  ASSERT_TRUE(DecodeOperator(buf.data(), static_cast<int>(buf.size()), &in));
+  EXPECT_TRUE(in.estop);
+  op.request_state = 9;  // no e-stop: the bad fields drop the message
+  buf = Encode(op);
+  EXPECT_FALSE(DecodeOperator(buf.data(), static_cast<int>(buf.size()), &in));
 }
 
 TEST(Messages, OperatorWithABadFieldIsRejectedWhole) {

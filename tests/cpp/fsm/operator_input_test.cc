@@ -100,5 +100,19 @@ TEST(OperatorMessage, OutOfRangeOrNonFiniteFieldsAreRejected) {
   EXPECT_FALSE(OperatorFromFields(0, -1, 0, INFINITY, 0, false, &in));
 }
 
+TEST(OperatorMessage, AnEstopIsNeverDroppedForItsOtherFields) {
+  for (int8_t request : {int8_t{0}, int8_t{3}, int8_t{9}}) {
+    OperatorInput in;
+    ASSERT_TRUE(OperatorFromFields(request, 2, NAN, 0.0f, INFINITY, true, &in)) << int(request);
+    EXPECT_TRUE(in.estop);
+    EXPECT_EQ(in.request, StateRequest::kNone);
+    EXPECT_EQ(in.fast, FastRequest::kNoChange);
+    EXPECT_EQ(in.velocity_update, VelocityUpdate::kNone);
+  }
+  OperatorInput in;
+  ASSERT_TRUE(OperatorFromFields(5, 2, NAN, 0.0f, 0.0f, false, &in));  // STATE_DAMP
+  EXPECT_TRUE(in.estop);
+}
+
 }  // namespace
 }  // namespace g1::fsm

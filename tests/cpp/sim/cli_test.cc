@@ -34,6 +34,14 @@ TEST(Cli, ParsesEveryDocumentedFlag) {
   EXPECT_FALSE(r.args.keyboard);
 }
 
+TEST(Cli, EveryScenarioNameParsesAndPrintsBack) {
+  for (const char* name : {"stand", "prone", "supine", "side", "fallen", "band"}) {
+    const ParseResult r = Parse({"--scenario", name});
+    ASSERT_TRUE(r.ok) << name << ": " << r.error;
+    EXPECT_STREQ(ScenarioName(r.args.scenario), name);
+  }
+}
+
 TEST(Cli, BadFlagsAndValuesNameTheFlag) {
   const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
       {{"--dt", "abc"}, "--dt"},

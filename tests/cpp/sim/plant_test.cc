@@ -7,17 +7,14 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <random>
 
 #include <nlohmann/json.hpp>
 
-#include "toy_model.h"
-
-#if __has_include("g1_motor_table.h")
 #include "g1_motor_table.h"
-#define G1_SIM_TEST_HAVE_MOTOR_TABLE 1
-#endif
+#include "toy_model.h"
 
 namespace g1::sim {
 namespace {
@@ -31,11 +28,7 @@ const std::string kG1Scene = std::string(SDAMP_SOURCE_DIR) + "/assets/g1/scene.x
 bool HaveG1() { return access(kG1Scene.c_str(), R_OK) == 0; }
 
 std::vector<std::string> G1MotorNames() {
-  std::vector<std::string> names;
-#ifdef G1_SIM_TEST_HAVE_MOTOR_TABLE
-  for (const char* n : g1::common::kMotorJointNames) names.emplace_back(n);
-#endif
-  return names;
+  return {std::begin(g1::common::kMotorJointNames), std::end(g1::common::kMotorJointNames)};
 }
 
 std::unique_ptr<Plant> LoadToy(const PlantOptions& o = {}, const ToyOptions& t = {}) {
@@ -261,6 +254,24 @@ TEST(Plant, ResetsPlaceTheRobotOnTheFloorWithoutPenetration) {
   const auto a = plant->Truth();
   plant->ResetFallen(5);
   EXPECT_EQ(std::memcmp(a.q.data(), plant->Truth().q.data(), sizeof(a.q)), 0);
+}
+
+// R(q)[2][1]: the world z component of the body y axis (the robot's left).
+double BodyYWorldZ(const std::array<double, 4>& q) { return 2 * (q[2] * q[3] + q[0] * q[1]); }
+
+TEST(Plant, SideResetLiesOnTheFlankItsSeedPicksAtDefaultJointsOnTheFloor) {
+  auto plant = LoadToy();
+  const auto stand_q = plant->Truth().q;
+  for (uint64_t seed : {0u, 1u, 2u, 7u}) {
+    plant->ResetSide(seed);
+    const mjData* d = plant->data();
+    for (int c = 0; c < d->ncon; ++c) EXPECT_GT(d->contact[c].dist, -1e-6) << seed;
+    // The toy pelvis box (half width 0.1 m, the only colliding geom) on its side, +2 cm.
+    EXPECT_NEAR(plant->Truth().base_pos_w[2], 0.1 + 0.02, 1e-6) << seed;
+    // Even seed: rolled +90 deg about the pelvis x axis, the left side up (on the right flank).
+    EXPECT_NEAR(BodyYWorldZ(plant->Truth().base_quat_wxyz), seed % 2 == 0 ? 1.0 : -1.0, 1e-9) << seed;
+    EXPECT_EQ(std::memcmp(stand_q.data(), plant->Truth().q.data(), sizeof(stand_q)), 0) << seed;
+  }
 }
 
 TEST(Plant, LatencyDelaysTheMeasurementByWholeSubstepsAndNoiseHasItsStd) {

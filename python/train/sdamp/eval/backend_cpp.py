@@ -13,7 +13,8 @@ A trial: bring g1_fsm to PASSIVE (FAST: leave first; DAMP: to PASSIVE), reset th
 - standing start: STAND is requested before the reset and given the bundle's stand duration to
   reach the default pose; the plant is reset to the keyframe (which is that pose) and held
   Scenario.settle_s; then POLICY;
-- fallen start: reset to the pose (g1_sim's RESET_PRONE / RESET_SUPINE / RESET_FALLEN(seed)),
+- fallen start: reset to the pose (g1_sim's RESET_PRONE / RESET_SUPINE / RESET_SIDE(seed) /
+  RESET_FALLEN(seed)),
   Scenario.settle_s limp in PASSIVE with the settle pushes; then POLICY.
 t = 0 is the tick whose low state g1_fsm answered in POLICY for the first time. Ground truth
 comes from G1_SIM_TRUTH; foot positions from MuJoCo forward kinematics of the truth base pose and
@@ -39,10 +40,6 @@ from sdamp import ASSETS_DIR, REPO_ROOT
 from sdamp.eval.rollout import MODE_FAST, MODE_NORMAL, Rollout
 from sdamp.eval.suites import Scenario
 
-PASSIVE, STAND, POLICY, FAST, DAMP = 1, 2, 3, 4, 5
-FAULT_STALE_STATE = 1
-RESET_ACTION = {"stand": 1, "prone": 2, "supine": 3, "random": 4}
-PUSH_ACTION = 5
 SIM_PORT = 7667
 FSM_PORT = 7668
 GROUP = "239.255.76.67"
@@ -95,6 +92,12 @@ class CppBackend:
         from g1lcm import fsm_status_t, low_cmd_t, low_state_t, operator_t, sim_control_t, sim_truth_t
         self.T = {"status": fsm_status_t, "cmd": low_cmd_t, "state": low_state_t, "op": operator_t,
                   "ctl": sim_control_t, "truth": sim_truth_t}
+        # FSM states, fault bits and plant actions: the constants of the LCM types (cpp/msgs).
+        self.S = fsm_status_t
+        self.reset_action = {"stand": sim_control_t.RESET_STAND, "prone": sim_control_t.RESET_PRONE,
+                             "supine": sim_control_t.RESET_SUPINE, "random": sim_control_t.RESET_FALLEN,
+                             "side": sim_control_t.RESET_SIDE}
+        self.push_action = sim_control_t.PUSH
         self.model_path = Path(model_path or ASSETS_DIR / "scene.xml").resolve()
         self.policy_dt = float(bundle["timing"]["policy_dt_s"])
         self.log_dir = Path(log_dir) if log_dir else None
@@ -203,14 +206,15 @@ class CppBackend:
         self.status = self._take("status", lambda m: m.last_low_state_seq == self.state.seq, 5.0)
         self.startup_s = time.monotonic() - t0
 
-    def _operator(self, vx=0.0, vy=0.0, wz=0.0, request=0, fast=-1) -> None:
+    def _operator(self, vx=0.0, vy=0.0, wz=0.0, request=None, fast=None) -> None:
         """One operator_t to g1_fsm: absolute set point, a state request and a fast-mode event."""
         m = self.T["op"]()
         self.op_seq += 1
         m.utime = int(round(self.truth.sim_time_s * 1e6))
         m.seq = self.op_seq
-        m.request_state = request
-        m.fast_mode = fast
+        op_t = self.T["op"]
+        m.request_state = op_t.REQUEST_NONE if request is None else request
+        m.fast_mode = op_t.FAST_NO_CHANGE if fast is None else fast
         m.vx, m.vy, m.wz = float(vx), float(vy), float(wz)
         m.estop = False
         self.lc_fsm.publish("G1_OPERATOR", m.encode())
@@ -244,12 +248,12 @@ class CppBackend:
         self._tick({})  # fresh status (g1_fsm may have faulted on a stale state while we were idle)
         for k in range(int(10.0 / self.policy_dt)):
             s = self.status.state
-            if s == PASSIVE:
+            if s == self.S.PASSIVE:
                 return
-            if s == FAST:
-                self._tick({"fast": 0} if k % 10 == 0 else {})
+            if s == self.S.FAST:
+                self._tick({"fast": self.T["op"].FAST_LEAVE} if k % 10 == 0 else {})
             else:
-                self._tick({"request": PASSIVE} if k % 5 == 0 else {})
+                self._tick({"request": self.S.PASSIVE} if k % 5 == 0 else {})
         raise CppBackendError(f"cpp backend: g1_fsm did not reach PASSIVE (state {self.status.state})")
 
     def _hold(self, seconds: float, request: int = 0, pushes=()) -> None:
@@ -261,29 +265,29 @@ class CppBackend:
             t = k * self.policy_dt
             ctl = []
             while pushes and pushes[0].t_s <= t + 1e-9:
-                ctl.append((PUSH_ACTION, pushes.pop(0).impulse_w, 0))
+                ctl.append((self.push_action, pushes.pop(0).impulse_w, 0))
             self._tick({"request": request} if (request and k == 0) else {}, ctl)
 
     def _prepare(self, s: Scenario) -> bool:
         """From whatever state to the tick before POLICY (see the module docstring). False if
         g1_fsm faulted on a stale state meanwhile (the trial must start over)."""
-        if s.start not in RESET_ACTION:
+        if s.start not in self.reset_action:
             raise CppBackendError(f"cpp backend: start pose {s.start!r} has no g1_sim reset "
-                                  f"(g1_sim resets: {', '.join(RESET_ACTION)})")
+                                  f"(g1_sim resets: {', '.join(self.reset_action)})")
         self._to_passive()
         if s.start == "stand":
-            self._hold(float(self.bundle["stand"]["duration_s"]) + STAND_EXTRA_S, request=STAND)
-            if self.status.state != STAND:
-                if self.status.fault_bits & FAULT_STALE_STATE:
+            self._hold(float(self.bundle["stand"]["duration_s"]) + STAND_EXTRA_S, request=self.S.STAND)
+            if self.status.state != self.S.STAND:
+                if self.status.fault_bits & self.S.FAULT_STALE_STATE:
                     return False
                 raise CppBackendError(f"cpp backend: g1_fsm refused STAND (state {self.status.state}, "
                                       f"reason {self.status.last_refused_reason})")
-            self._tick({}, [(RESET_ACTION["stand"], (0.0, 0.0, 0.0), 0)])
+            self._tick({}, [(self.reset_action["stand"], (0.0, 0.0, 0.0), 0)])
             self._hold(s.settle_s - self.policy_dt)
         else:
-            self._tick({}, [(RESET_ACTION[s.start], (0.0, 0.0, 0.0), s.seed)])
+            self._tick({}, [(self.reset_action[s.start], (0.0, 0.0, 0.0), s.seed)])
             self._hold(s.settle_s - self.policy_dt, pushes=[type(p)(p.t_s - self.policy_dt, p.impulse_w) for p in s.settle_pushes])
-        return not (self.status.fault_bits & FAULT_STALE_STATE)
+        return not (self.status.fault_bits & self.S.FAULT_STALE_STATE)
 
     def run(self, scenario: Scenario, on_step=None) -> Rollout:
         """One trial, started over (up to MAX_ATTEMPTS in all) if g1_fsm faulted on a stale state."""
@@ -311,13 +315,13 @@ class CppBackend:
             vx, vy, wz, fast = s.command_at(t)
             op = {"vx": vx, "vy": vy, "wz": wz}
             if not started:
-                op["request"] = POLICY
-            elif fast and not self.status.fast_mode and not fast_sent and self.status.state == POLICY:
-                op["fast"] = 1
+                op["request"] = self.S.POLICY
+            elif fast and not self.status.fast_mode and not fast_sent and self.status.state == self.S.POLICY:
+                op["fast"] = self.T["op"].FAST_ENTER
                 fast_sent = True
                 events.append((t, "fast mode on"))
             elif not fast and self.status.fast_mode and fast_sent:
-                op["fast"] = 0
+                op["fast"] = self.T["op"].FAST_LEAVE
                 fast_sent = False
                 events.append((t, "fast mode off"))
             truth, state = self.truth, self.state
@@ -325,7 +329,7 @@ class CppBackend:
             if started:
                 while pushes and pushes[0].t_s <= t + 1e-9:
                     p = pushes.pop(0)
-                    ctl.append((PUSH_ACTION, p.impulse_w, 0))
+                    ctl.append((self.push_action, p.impulse_w, 0))
                     events.append((t, f"push {np.linalg.norm(p.impulse_w):.0f} N s"))
             self._operator(**op)
             seq = state.seq
@@ -335,7 +339,7 @@ class CppBackend:
             self.status = st
             if not started:
                 guard += 1
-                if st.state not in (POLICY, FAST):
+                if st.state not in (self.S.POLICY, self.S.FAST):
                     if guard > 10:
                         raise CppBackendError(f"cpp backend: g1_fsm refused POLICY (state {st.state}, "
                                               f"reason {st.last_refused_reason})")
@@ -343,7 +347,7 @@ class CppBackend:
                     continue
                 started = True
                 # The POLICY request of this tick is consumed; nothing more to send now.
-            if st.fault_bits & FAULT_STALE_STATE:
+            if st.fault_bits & self.S.FAULT_STALE_STATE:
                 self._forward(cmd, [])
                 return None
             rec["t"].append(t)

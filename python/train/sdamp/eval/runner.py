@@ -148,11 +148,6 @@ def evaluate_backend(backend, bundle_dir, bundle: dict, suite: str, seed: int, o
     if scenarios is None:
         scenarios = build_suite(suite, seed, bundle["commands"]["normal"], bundle["commands"]["fast"])
     notes = []
-    if backend.name == "cpp":
-        skipped = sorted({s.start for s in scenarios if s.start == "side"})
-        if skipped:
-            notes.append("start pose 'side' skipped: g1_sim has no reset to it (RESET_STAND/PRONE/SUPINE/FALLEN)")
-        scenarios = [s for s in scenarios if s.start != "side"]
     if kinds:
         scenarios = [s for s in scenarios if s.kind in kinds]
     rollouts = run_suite(backend, scenarios, progress=progress, desc=f"{backend.name} {suite}")

@@ -1,9 +1,10 @@
 """Start poses of evaluation trials, identical to g1_sim's resets (cpp/sim/plant.cc) so both
 backends start from the same state: ``stand`` (keyframe), ``prone`` / ``supine`` (default joints,
-face down / up, lowest point 0.02 m above the floor), ``random`` (g1_sim's RESET_FALLEN(seed):
-the same std::mt19937_64 draws, tilt 60..180 deg about a random horizontal axis, random yaw,
-joints halfway to a uniform draw within their limits, 0.05 m above the floor). ``side`` (on the
-left or right flank, drawn from the seed) exists only here: g1_sim has no such reset.
+face down / up, lowest point 0.02 m above the floor), ``side`` (g1_sim's RESET_SIDE(seed): default
+joints, rolled 90 deg about the pelvis x axis, on the right flank for an even seed and the left
+for an odd one, 0.02 m above the floor), ``random`` (g1_sim's RESET_FALLEN(seed): the same
+std::mt19937_64 draws, tilt 60..180 deg about a random horizontal axis, random yaw, joints
+halfway to a uniform draw within their limits, 0.05 m above the floor).
 """
 
 from __future__ import annotations
@@ -91,7 +92,8 @@ def set_start_pose(model: mujoco.MjModel, data: mujoco.MjData, start: str, seed:
 
     Args:
         start: stand, prone, supine, side or random.
-        seed: g1_sim's RESET_FALLEN seed for ``random``; picks the flank for ``side``.
+        seed: g1_sim's RESET_FALLEN seed for ``random``; its RESET_SIDE seed for ``side`` (even:
+            right flank, odd: left flank).
         key_stand: id of the ``stand`` keyframe.
     """
     mujoco.mj_resetDataKeyframe(model, data, key_stand)
