@@ -37,6 +37,7 @@ import mujoco
 import numpy as np
 
 from sdamp import ASSETS_DIR, REPO_ROOT
+from sdamp.eval.fsm_states import default_build_dir
 from sdamp.eval.rollout import MODE_FAST, MODE_NORMAL, Rollout
 from sdamp.eval.suites import Scenario
 
@@ -64,11 +65,6 @@ def missing_binaries(build_dir: Path) -> list[str]:
     if not types.is_file():
         out.append(f"g1lcm Python types ({types.parent})")
     return out
-
-
-def default_build_dir() -> Path:
-    """$SDAMP_BUILD_DIR or build/ of the repository."""
-    return Path(os.environ.get("SDAMP_BUILD_DIR", REPO_ROOT / "build")).resolve()
 
 
 class CppBackend:

@@ -25,13 +25,12 @@ import numpy as np
 
 from sdamp import ASSETS_DIR
 from sdamp.eval.policy import LowState, ObservationBuilder, OnnxPolicy
+from sdamp.eval import fsm_states
 from sdamp.eval.rollout import MODE_FAST, MODE_NORMAL, Rollout
 from sdamp.eval.startpose import set_start_pose
 from sdamp.eval.suites import Scenario
 from sdamp.robot import g1
 
-FSM_POLICY = 3
-FSM_FAST = 4
 
 
 class PythonBackend:
@@ -160,7 +159,7 @@ class PythonBackend:
             rec["cmd"].append(cmd)
             rec["req"].append([vx, vy, wz])
             rec["mode"].append(MODE_FAST if fast else MODE_NORMAL)
-            rec["fsm"].append(FSM_FAST if fast else FSM_POLICY)
+            rec["fsm"].append(fsm_states.FAST if fast else fsm_states.POLICY)
             obs = self.obs(self.low_state(), cmd, last_action)
             a = np.asarray(self.policy(obs), dtype=np.float64)
             last_action = a

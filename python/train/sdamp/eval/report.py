@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from sdamp.eval import fsm_states
 from sdamp.eval import metrics as M
 from sdamp.eval.rollout import Rollout
 
-FSM_NAMES = {1: "PASSIVE", 2: "STAND", 3: "POLICY", 4: "FAST", 5: "DAMP"}
 
 
 def write_metrics(path: Path, metrics: dict) -> None:
@@ -192,7 +192,7 @@ def plot_timeline(r: Rollout, out_file: Path, threshold: float, title: str = "")
     ax[2].set_ylim(0, 2)
     ax[2].legend(fontsize=8, loc="upper right")
     ax[3].step(r.t_s, r.fsm_state, where="post")
-    ax[3].set_yticks(list(FSM_NAMES), list(FSM_NAMES.values()))
+    ax[3].set_yticks(list(fsm_states.NAMES), list(fsm_states.NAMES.values()))
     ax[3].set_ylim(0.5, 5.5)
     ax[3].set_xlabel("t (s)")
     ax[3].set_ylabel("FSM state")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sdamp.eval.report import FSM_NAMES
+from sdamp.eval.fsm_states import NAMES as FSM_NAMES
 from sdamp.robot import g1
 
 
