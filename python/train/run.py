@@ -3,12 +3,18 @@
     python python/train/run.py [--preset smoke|full] [--envs N] [--max-iterations K] [--seed S]
                                [--out DIR] [--resume RUN_DIR] [--distributed] [--threads T]
                                [--save-interval K] [--device cpu|cuda] [--no-export]
+                               [--set KEY=VALUE ...]
     python python/train/run.py export RUN_DIR [--out DIR]
     torchrun --nnodes N --nproc_per_node P python/train/run.py --distributed ...
 
 A run directory holds train_cfg.json, env_cfg.json, env_bundle_info.json, TensorBoard events,
 progress.jsonl (one JSON record per iteration), checkpoints/model_<iterations>.pt and, at the
-end, bundle/ (policy.onnx + bundle.json). Ctrl-C / SIGTERM finish the current iteration, save a checkpoint and exit 130/143.
+end, bundle/ (policy.onnx + bundle.json). ``--set`` changes any train config field by dotted path
+(``--set amp.disc.gp_weight=20``, values parsed as JSON) or overrides an env field
+(``--set env.terminations.long_down_s=1.5``); on ``--resume`` the change is written to the run's
+train_cfg.json and recorded in config_changes.jsonl with the iteration it took effect.
+``--resume`` also takes a shipped policy folder (policies/g1_unified: train_cfg.json +
+checkpoint.pt) together with ``--out NEW_RUN_DIR``. Ctrl-C / SIGTERM finish the current iteration, save a checkpoint and exit 130/143.
 Bad arguments exit with status 2 and a message naming the argument.
 """
 
@@ -23,6 +29,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+# Before torch is imported: idle OpenMP threads sleep instead of spinning, so the learner's
+# intra-op threads do not steal the cores of the physics pool during rollouts (measured 1.1x).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 EXIT_USAGE = 2
 
@@ -64,7 +73,23 @@ def train_parser() -> argparse.ArgumentParser:
                    help="checkpoint every K iterations (default: preset; also at the end and on a stop)")
     p.add_argument("--device", default=None, help="learner device, e.g. cpu or cuda (default: preset)")
     p.add_argument("--no-export", action="store_true", help="do not export a bundle at the end")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="set a train config field (runner.num_envs=64, amp.disc.gp_weight=20) or an env "
+                        "field (env.terminations.long_down_s=1.5); VALUE is JSON, else a string; repeatable")
     return p
+
+
+def _parse_overrides(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise UsageError(f"--set: {item!r} is not KEY=VALUE")
+        try:
+            out[key] = json.loads(text)
+        except json.JSONDecodeError:
+            out[key] = text
+    return out
 
 
 def export_parser() -> argparse.ArgumentParser:
@@ -75,7 +100,7 @@ def export_parser() -> argparse.ArgumentParser:
 
 
 def _build_cfg(args):
-    from sdamp.config.train_cfg import PRESETS, from_dict
+    from sdamp.config.train_cfg import PRESETS, from_dict, set_value
 
     if args.resume is not None:
         cfg_path = args.resume / "train_cfg.json"
@@ -99,7 +124,43 @@ def _build_cfg(args):
         cfg.runner.device = args.device
     if args.save_interval is not None:
         cfg.runner.save_interval = args.save_interval
+    args.parsed_overrides = _parse_overrides(args.overrides)
+    for key, value in args.parsed_overrides.items():
+        try:
+            set_value(cfg, key, value)
+        except ValueError as e:
+            raise UsageError(f"--set: {e}") from None
     return cfg
+
+
+def _resume_source(args):
+    """(run_dir, checkpoint) to resume from. A shipped policy folder (train_cfg.json +
+    checkpoint.pt, no checkpoints/) is copied into a new run dir given by --out."""
+    import shutil
+
+    from sdamp.amp.runner import CHECKPOINT_DIR, latest_checkpoint
+
+    src = args.resume
+    if (src / CHECKPOINT_DIR).is_dir():
+        if args.out is not None and args.out.resolve() != src.resolve():
+            raise UsageError(f"--out: a resumed run stays in {src}; --out is only for resuming a policy folder")
+        return src, latest_checkpoint(src)
+    if not (src / "checkpoint.pt").is_file():
+        raise UsageError(f"--resume: {src} has neither {CHECKPOINT_DIR}/ nor checkpoint.pt")
+    if args.out is None:
+        raise UsageError(f"--resume {src} is a policy folder: give --out NEW_RUN_DIR to continue it there")
+    if (args.out / CHECKPOINT_DIR).is_dir():
+        raise UsageError(f"--out: {args.out} already has {CHECKPOINT_DIR}/; resume it directly")
+    import torch
+
+    iters = int(torch.load(src / "checkpoint.pt", weights_only=False, map_location="cpu")["iter"])
+    (args.out / CHECKPOINT_DIR).mkdir(parents=True)
+    for name in ("train_cfg.json", "env_cfg.json", "env_bundle_info.json", "progress.jsonl", "config_changes.jsonl"):
+        if (src / name).is_file():
+            shutil.copy2(src / name, args.out / name)
+    dst = args.out / CHECKPOINT_DIR / f"slim_{iters}.pt"
+    shutil.copy2(src / "checkpoint.pt", dst)
+    return args.out, dst
 
 
 def train(args) -> int:
@@ -129,8 +190,15 @@ def train(args) -> int:
     seed_everything(cfg.runner.seed + rank)
 
     if args.resume is not None:
-        run_dir = args.resume
-        ckpt = latest_checkpoint(run_dir)
+        if world > 1 and not (args.resume / "checkpoints").is_dir():
+            raise UsageError(f"--resume {args.resume}: a policy folder resumes single-process only; "
+                             "resume it once without --distributed, then resume that run dir")
+        run_dir, ckpt = _resume_source(args)
+        if rank == 0 and args.parsed_overrides:
+            (run_dir / "train_cfg.json").write_text(json.dumps(to_dict(cfg), indent=2))
+            with open(run_dir / "config_changes.jsonl", "a") as f:
+                f.write(json.dumps({"from_checkpoint": ckpt.name, "set": args.parsed_overrides,
+                                    "utc": datetime.datetime.now(datetime.timezone.utc).isoformat()}) + "\n")
     else:
         stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%d_%H%M%S")
         run_dir = args.out if args.out is not None else Path("runs") / f"{stamp}_{cfg.preset}"

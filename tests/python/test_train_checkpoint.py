@@ -70,7 +70,8 @@ def test_resume_drops_progress_records_after_the_checkpoint(tmp_path):
 
     r = _make(tmp_path / "p")
     r.learn(3)  # checkpoints at 2 and 3 (save_interval 2, end)
-    (tmp_path / "p" / "checkpoints" / "model_3.pt").unlink()  # as if it crashed after iteration 3's record
+    for name in ("model_3.pt", "slim_3.pt"):  # as if it crashed after iteration 3's record
+        (tmp_path / "p" / "checkpoints" / name).unlink()
     r2 = _make(tmp_path / "p")
     r2.load(latest_checkpoint(tmp_path / "p"))
     r2.learn(2)
@@ -97,5 +98,5 @@ def test_only_the_newest_checkpoints_are_kept(tmp_path):
     r = _make(tmp_path / "k")
     r.cfg["keep_checkpoints"] = 3
     r.learn(9)  # saves at 2, 4, 6, 8 and at the end (9)
-    names = sorted((tmp_path / "k" / "checkpoints").iterdir(), key=lambda p: int(p.stem.split("_")[1]))
+    names = sorted((tmp_path / "k" / "checkpoints").glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
     assert [p.name for p in names] == ["model_6.pt", "model_8.pt", "model_9.pt"]

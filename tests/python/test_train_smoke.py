@@ -41,7 +41,7 @@ def test_smoke_preset_trains_checkpoints_exports_and_resumes(tmp_path):
     for key in ("steps/s", "task", "style", "D_loco e/p", "D_rec e/p", "rec ", "track_err_xy_normal="):
         assert key in lines[0], key
     ckpts = sorted(p.name for p in (run / "checkpoints").iterdir())
-    assert ckpts == ["model_10.pt", "model_20.pt"]
+    assert ckpts == ["model_10.pt", "model_20.pt", "slim_10.pt", "slim_20.pt"]
     assert list(run.glob("events.out.tfevents.*"))
     doc = load_bundle(run / "bundle")
     assert doc["observation"]["dim"] == 384 and doc["onnx"]["output_dim"] == 29

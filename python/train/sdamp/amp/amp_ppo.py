@@ -33,6 +33,10 @@ from sdamp.amp.interface import AmpInterface
 from sdamp.amp.replay import TransitionReplay
 
 DISC_KEYS = ("rec", "loco")
+DISC_MODES = ("gated", "global")
+"""``gated``: the paper's D_rec and D_loco behind the gate. ``global`` (the ablation baseline):
+every transition goes to one unconditioned discriminator, the ``rec`` slot, whose expert batch
+mixes all three clips in equal shares (``ExpertSampler.all_clips``); D_loco stays untrained."""
 RSL_RL_VERSION = "5.5.1"
 """The rsl-rl-lib release this subclass is written against (process_env_step/update/save/load)."""
 
@@ -69,6 +73,9 @@ class AmpPPO(PPO):
         self.disc_updates_per_iter = int(amp_cfg["disc_updates_per_iter"])
         self.disc_max_grad_norm = amp_cfg.get("disc_max_grad_norm")
         self.disc_update_interval = int(amp_cfg.get("disc_update_interval", 1))
+        self.discriminators = str(amp_cfg.get("discriminators", "gated"))
+        if self.discriminators not in DISC_MODES:
+            raise ValueError(f"amp.discriminators must be one of {DISC_MODES}, got {self.discriminators!r}")
         if self.disc_update_interval < 1:
             raise ValueError(f"amp.disc_update_interval must be >= 1, got {self.disc_update_interval}")
         self.num_amp_updates = 0
@@ -117,6 +124,8 @@ class AmpPPO(PPO):
             terminal = self.amp.terminal_features(extras, dones).to(self.device)
             s_next[done] = terminal[done]
         rec = route_rec(s_t[:, self.amp.gravity_z_index], self.gate_threshold)
+        if self.discriminators == "global":
+            rec = torch.ones_like(rec)
         vh = compute_v_hat(self._v_cmd_x, self.v_max)
         style = self.compute_style_reward(s_t, s_next, vh, rec)
         self.style_rewards = style
@@ -183,7 +192,8 @@ class AmpPPO(PPO):
     def _sample_batches(self, key: str):
         pol_s, pol_n, pol_c = self.replay[key].sample(self.disc_batch_size, self.generator)
         if key == "rec":
-            expert = self.amp.expert.rec(self.disc_batch_size, self.generator)
+            draw = self.amp.expert.all_clips if self.discriminators == "global" else self.amp.expert.rec
+            expert = draw(self.disc_batch_size, self.generator)
             return expert, (pol_s, pol_n, None)
         expert = self.amp.expert.loco(pol_c.squeeze(-1), self.generator)
         return expert, (pol_s, pol_n, pol_c)
@@ -268,6 +278,20 @@ class AmpPPO(PPO):
             self.num_amp_updates = int(amp.get("num_amp_updates", 0))
             self.load_rank_state(amp)
         return it
+
+    def load_slim(self, loaded: dict, strict: bool = True) -> None:
+        """Weights and normalizers of a slim checkpoint (``sdamp.amp.runner.slim_state``); the
+        optimizers keep their fresh state, PPO's at the saved learning rate; replay stays empty."""
+        self._raw_actor.load_state_dict(loaded["actor_state_dict"], strict=strict)
+        self._raw_critic.load_state_dict(loaded["critic_state_dict"], strict=strict)
+        self.learning_rate = float(loaded["learning_rate"])
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.learning_rate
+        amp = loaded["amp_state_dict"]
+        for k in DISC_KEYS:
+            self.disc[k].load_state_dict(amp["disc"][k], strict=strict)
+        self.num_amp_updates = int(amp.get("num_amp_updates", 0))
+        self.generator.set_state(amp["generator"])
 
     def load_rank_state(self, amp: dict) -> None:
         """Restore the per-rank parts (replay buffers, sampling generator)."""

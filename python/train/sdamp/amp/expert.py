@@ -35,6 +35,25 @@ class ExpertSampler:
         s, s_next = self._draw(self.rec_clip, n, generator)
         return s, s_next, None
 
+    def all_clips(self, n: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor, None]:
+        """n transitions for the single discriminator of the ``global`` ablation: each row from
+        the recovery, walk or run clip with probability 1/3 (equal shares, so the short walk and
+        run clips are not drowned by the longer recovery clip). Shapes: (n, F) x2."""
+        which = torch.randint(0, 3, (int(n),), generator=generator, device=generator.device).to(self.device)
+        s = torch.empty(int(n), 0, device=self.device)
+        s_next = s
+        for i, clip in enumerate((self.rec_clip, self.walk_clip, self.run_clip)):
+            rows = (which == i).nonzero().squeeze(-1)
+            if rows.numel() == 0:
+                continue
+            s_c, n_c = self._draw(clip, rows.numel(), generator)
+            if s.shape[1] == 0:
+                s = torch.empty(int(n), s_c.shape[1], device=self.device)
+                s_next = torch.empty_like(s)
+            s[rows] = s_c
+            s_next[rows] = n_c
+        return s, s_next, None
+
     def loco_clip_choice(self, v_hat: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
         """Bool (n,): True = run clip, drawn with probability v_hat[i] (uniform u < v_hat)."""
         u = torch.rand(v_hat.shape[0], generator=generator, device=generator.device).to(v_hat.device)

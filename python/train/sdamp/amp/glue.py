@@ -71,8 +71,23 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
+def apply_env_overrides(env_cfg, overrides: dict):
+    """Set ``EnvCfg`` fields by dotted path (``{"terminations.long_down_s": 1.5}``); an unknown
+    path is a ``ConfigError`` naming it. Lists become tuples. Returns env_cfg."""
+    from sdamp.config.env_cfg import ConfigError
+    from sdamp.config.train_cfg import set_dotted
+
+    for dotted, value in overrides.items():
+        try:
+            set_dotted(env_cfg, dotted, value, "train_cfg env override")
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+    return env_cfg
+
+
 def build_env(cfg, rank: int = 0, device: str = "cpu"):
     """The training env of one process (its own robots, seeded seed + rank) and its AmpInterface.
+    ``EnvCfg`` defaults, then the train config's ``env`` overrides, then robots/threads/seed.
 
     Returns (env, amp_interface, env_cfg).
     """
@@ -80,7 +95,7 @@ def build_env(cfg, rank: int = 0, device: str = "cpu"):
     from sdamp.envs import G1Env
     from sdamp.motions.library import MotionLibrary
 
-    env_cfg = EnvCfg()
+    env_cfg = apply_env_overrides(EnvCfg(), getattr(cfg, "env", {}) or {})
     env_cfg.sim.num_envs = int(cfg.runner.num_envs)
     env_cfg.sim.num_threads = int(cfg.runner.threads)
     env_cfg.sim.seed = int(cfg.runner.seed) + rank

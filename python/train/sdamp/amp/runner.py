@@ -30,6 +30,7 @@ from sdamp.amp.interface import AmpInterface
 
 CHECKPOINT_DIR = "checkpoints"
 _CKPT_RE = re.compile(r"^model_(\d+)\.pt$")
+_SLIM_RE = re.compile(r"^slim_(\d+)\.pt$")
 
 
 def rng_state() -> dict:
@@ -59,17 +60,32 @@ def atomic_torch_save(obj, path: Path) -> None:
 
 
 def latest_checkpoint(run_dir: Path) -> Path:
-    """Newest ``checkpoints/model_<iterations>.pt`` of a run dir; a clear error if there is none."""
+    """Newest checkpoint of a run dir: ``checkpoints/model_<iterations>.pt`` (full), or a
+    ``slim_<iterations>.pt`` when it is newer (a full one wins a tie); a clear error if none."""
     ckpt_dir = Path(run_dir) / CHECKPOINT_DIR
     found = []
     if ckpt_dir.is_dir():
         for p in ckpt_dir.iterdir():
-            m = _CKPT_RE.match(p.name)
-            if m:
-                found.append((int(m.group(1)), p))
+            for rank, pattern in ((1, _CKPT_RE), (0, _SLIM_RE)):
+                m = pattern.match(p.name)
+                if m:
+                    found.append((int(m.group(1)), rank, p))
     if not found:
-        raise FileNotFoundError(f"no checkpoint model_<N>.pt in {ckpt_dir}")
-    return max(found)[1]
+        raise FileNotFoundError(f"no checkpoint model_<N>.pt or slim_<N>.pt in {ckpt_dir}")
+    return max(found)[2]
+
+
+def slim_state(full: dict) -> dict:
+    """The slim checkpoint of a full one: module weights and normalizers (actor, critic, both
+    discriminators), counters, RNG and env state; no optimizer moments, no replay buffers."""
+    amp = full["amp_state_dict"]
+    keep = ("actor_state_dict", "critic_state_dict", "rng", "env_state", "iter", "total_steps",
+            "total_time_s", "world_size", "train_cfg", "infos")
+    out = {k: full[k] for k in keep if k in full}
+    out["amp_state_dict"] = {"disc": amp["disc"], "generator": amp["generator"], "num_amp_updates": amp["num_amp_updates"]}
+    out["learning_rate"] = float(full["optimizer_state_dict"]["param_groups"][0]["lr"])
+    out["slim"] = True
+    return out
 
 
 def rank_sidecar(path: Path, rank: int) -> Path:
@@ -268,6 +284,8 @@ class AmpRunner(OnPolicyRunner):
             saved["train_cfg"] = {k: v for k, v in self.cfg.items() if k != "multi_gpu"}
             saved["infos"] = infos
             atomic_torch_save(saved, path)
+            if self.cfg.get("slim_checkpoints", False):
+                atomic_torch_save(slim_state(saved), path.with_name(f"slim_{self.current_learning_iteration}.pt"))
         else:
             atomic_torch_save(self._rank_state(), rank_sidecar(path, self.gpu_global_rank))
         if self.is_distributed:
@@ -279,23 +297,34 @@ class AmpRunner(OnPolicyRunner):
         keep = int(self.cfg.get("keep_checkpoints", 0) or 0)
         if keep <= 0 or not ckpt_dir.is_dir():
             return
-        pattern = _CKPT_RE if self.is_main else re.compile(rf"^model_(\d+)\.rank{self.gpu_global_rank}\.pt$")
-        mine = sorted((int(m.group(1)), p) for p in ckpt_dir.iterdir() if (m := pattern.match(p.name)))
-        for _, p in mine[:-keep]:
-            p.unlink(missing_ok=True)
+        patterns = (_CKPT_RE, _SLIM_RE) if self.is_main else (re.compile(rf"^model_(\d+)\.rank{self.gpu_global_rank}\.pt$"),)
+        for pattern in patterns:
+            mine = sorted((int(m.group(1)), p) for p in ckpt_dir.iterdir() if (m := pattern.match(p.name)))
+            for _, p in mine[:-keep]:
+                p.unlink(missing_ok=True)
 
     def load(self, path: str | Path, load_cfg: dict | None = None, strict: bool = True,
              map_location: str | None = None) -> dict:
-        """Restore models, optimizers, normalizers, replay, RNG, env state and counters."""
+        """Restore models, optimizers, normalizers, replay, RNG, env state and counters.
+
+        A slim checkpoint (``slim_state``) restores weights, normalizers, counters, RNG and env
+        state; Adam starts afresh at the saved learning rate and the replay buffers start empty."""
         path = Path(path)
         # CPU first: RNG/generator states must stay CPU tensors; modules and optimizers copy to their device.
         loaded = torch.load(path, weights_only=False, map_location=map_location or "cpu")
-        self.alg.load(loaded, load_cfg, strict)
+        if loaded.get("slim"):
+            self.alg.load_slim(loaded, strict)
+            if self.is_main:
+                self.printer(f"{path.name} is a slim checkpoint: optimizers restart at lr "
+                             f"{loaded['learning_rate']:.3g}, replay buffers start empty (not an exact resume)")
+        else:
+            self.alg.load(loaded, load_cfg, strict)
         rank_state = loaded
         side = rank_sidecar(path, self.gpu_global_rank)
         if self.gpu_global_rank > 0 and side.exists():
             rank_state = torch.load(side, weights_only=False, map_location=map_location or "cpu")
-        self.alg.load_rank_state(rank_state)
+        if not loaded.get("slim"):
+            self.alg.load_rank_state(rank_state)
         if "env_state" in rank_state and hasattr(self.env, "load_state_dict"):
             self.env.load_state_dict(rank_state["env_state"])
         if self.gpu_global_rank == 0 or side.exists():

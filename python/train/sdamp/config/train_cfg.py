@@ -72,6 +72,9 @@ class AmpCfg:
     disc_update_interval: int = 1
     """Train the discriminators every k-th iteration (the saturation remedy of updating D less often)."""
     disc_max_grad_norm: float | None = 1.0
+    discriminators: str = "gated"
+    """``gated`` (the paper) or ``global``: one discriminator on all three clips, the ablation
+    baseline (``sdamp.amp.amp_ppo.DISC_MODES``)."""
     rec_clip: str = RECOVERY_CLIP
     walk_clip: str = WALK_CLIP
     run_clip: str = RUN_CLIP
@@ -96,6 +99,10 @@ class RunnerCfg:
     pool fighting it for 2 cores made a smoke iteration 7x slower (measured)."""
     device: str = "cpu"
     export_at_end: bool = True
+    slim_checkpoints: bool = True
+    """Also write checkpoints/slim_<iterations>.pt at every save: the weights, normalizers,
+    counters, RNG and env curriculum, without optimizer moments or replay buffers (a few MB, small
+    enough to commit; resuming from one restarts Adam and refills the replay, so it is not exact)."""
 
 
 @dataclass
@@ -107,11 +114,37 @@ class TrainCfg:
     policy: PolicyCfg = field(default_factory=PolicyCfg)
     ppo: PpoCfg = field(default_factory=PpoCfg)
     amp: AmpCfg = field(default_factory=AmpCfg)
+    env: dict = field(default_factory=dict)
+    """Overrides of the env's ``EnvCfg`` defaults by dotted path, e.g.
+    ``{"terminations.long_down_s": 1.5}`` (``sdamp.amp.glue.apply_env_overrides``). Kept here so a
+    run's train_cfg.json is the whole recipe and ``--resume`` rebuilds the same env."""
 
 
 def full() -> TrainCfg:
-    """The paper-sized run: 128 robots per rank, 24 steps per iteration, 3000 iterations."""
-    return TrainCfg(preset="full")
+    """The recipe of the shipped policy: 128 robots per rank, 24 steps per iteration.
+
+    Differences from the dataclass defaults, each measured (policies/g1_unified/training_log.md):
+    - ``terminations.long_down_s`` 1.5 s instead of 10 s: with 10 s, 93 % of robot time was spent
+      on the floor (run B); with 1.5 s 60-67 % (run C), about 6x more locomotion experience.
+    - ``disc_update_interval`` 2: both discriminators saturated (accuracy 1.00) within 50
+      iterations at 1; training them every other iteration is also 1.2x faster end to end.
+    - ``torch_threads`` 2 with OMP_WAIT_POLICY=PASSIVE (set by run.py): 1.1x faster end to end.
+    - Reset mix 45 % standing / 45 % locomotion clip frames / 5 % recovery clip frames / 5 % fallen
+      cache (defaults 30/30/15/25): locomotion first. With a 1.5 s limit a fallen start rarely
+      gets up before it is ended, so those starts mostly cost samples; they come back, with a
+      longer ``long_down_s``, once the policy stands (the next stage of the training log).
+    """
+    cfg = TrainCfg(preset="full")
+    cfg.env = {
+        "terminations.long_down_s": 1.5,
+        "resets.standing_fraction": 0.45,
+        "resets.rsi_locomotion_fraction": 0.45,
+        "resets.rsi_recovery_fraction": 0.05,
+        "resets.fallen_cache_fraction": 0.05,
+    }
+    cfg.amp.disc_update_interval = 2
+    cfg.runner.torch_threads = 2
+    return cfg
 
 
 def smoke() -> TrainCfg:
@@ -133,6 +166,33 @@ def to_dict(cfg) -> dict:
     return dataclasses.asdict(cfg)
 
 
+def set_dotted(obj, dotted: str, value, what: str) -> None:
+    """Set a dataclass field by dotted path (``terminations.long_down_s``); lists become tuples.
+    An unknown path or a section is a ValueError naming the path (``what`` says whose)."""
+    parts = dotted.split(".")
+    for i, name in enumerate(parts):
+        if not dataclasses.is_dataclass(obj) or name not in {f.name for f in dataclasses.fields(obj)}:
+            raise ValueError(f"{what} {dotted!r}: no field {'.'.join(parts[:i + 1])!r}")
+        if i == len(parts) - 1:
+            if dataclasses.is_dataclass(getattr(obj, name)):
+                raise ValueError(f"{what} {dotted!r}: a section, not a value")
+            setattr(obj, name, tuple(value) if isinstance(value, list) else value)
+        else:
+            obj = getattr(obj, name)
+
+
+def set_value(cfg: TrainCfg, dotted: str, value) -> None:
+    """Set one field by dotted path (``runner.num_envs``, ``amp.disc.gp_weight``); ``env.<path>``
+    adds an env override (checked against ``EnvCfg`` when the env is built)."""
+    head, _, rest = dotted.partition(".")
+    if head == "env":
+        if not rest:
+            raise ValueError(f"{dotted!r}: give an EnvCfg field after 'env.', e.g. env.terminations.long_down_s")
+        cfg.env[rest] = value
+        return
+    set_dotted(cfg, dotted, value, "train config key")
+
+
 _SECTIONS = {"runner": RunnerCfg, "policy": PolicyCfg, "ppo": PpoCfg, "amp": AmpCfg, "disc": DiscriminatorCfg}
 
 
@@ -150,6 +210,10 @@ def from_dict(d: dict) -> TrainCfg:
                 if not isinstance(v, dict):
                     raise ValueError(f"{where}.{k}: expected a mapping of {sub.__name__} fields, got {v!r}")
                 kwargs[k] = build(sub, v, f"{where}.{k}")
+            elif k == "env":
+                if not isinstance(v, dict):
+                    raise ValueError(f"{where}.env: expected a mapping of dotted EnvCfg paths to values, got {v!r}")
+                kwargs[k] = dict(v)
             elif isinstance(v, list):
                 kwargs[k] = tuple(v)
             else:
@@ -183,6 +247,7 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
         "disc_updates_per_iter": a.disc_updates_per_iter,
         "disc_update_interval": a.disc_update_interval,
         "disc_max_grad_norm": a.disc_max_grad_norm,
+        "discriminators": a.discriminators,
         "seed": cfg.runner.seed,
         "disc": {**dataclasses.asdict(a.disc), "hidden_dims": list(a.disc.hidden_dims)},
     }
@@ -190,6 +255,7 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
         "num_steps_per_env": cfg.runner.num_steps_per_env,
         "save_interval": cfg.runner.save_interval,
         "keep_checkpoints": cfg.runner.keep_checkpoints,
+        "slim_checkpoints": cfg.runner.slim_checkpoints,
         "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
         "actor": actor,
         "critic": critic,

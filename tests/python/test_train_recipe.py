@@ -1,0 +1,202 @@
+"""The training recipe's knobs: ``--set`` / env overrides, slim checkpoints, the global-discriminator
+ablation mode, and the shipped policy's checkpoint."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from amp_toy_env import ToyEnv, toy_clip_sampler, toy_interface, toy_train_cfg
+from sdamp.amp.expert import ExpertSampler
+from sdamp.amp.glue import apply_env_overrides
+from sdamp.amp.runner import AmpRunner, latest_checkpoint
+from sdamp.config.env_cfg import ConfigError, EnvCfg
+from sdamp.config.train_cfg import from_dict, full, set_value, smoke, to_dict
+
+ROOT = Path(__file__).resolve().parents[2]
+RUN_PY = ROOT / "python" / "train" / "run.py"
+SHIPPED = ROOT / "policies" / "g1_unified"
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+
+def test_set_value_sets_nested_fields_and_collects_env_overrides():
+    cfg = smoke()
+    set_value(cfg, "amp.disc.gp_weight", 20.0)
+    set_value(cfg, "runner.num_envs", 7)
+    set_value(cfg, "policy.actor_hidden_dims", [16, 8])
+    set_value(cfg, "env.terminations.long_down_s", 2.5)
+    assert cfg.amp.disc.gp_weight == 20.0 and cfg.runner.num_envs == 7
+    assert cfg.policy.actor_hidden_dims == (16, 8)
+    assert cfg.env == {"terminations.long_down_s": 2.5}
+    back = from_dict(json.loads(json.dumps(to_dict(cfg))))
+    assert back == cfg
+
+
+@pytest.mark.parametrize("key, named", [("amp.disc.nope", "amp.disc.nope"), ("bogus.x", "bogus"),
+                                        ("amp.disc", "a section"), ("env", "after 'env.'")])
+def test_set_value_rejects_unknown_keys_by_name(key, named):
+    with pytest.raises(ValueError, match=named.replace(".", r"\.")):
+        set_value(smoke(), key, 1)
+
+
+def test_env_overrides_reach_the_env_config_and_unknown_ones_are_named():
+    env_cfg = apply_env_overrides(EnvCfg(), {"terminations.long_down_s": 1.5, "commands.normal.vx": [-0.2, 0.4]})
+    assert env_cfg.terminations.long_down_s == 1.5
+    assert env_cfg.commands.normal.vx == (-0.2, 0.4)
+    with pytest.raises(ConfigError, match=r"terminations\.long_dwn_s"):
+        apply_env_overrides(EnvCfg(), {"terminations.long_dwn_s": 1.0})
+    with pytest.raises(ValueError, match=r"train_cfg\.env"):
+        from_dict({"env": [1, 2]})
+
+
+def test_full_preset_carries_its_recipe_changes():
+    cfg = full()
+    env_cfg = apply_env_overrides(EnvCfg(), cfg.env)
+    assert env_cfg.terminations.long_down_s == 1.5
+    fractions = (env_cfg.resets.standing_fraction, env_cfg.resets.rsi_locomotion_fraction,
+                 env_cfg.resets.rsi_recovery_fraction, env_cfg.resets.fallen_cache_fraction)
+    assert abs(sum(fractions) - 1.0) < 1e-12
+    env_cfg.validate()
+    assert cfg.amp.disc_update_interval == 2
+
+
+def _make(run_dir, seed=0, **amp):
+    torch.manual_seed(seed)
+    env = ToyEnv(8, max_episode_length=5, seed=seed)
+    return AmpRunner(env, toy_train_cfg(**amp), toy_interface(env), log_dir=run_dir, printer=lambda s: None)
+
+
+def test_slim_checkpoint_holds_weights_and_counters_but_no_optimizer_or_replay(tmp_path):
+    r = _make(tmp_path / "a")
+    r.learn(2)
+    slim_path = tmp_path / "a" / "checkpoints" / "slim_2.pt"
+    full_path = tmp_path / "a" / "checkpoints" / "model_2.pt"
+    slim = torch.load(slim_path, weights_only=False)
+    assert slim["slim"] is True and slim["iter"] == 2 and slim["total_steps"] == r.total_steps
+    assert "optimizer_state_dict" not in slim and "replay" not in slim
+    assert set(slim["amp_state_dict"]) == {"disc", "generator", "num_amp_updates"}
+    assert slim["learning_rate"] == r.alg.learning_rate
+    assert slim_path.stat().st_size < full_path.stat().st_size
+
+
+def test_resume_from_a_slim_checkpoint_restores_weights_and_normalizers_with_empty_replay(tmp_path):
+    r = _make(tmp_path / "a")
+    r.learn(2)
+    (tmp_path / "a" / "checkpoints" / "model_2.pt").unlink()
+    ckpt = latest_checkpoint(tmp_path / "a")
+    assert ckpt.name == "slim_2.pt"
+    r2 = _make(tmp_path / "b", seed=3)
+    r2.load(ckpt)
+    for name in ("actor", "critic"):
+        a, b = getattr(r.alg, name).state_dict(), getattr(r2.alg, name).state_dict()
+        assert all(torch.equal(a[k], b[k]) for k in a), name
+    for d in ("rec", "loco"):
+        a, b = r.alg.disc[d].state_dict(), r2.alg.disc[d].state_dict()
+        assert all(torch.equal(a[k], b[k]) for k in a), d
+        assert len(r2.alg.replay[d]) == 0
+        assert r2.alg.disc[d].optimizer.state_dict()["state"] == {}
+    assert r2.current_learning_iteration == 2 and r2.alg.learning_rate == r.alg.learning_rate
+    assert r2.alg.num_amp_updates == r.alg.num_amp_updates
+    r2.learn(1)  # and it trains on from there
+    assert r2.current_learning_iteration == 3 and len(r2.alg.replay["loco"]) + len(r2.alg.replay["rec"]) > 0
+
+
+def test_latest_checkpoint_takes_a_full_one_on_a_tie_and_a_newer_slim_one(tmp_path):
+    d = tmp_path / "checkpoints"
+    d.mkdir()
+    for name in ("model_4.pt", "slim_4.pt", "model_2.pt"):
+        (d / name).write_bytes(b"")
+    assert latest_checkpoint(tmp_path).name == "model_4.pt"
+    (d / "slim_6.pt").write_bytes(b"")
+    assert latest_checkpoint(tmp_path).name == "slim_6.pt"
+
+
+def test_pruning_keeps_the_newest_slim_checkpoints_too(tmp_path):
+    r = _make(tmp_path / "k")
+    r.cfg["keep_checkpoints"] = 2
+    r.learn(6)  # saves at 2, 4, 6
+    assert sorted(p.name for p in (tmp_path / "k" / "checkpoints").iterdir()) == [
+        "model_4.pt", "model_6.pt", "slim_4.pt", "slim_6.pt"]
+
+
+def test_global_mode_routes_every_transition_to_the_one_discriminator(tmp_path):
+    r = _make(None, discriminators="global")
+    r.learn(1)
+    record = r.history[-1]
+    assert record["gate_rec_fraction"] == 1.0
+    assert record["loss/loco/trained"] == 0.0 and record["loss/rec/trained"] == 1.0
+    gated = _make(None)
+    gated.learn(1)
+    assert gated.history[-1]["gate_rec_fraction"] < 1.0  # the toy env has loco states: the mode matters
+
+
+def test_unknown_discriminator_mode_is_rejected():
+    with pytest.raises(ValueError, match="amp.discriminators"):
+        _make(None, discriminators="three")
+
+
+def test_all_clips_draws_each_clip_a_third_of_the_time():
+    calls = []
+
+    def tagged(clip, n, generator):
+        calls.append(clip)
+        s, s_next = toy_clip_sampler(clip, n, generator)
+        tag = {"rec": 0.0, "walk": 1.0, "run": 2.0}[clip]
+        return torch.full_like(s, tag), torch.full_like(s_next, tag)
+
+    sampler = ExpertSampler(tagged, "rec", "walk", "run")
+    g = torch.Generator().manual_seed(0)
+    s, s_next, cond = sampler.all_clips(3000, g)
+    assert cond is None and s.shape == s_next.shape and s.shape[0] == 3000
+    assert torch.equal(s, s_next)  # every row's s and s' come from the same clip
+    tags = s[:, 0]
+    for tag in (0.0, 1.0, 2.0):
+        share = float((tags == tag).float().mean())
+        assert abs(share - 1 / 3) < 0.04, (tag, share)  # 4 sigma of a binomial share at n = 3000
+    assert sorted(calls) == ["rec", "run", "walk"]
+
+
+def _run_py(*args):
+    return subprocess.run([sys.executable, str(RUN_PY), *args], capture_output=True, text=True, timeout=120, cwd=ROOT)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--set", "amp.disc.nope=1"], "amp.disc.nope"),
+    (["--set", "no_equals_sign"], "not KEY=VALUE"),
+    (["--set", "env=1"], "after 'env.'"),
+])
+def test_run_py_rejects_bad_set_arguments_by_name(args, message, tmp_path):
+    out = _run_py("--preset", "smoke", "--out", str(tmp_path / "r"), *args)
+    assert out.returncode == 2 and message in out.stderr, out.stderr
+
+
+def test_run_py_resume_of_a_policy_folder_needs_out(tmp_path):
+    folder = tmp_path / "policy"
+    folder.mkdir()
+    (folder / "train_cfg.json").write_text(json.dumps(to_dict(smoke())))
+    out = _run_py("--resume", str(folder))
+    assert out.returncode == 2 and "neither checkpoints/ nor checkpoint.pt" in out.stderr, out.stderr
+    (folder / "checkpoint.pt").write_bytes(b"")
+    out = _run_py("--resume", str(folder))
+    assert out.returncode == 2 and "--out NEW_RUN_DIR" in out.stderr, out.stderr
+
+
+@pytest.mark.skipif(not (SHIPPED / "checkpoint.pt").is_file(), reason="no shipped policy checkpoint yet")
+def test_shipped_checkpoint_is_slim_small_and_is_the_bundles_policy():
+    from sdamp.amp.glue import actor_from_checkpoint
+
+    assert (SHIPPED / "checkpoint.pt").stat().st_size < 8 * 2**20
+    ckpt = torch.load(SHIPPED / "checkpoint.pt", weights_only=False, map_location="cpu")
+    assert ckpt["slim"] is True
+    actor = actor_from_checkpoint(ckpt, from_dict(json.loads((SHIPPED / "train_cfg.json").read_text())))
+    doc = json.loads((SHIPPED / "bundle.json").read_text())
+    from tensordict import TensorDict
+
+    obs = torch.tensor([doc["selftest"]["obs"]], dtype=torch.float32)
+    with torch.no_grad():
+        actions = actor(TensorDict({"policy": obs}, batch_size=[1]))
+    assert torch.allclose(actions[0], torch.tensor(doc["selftest"]["actions"]), atol=1e-5)

@@ -1,0 +1,176 @@
+"""The issue-8 ablations: the same training recipe, seed and budget, one change per arm.
+
+    python tools/ablate.py --out runs/ablation [--iterations 300] [--seed 1] [--preset full]
+                           [--arms gated66,global,gated37] [--threads 2] [--eval-suite quick]
+                           [--report FILE.md]
+
+Arms (each a ``run.py --preset P --seed S --max-iterations K`` with ``--set`` changes):
+- ``gated66``: the paper's two gated discriminators, gate |g_z + 1| > 0.6 (66.4 deg), the
+  baseline; identical to the shipped recipe.
+- ``global``: one discriminator on all three clips (``amp.discriminators=global``).
+- ``gated37``: the gate at a tilt of 37 deg, |g_z + 1| > 1 - cos(37 deg) = 0.2014 (the paper's
+  text says "about 37 deg"; its equation says 0.6). Only the AMP gate moves: the env's
+  fallen criterion (``rewards.fallen_gate_threshold``) stays at 0.6, so the task reward is the
+  same in every arm.
+
+Each arm is trained into OUT/<arm>, exported, and evaluated with ``tools/evaluate.py --backend
+python --suite <eval-suite> --kinds tracking,recovery`` into OUT/<arm>/eval. A finished arm
+(bundle and metrics present) is not redone. The table (training statistics averaged over the last
+10 % of iterations, and the evaluation metrics) goes to OUT/ablations.json and the --report file
+(default OUT/ablations.md). Exit status 2 on bad arguments, 1 when a training or evaluation fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "python" / "train"))
+
+from sdamp.amp.gate import GATE_THRESHOLD  # noqa: E402
+
+GATE_37 = 1.0 - math.cos(math.radians(37.0))
+ARMS = {
+    "gated66": {},
+    "global": {"amp.discriminators": "global"},
+    "gated37": {"amp.gate_threshold": GATE_37},
+}
+TRAIN_KEYS = {
+    "fallen share": "env/Env/fallen_frac",
+    "forward tracking error, normal (m/s)": "env/Env/track_err_xy_normal",
+    "task reward per step": "task_reward",
+    "style reward per step": "style_reward",
+    "transitions routed to the rec slot": "gate_rec_fraction",
+    "D_rec accuracy, policy samples": "loss/rec/acc_policy",
+    "D_loco accuracy, policy samples": "loss/loco/acc_policy",
+    "episode length (s)": "env/Env/episode_length_s",
+}
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", type=Path, required=True, help="folder of the arms' run directories")
+    p.add_argument("--iterations", type=int, default=300, help="PPO iterations per arm (default 300)")
+    p.add_argument("--seed", type=int, default=1, help="training seed of every arm (default 1)")
+    p.add_argument("--preset", choices=("smoke", "full"), default="full")
+    p.add_argument("--arms", default=",".join(ARMS), help="comma-separated subset of " + ",".join(ARMS))
+    p.add_argument("--threads", type=int, default=2, help="physics threads per run")
+    p.add_argument("--eval-suite", choices=("quick", "full"), default="quick")
+    p.add_argument("--eval-seed", type=int, default=0)
+    p.add_argument("--report", type=Path, default=None, help="markdown table (default OUT/ablations.md)")
+    args = p.parse_args(argv)
+    arms = [a for a in args.arms.split(",") if a]
+    bad = [a for a in arms if a not in ARMS]
+    if bad or not arms:
+        p.error(f"--arms: unknown arm(s) {bad}; known: {', '.join(ARMS)}")
+    if args.iterations < 1:
+        p.error(f"--iterations: {args.iterations} must be >= 1")
+    if args.threads < 1:
+        p.error(f"--threads: {args.threads} must be >= 1")
+    args.arm_list = arms
+    return args
+
+
+def run_arm(arm: str, args) -> Path:
+    run_dir = args.out / arm
+    bundle = run_dir / "bundle"
+    if not (bundle / "bundle.json").is_file():
+        cmd = [sys.executable, str(ROOT / "python/train/run.py"), "--preset", args.preset, "--seed", str(args.seed),
+               "--max-iterations", str(args.iterations), "--threads", str(args.threads)]
+        if (run_dir / "checkpoints").is_dir():
+            cmd += ["--resume", str(run_dir)]
+        else:
+            cmd += ["--out", str(run_dir)]
+        for key, value in ARMS[arm].items():
+            cmd += ["--set", f"{key}={json.dumps(value)}"]
+        print(f"[{arm}] train: {' '.join(cmd)}", flush=True)
+        subprocess.run(cmd, check=True, cwd=ROOT)
+    eval_dir = run_dir / "eval"
+    if not (eval_dir / "metrics.json").is_file():
+        cmd = [sys.executable, str(ROOT / "tools/evaluate.py"), "--bundle", str(bundle), "--backend", "python",
+               "--suite", args.eval_suite, "--seed", str(args.eval_seed), "--kinds", "tracking,recovery",
+               "--out", str(eval_dir), "--no-progress"]
+        print(f"[{arm}] evaluate: {' '.join(cmd)}", flush=True)
+        subprocess.run(cmd, check=True, cwd=ROOT)
+    return run_dir
+
+
+def summarize(run_dir: Path) -> dict:
+    """Training statistics (mean of the last 10 % of iterations) and evaluation metrics of one arm."""
+    records = [json.loads(ln) for ln in (run_dir / "progress.jsonl").read_text().splitlines() if ln.strip()]
+    tail = records[-max(1, len(records) // 10):]
+    train = {}
+    for label, key in TRAIN_KEYS.items():
+        vals = [r[key] for r in tail if key in r and (not key.startswith("loss/") or r.get(key.rsplit("/", 1)[0] + "/trained"))]
+        train[label] = sum(vals) / len(vals) if vals else None
+    m = json.loads((run_dir / "eval" / "metrics.json").read_text())
+    normal = [t for t in m["tracking"] if t["mode"] == "normal" and t["cmd_vy"] == 0 and t["cmd_wz"] == 0]
+    errs = [t["err_mps"] for t in normal if t["err_mps"] is not None]
+    evaluation = {
+        "forward trials survived (normal)": f"{sum(t['survived'] for t in normal)}/{len(normal)}",
+        "forward tracking error, normal (m/s)": sum(errs) / len(errs) if errs else None,
+        **{f"get-up success, {pose}": v["success_rate"] for pose, v in m["recovery"].items()},
+    }
+    last = records[-1]
+    return {"iterations": last["iteration"], "env_steps": last["total_steps"], "wall_s": last["wall_s"],
+            "train": train, "eval": evaluation}
+
+
+def fmt(v) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def write_report(summaries: dict, args, path: Path) -> None:
+    arms = list(summaries)
+    lines = [
+        "# Ablations",
+        "",
+        f"Same recipe (`--preset {args.preset}`), seed {args.seed} and budget ({args.iterations} iterations) per arm; "
+        f"`python tools/ablate.py --out {args.out} --iterations {args.iterations} --seed {args.seed}`. "
+        f"Training statistics: mean over the last 10 % of iterations. Evaluation: `tools/evaluate.py --backend python "
+        f"--suite {args.eval_suite} --seed {args.eval_seed} --kinds tracking,recovery`.",
+        "",
+        f"Arms: `gated66` = two gated discriminators, gate {GATE_THRESHOLD} (66.4 deg); `global` = one discriminator "
+        f"on all three clips; `gated37` = gate {GATE_37!r} (37 deg). In `global` every transition goes to the rec slot.",
+        "",
+        "| | " + " | ".join(f"`{a}`" for a in arms) + " |",
+        "|---|" + "---:|" * len(arms),
+    ]
+    for label in ("iterations", "env_steps", "wall_s"):
+        lines.append(f"| {label} | " + " | ".join(fmt(summaries[a][label]) for a in arms) + " |")
+    for section in ("train", "eval"):
+        labels = list(dict.fromkeys(k for a in arms for k in summaries[a][section]))
+        for label in labels:
+            lines.append(f"| {section}: {label} | " + " | ".join(fmt(summaries[a][section].get(label)) for a in arms) + " |")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+
+
+def main(argv=None) -> int:
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    summaries = {}
+    try:
+        for arm in args.arm_list:
+            summaries[arm] = summarize(run_arm(arm, args))
+    except subprocess.CalledProcessError as e:
+        print(f"ablate: {e.cmd[1]} failed with status {e.returncode}", file=sys.stderr)
+        return 1
+    (args.out / "ablations.json").write_text(json.dumps({"gate_37": GATE_37, "arms": summaries}, indent=1))
+    report = args.report or args.out / "ablations.md"
+    write_report(summaries, args, report)
+    print(report.read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
