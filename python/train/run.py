@@ -155,9 +155,13 @@ def _resume_source(args):
 
     iters = int(torch.load(src / "checkpoint.pt", weights_only=False, map_location="cpu")["iter"])
     (args.out / CHECKPOINT_DIR).mkdir(parents=True)
-    for name in ("train_cfg.json", "env_cfg.json", "env_bundle_info.json", "progress.jsonl", "config_changes.jsonl"):
+    for name in ("train_cfg.json", "env_cfg.json", "env_bundle_info.json", "config_changes.jsonl"):
         if (src / name).is_file():
             shutil.copy2(src / name, args.out / name)
+    if (src / "progress.jsonl.gz").is_file():  # the history continues in the new run dir
+        import gzip
+
+        (args.out / "progress.jsonl").write_bytes(gzip.decompress((src / "progress.jsonl.gz").read_bytes()))
     dst = args.out / CHECKPOINT_DIR / f"slim_{iters}.pt"
     shutil.copy2(src / "checkpoint.pt", dst)
     return args.out, dst
@@ -210,7 +214,7 @@ def train(args) -> int:
             (run_dir / "train_cfg.json").write_text(json.dumps(to_dict(cfg), indent=2))
 
     env, amp_interface, env_cfg = build_env(cfg, rank=rank, device=device)
-    if rank == 0 and args.resume is None:
+    if rank == 0 and (args.resume is None or args.parsed_overrides):  # the env as built, after any --set
         (run_dir / "env_cfg.json").write_text(json.dumps(env_cfg.to_dict(), indent=2, default=str))
         if hasattr(env, "bundle_info"):
             (run_dir / "env_bundle_info.json").write_text(json.dumps(env.bundle_info(), indent=1))

@@ -97,4 +97,40 @@ def test_torchrun_two_processes_on_the_real_env(tmp_path):
     print(f"\ntorchrun 2 x 8 robots, 2 iterations: {time.time() - t0:.1f} s")
     assert out.returncode == 0, out.stderr[-3000:]
     assert "8 robots x 2 processes" in out.stdout and "it 2/2 |" in out.stdout
-    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["model_2.pt", "model_2.rank1.pt"]
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["model_2.pt", "model_2.rank1.pt", "slim_2.pt"]
+
+
+def test_a_shipped_policy_folder_resumes_into_a_new_run_with_its_recipe_and_history(tmp_path):
+    """run -> tools/ship_policy.py -> run.py --resume FOLDER --out NEW --set ...: the slim
+    checkpoint's weights, the recipe (train_cfg.json with its env overrides) and the progress
+    history carry over, and the --set change is recorded."""
+    import gzip
+
+    import torch
+
+    run = tmp_path / "a"
+    out, _ = _run("--preset", "smoke", "--out", str(run), "--max-iterations", "3", "--no-export",
+                  "--set", "env.terminations.long_down_s=2.5")
+    assert out.returncode == 0, out.stderr[-3000:]
+    folder = tmp_path / "shipped"
+    ship = subprocess.run([sys.executable, str(ROOT / "tools" / "ship_policy.py"), str(run), "--out", str(folder)],
+                          capture_output=True, text=True, timeout=SMOKE_LIMIT_S, cwd=ROOT)
+    assert ship.returncode == 0, ship.stderr[-3000:]
+    for name in ("policy.onnx", "bundle.json", "checkpoint.pt", "train_cfg.json", "progress.jsonl.gz",
+                 "learning_curves.png", "training_segments.md"):
+        assert (folder / name).is_file(), name
+    assert len(gzip.decompress((folder / "progress.jsonl.gz").read_bytes()).decode().splitlines()) == 3
+
+    new = tmp_path / "b"
+    out, _ = _run("--resume", str(folder), "--out", str(new), "--max-iterations", "5", "--no-export",
+                  "--set", "amp.disc.gp_weight=20")
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "slim checkpoint" in out.stdout and "it 5/5 |" in out.stdout
+    assert [r["iteration"] for r in _progress(new)] == [1, 2, 3, 4, 5]
+    cfg = json.loads((new / "train_cfg.json").read_text())
+    assert cfg["env"] == {"terminations.long_down_s": 2.5} and cfg["amp"]["disc"]["gp_weight"] == 20
+    assert json.loads((new / "env_cfg.json").read_text())["terminations"]["long_down_s"] == 2.5
+    change = json.loads((new / "config_changes.jsonl").read_text().splitlines()[-1])
+    assert change["from_checkpoint"] == "slim_3.pt" and change["set"] == {"amp.disc.gp_weight": 20}
+    first = torch.load(folder / "checkpoint.pt", weights_only=False)
+    assert first["iter"] == 3 and torch.load(new / "checkpoints" / "slim_5.pt", weights_only=False)["iter"] == 5

@@ -123,8 +123,8 @@ def actor_from_checkpoint(loaded: dict, train_cfg) -> torch.nn.Module:
     return actor.eval()
 
 
-def export_run(run_dir, out_dir):
-    """Export the newest checkpoint of ``run_dir`` as a policy bundle (policy.onnx + bundle.json).
+def export_run(run_dir, out_dir, ckpt=None):
+    """Export the newest checkpoint of ``run_dir`` (or ``ckpt``) as a policy bundle (policy.onnx + bundle.json).
 
     The spec comes from the run's ``env_bundle_info.json`` (``G1Env.bundle_info()`` written at
     the start of training: the live term configs and the compiled training model) through
@@ -140,7 +140,7 @@ def export_run(run_dir, out_dir):
     from sdamp.export import ObsTermSpec, g1_bundle_spec, spec_from_env_info, write_bundle
 
     run_dir = Path(run_dir)
-    ckpt = latest_checkpoint(run_dir)
+    ckpt = Path(ckpt) if ckpt is not None else latest_checkpoint(run_dir)
     if not (run_dir / "train_cfg.json").is_file():
         raise FileNotFoundError(f"{run_dir / 'train_cfg.json'} not found (is {run_dir} a run directory?)")
     train_cfg = from_dict(json.loads((run_dir / "train_cfg.json").read_text()))
