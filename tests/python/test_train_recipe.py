@@ -55,13 +55,9 @@ def test_env_overrides_reach_the_env_config_and_unknown_ones_are_named():
 
 def test_full_preset_carries_its_recipe_changes():
     cfg = full()
-    env_cfg = apply_env_overrides(EnvCfg(), cfg.env)
-    assert env_cfg.terminations.long_down_s == 1.5
-    fractions = (env_cfg.resets.standing_fraction, env_cfg.resets.rsi_locomotion_fraction,
-                 env_cfg.resets.rsi_recovery_fraction, env_cfg.resets.fallen_cache_fraction)
-    assert abs(sum(fractions) - 1.0) < 1e-12
-    env_cfg.validate()
-    assert cfg.amp.disc_update_interval == 2
+    env_cfg = apply_env_overrides(EnvCfg(), cfg.env).validate()
+    assert env_cfg.fall_curriculum.enabled
+    assert cfg.amp.disc_update_interval == 2 and cfg.runner.torch_threads == 2
 
 
 def _make(run_dir, seed=0, **amp):

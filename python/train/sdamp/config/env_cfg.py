@@ -190,6 +190,27 @@ class TerminationCfg:
 
 
 @dataclass
+class FallCurriculumCfg:
+    """Locomotion first, falls later (``sdamp.envs.fall_curriculum``); off by default.
+
+    On, it replaces ``terminations.long_down_s`` by ``lerp(long_down_s, level)`` and sets the share
+    of fallen starts (recovery clip + fallen cache) to ``lerp(fallen_start_fraction, level)``, each
+    side of the mix split in ``ResetCfg``'s proportions. The level moves by ``level_step`` every
+    ``update_interval_steps`` policy steps on the EMA of the fallen share of robots whose episode
+    started upright: up below ``fallen_to_advance``, down above ``fallen_to_retreat``."""
+
+    enabled: bool = False
+    initial_level: float = 0.0
+    long_down_s: Range = (1.5, 10.0)
+    fallen_start_fraction: Range = (0.1, 0.4)
+    fallen_to_advance: float = 0.2
+    fallen_to_retreat: float = 0.4
+    level_step: float = 0.1
+    update_interval_steps: int = 240
+    ema_decay: float = 0.99
+
+
+@dataclass
 class ResetCfg:
     """Mix of initial states (fractions sum to 1). Reference-state init draws walk or run frames by
     the new command's speed (run when vx > rsi_run_above_mps) and recovery-clip frames (incl. lying)."""
@@ -251,6 +272,7 @@ class EnvCfg:
     terminations: TerminationCfg = field(default_factory=TerminationCfg)
     resets: ResetCfg = field(default_factory=ResetCfg)
     domain_rand: DomainRandCfg = field(default_factory=DomainRandCfg)
+    fall_curriculum: FallCurriculumCfg = field(default_factory=FallCurriculumCfg)
 
     def to_dict(self) -> dict:
         """Plain nested dict (for logging with the run)."""
@@ -334,6 +356,21 @@ class EnvCfg:
             raise ConfigError(f"resets: fractions {fr} sum to {sum(fr.values())}, not 1")
         if rs.fallen_cache_generate_count < 1:
             raise ConfigError("resets.fallen_cache_generate_count: must be >= 1")
+
+        fc = self.fall_curriculum
+        _check_fraction("fall_curriculum.initial_level", fc.initial_level)
+        _check_range("fall_curriculum.long_down_s", fc.long_down_s, allow_point=True)
+        _check_positive("fall_curriculum.long_down_s[0]", fc.long_down_s[0])
+        _check_range("fall_curriculum.fallen_start_fraction", fc.fallen_start_fraction, allow_point=True)
+        for i, v in enumerate(fc.fallen_start_fraction):
+            _check_fraction(f"fall_curriculum.fallen_start_fraction[{i}]", v)
+        _check_fraction("fall_curriculum.fallen_to_advance", fc.fallen_to_advance)
+        _check_fraction("fall_curriculum.fallen_to_retreat", fc.fallen_to_retreat)
+        if fc.fallen_to_retreat < fc.fallen_to_advance:
+            raise ConfigError("fall_curriculum.fallen_to_retreat: must be >= fallen_to_advance")
+        _check_positive("fall_curriculum.level_step", fc.level_step)
+        _check_positive("fall_curriculum.update_interval_steps", fc.update_interval_steps)
+        _check_fraction("fall_curriculum.ema_decay", fc.ema_decay)
 
         d = self.domain_rand
         for name in ("friction_range", "link_mass_scale_range", "base_mass_add_kg", "base_com_offset_m",

@@ -124,24 +124,17 @@ def full() -> TrainCfg:
     """The recipe of the shipped policy: 128 robots per rank, 24 steps per iteration.
 
     Differences from the dataclass defaults, each measured (policies/g1_unified/training_log.md):
-    - ``terminations.long_down_s`` 1.5 s instead of 10 s: with 10 s, 93 % of robot time was spent
-      on the floor (run B); with 1.5 s 60-67 % (run C), about 6x more locomotion experience.
+    - The fall curriculum on (``sdamp.envs.fall_curriculum``): at level 0 a fallen robot's
+      episode ends after 1.5 s and 10 % of episodes start fallen; it moves towards the paper's
+      mix (40 % fallen starts) and a 10 s limit as the robots that start upright stay up. With
+      the paper's mix and 10 s from the start, 93 % of robot time was spent on the floor (run B,
+      5.6 M steps: the policy learned to sit, not to stand); with 1.5 s, 60-67 % (run C).
     - ``disc_update_interval`` 2: both discriminators saturated (accuracy 1.00) within 50
       iterations at 1; training them every other iteration is also 1.2x faster end to end.
     - ``torch_threads`` 2 with OMP_WAIT_POLICY=PASSIVE (set by run.py): 1.1x faster end to end.
-    - Reset mix 45 % standing / 45 % locomotion clip frames / 5 % recovery clip frames / 5 % fallen
-      cache (defaults 30/30/15/25): locomotion first. With a 1.5 s limit a fallen start rarely
-      gets up before it is ended, so those starts mostly cost samples; they come back, with a
-      longer ``long_down_s``, once the policy stands (the next stage of the training log).
     """
     cfg = TrainCfg(preset="full")
-    cfg.env = {
-        "terminations.long_down_s": 1.5,
-        "resets.standing_fraction": 0.45,
-        "resets.rsi_locomotion_fraction": 0.45,
-        "resets.rsi_recovery_fraction": 0.05,
-        "resets.fallen_cache_fraction": 0.05,
-    }
+    cfg.env = {"fall_curriculum.enabled": True}
     cfg.amp.disc_update_interval = 2
     cfg.runner.torch_threads = 2
     return cfg

@@ -18,6 +18,7 @@ from sdamp.amp.gate import gate_signal as _gate_signal
 from sdamp.config.env_cfg import EnvCfg
 from sdamp.envs import resets as R
 from sdamp.envs.commands import CommandManager
+from sdamp.envs.fall_curriculum import UPRIGHT_KINDS, FallCurriculum
 from sdamp.envs.kinematics import BatchedFK
 from sdamp.envs.observations import LowState, ObservationBuilder
 from sdamp.envs.rewards import RewardInputs, RewardManager, is_fallen
@@ -86,6 +87,9 @@ class G1Env(VecEnv):
         self.obs_builder = ObservationBuilder(cfg.observations.terms, cfg.observations.history_length, n)
         self.critic_builder = ObservationBuilder(cfg.observations.terms, cfg.observations.critic_history_length, n)
         self.commands_mgr = CommandManager(cfg.commands, n, self.step_dt, self.rng)
+        self.fall_curriculum = FallCurriculum(cfg.fall_curriculum, cfg.resets, cfg.terminations.long_down_s)
+        self.start_kind = np.zeros(n, dtype=np.int64)
+        """Reset kind of each robot's episode: 0 standing, 1 locomotion clip, 2 recovery clip, 3 fallen cache."""
         self.reward_mgr = RewardManager(cfg.rewards)
 
         self.state = np.zeros((n, lay.nstate))
@@ -177,8 +181,8 @@ class G1Env(VecEnv):
         """qpos (n, nq), qvel (n, nv) for robots ``ids`` (their new commands already drawn)."""
         rc, rng, lay = self.cfg.resets, self.rng, self.layout
         k = len(ids)
-        kind = rng.choice(4, size=k, p=[rc.standing_fraction, rc.rsi_locomotion_fraction,
-                                        rc.rsi_recovery_fraction, rc.fallen_cache_fraction])
+        kind = rng.choice(4, size=k, p=self.fall_curriculum.reset_fractions())
+        self.start_kind[ids] = kind
         qpos = np.tile(lay.stand_qpos, (k, 1))
         qvel = np.zeros((k, self.model.nv))
         j = lay.qpos_adr
@@ -356,13 +360,15 @@ class G1Env(VecEnv):
         ep = self.episode_length_buf.cpu().numpy() + 1
         self.episode_length_buf = torch.as_tensor(ep, device=self.device)
         time_out = ep >= self.max_episode_length
-        if tc.long_down_s is not None:
-            time_out |= self.fallen_time_s >= tc.long_down_s
+        long_down_s = self.fall_curriculum.long_down_s
+        if long_down_s is not None:
+            time_out |= self.fallen_time_s >= long_down_s
         time_out &= ~bad
         done = bad | time_out
 
         vx_err = np.abs(rin.commands[:, 0] - m["lin_vel_b"][:, 0])
         self.commands_mgr.step(vx_err, ~fallen)
+        self.fall_curriculum.step(fallen, np.isin(self.start_kind, UPRIGHT_KINDS))
         self.push_age_s += self.step_dt
 
         done_ids = np.flatnonzero(done)
@@ -422,6 +428,10 @@ class G1Env(VecEnv):
         if len(ended_len_s):
             log["Env/episode_length_s"] = float(ended_len_s.mean())
         log["Env/curriculum_level"] = float(self.commands_mgr.level)
+        fc = self.fall_curriculum
+        log["Env/fall_curriculum_level"] = fc.level
+        if not np.isnan(fc.fallen_ema):
+            log["Env/fallen_frac_upright_starts"] = fc.fallen_ema
         log["Env/fast_command_frac"] = float(fast.mean())
         return log
 
@@ -454,11 +464,13 @@ class G1Env(VecEnv):
         }
 
     def state_dict(self) -> dict:
-        """Env state worth keeping across a resume: the command curriculum."""
-        return {"commands": self.commands_mgr.state_dict()}
+        """Env state worth keeping across a resume: the command and fall curricula."""
+        return {"commands": self.commands_mgr.state_dict(), "fall_curriculum": self.fall_curriculum.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
         self.commands_mgr.load_state_dict(state["commands"])
+        if "fall_curriculum" in state:  # checkpoints from before the fall curriculum start at its initial level
+            self.fall_curriculum.load_state_dict(state["fall_curriculum"])
 
     @property
     def gravity_z_index(self) -> int:
