@@ -167,6 +167,32 @@ def _resume_source(args):
     return args.out, dst
 
 
+LOCK_FILE = "run.lock"
+
+
+def _lock_run_dir(run_dir: Path):
+    """Hold an exclusive lock on RUN_DIR/run.lock (holding this process's pid) for the life of
+    the process: two trainings writing one run directory would interleave progress.jsonl and
+    overwrite each other's checkpoints. Returns the open lock file (keep it alive)."""
+    import fcntl
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    f = open(run_dir / LOCK_FILE, "a+")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.seek(0)
+        holder = f.read().strip() or "?"
+        f.close()
+        raise UsageError(f"{run_dir}: another run.py (pid {holder}) is training in this run directory; "
+                         f"stop it first (kill -TERM {holder} saves a checkpoint)") from None
+    f.seek(0)
+    f.truncate()
+    f.write(f"{os.getpid()}\n")
+    f.flush()
+    return f
+
+
 def train(args) -> int:
     cfg = _build_cfg(args)
     world = int(os.environ.get("WORLD_SIZE", "1"))
@@ -198,6 +224,7 @@ def train(args) -> int:
             raise UsageError(f"--resume {args.resume}: a policy folder resumes single-process only; "
                              "resume it once without --distributed, then resume that run dir")
         run_dir, ckpt = _resume_source(args)
+        lock = _lock_run_dir(run_dir) if rank == 0 else None  # noqa: F841 (held until the process exits)
         if rank == 0 and args.parsed_overrides:
             (run_dir / "train_cfg.json").write_text(json.dumps(to_dict(cfg), indent=2))
             with open(run_dir / "config_changes.jsonl", "a") as f:
@@ -207,6 +234,7 @@ def train(args) -> int:
         stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%d_%H%M%S")
         run_dir = args.out if args.out is not None else Path("runs") / f"{stamp}_{cfg.preset}"
         ckpt = None
+        lock = _lock_run_dir(run_dir) if rank == 0 else None  # noqa: F841
         if rank == 0:
             if (run_dir / "checkpoints").is_dir() and any((run_dir / "checkpoints").iterdir()):
                 raise UsageError(f"--out: {run_dir} already has checkpoints; use --resume {run_dir} or another --out")

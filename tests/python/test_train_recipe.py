@@ -196,3 +196,19 @@ def test_shipped_checkpoint_is_slim_small_and_is_the_bundles_policy():
     with torch.no_grad():
         actions = actor(TensorDict({"policy": obs}, batch_size=[1]))
     assert torch.allclose(actions[0], torch.tensor(doc["selftest"]["actions"]), atol=1e-5)
+
+
+def test_a_second_training_on_one_run_dir_is_refused(tmp_path):
+    import fcntl
+    import os
+
+    run = tmp_path / "r"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "train_cfg.json").write_text(json.dumps(to_dict(smoke())))
+    (run / "checkpoints" / "model_1.pt").write_bytes(b"")
+    with open(run / "run.lock", "a+") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        held.write(f"{os.getpid()}\n")
+        held.flush()
+        out = _run_py("--resume", str(run))
+    assert out.returncode == 2 and f"another run.py (pid {os.getpid()})" in out.stderr, out.stderr

@@ -252,7 +252,8 @@ class AmpRunner(OnPolicyRunner):
             return f"{r[f'loss/{key}/acc_expert']:.2f}/{r[f'loss/{key}/acc_policy']:.2f}"
         env_terms = " ".join(
             f"{k[len('env/Env/'):].removeprefix('rew_')}={v:.3g}" for k, v in r.items()
-            if k.startswith("env/Env/rew_") or k.startswith("env/Env/track_err") or k == "env/Env/fallen_frac"
+            if k.startswith("env/Env/rew_") or k.startswith("env/Env/track_err")
+            or k in ("env/Env/fallen_frac", "env/Env/fallen_frac_upright_starts", "env/Env/fall_curriculum_level")
         ) or " ".join(f"{k[4:]}={v:.3g}" for k, v in r.items() if k.startswith("env/"))
         return (
             f"it {r['iteration']}/{total_it} | {r['steps_per_s']:.0f} steps/s | task {r['task_reward']:+.4f}"
