@@ -130,6 +130,14 @@ def _build_cfg(args):
             set_value(cfg, key, value)
         except ValueError as e:
             raise UsageError(f"--set: {e}") from None
+    # Check the env overrides now, before anything is written into the run directory.
+    from sdamp.amp.glue import apply_env_overrides
+    from sdamp.config.env_cfg import EnvCfg
+
+    try:
+        apply_env_overrides(EnvCfg(), cfg.env).validate()
+    except ValueError as e:  # ConfigError names the field
+        raise UsageError(f"{'--set' if args.parsed_overrides else 'train_cfg.json'}: {e}") from None
     return cfg
 
 

@@ -212,3 +212,22 @@ def test_a_second_training_on_one_run_dir_is_refused(tmp_path):
         held.flush()
         out = _run_py("--resume", str(run))
     assert out.returncode == 2 and f"another run.py (pid {os.getpid()})" in out.stderr, out.stderr
+
+
+def test_env_overrides_set_dict_entries_such_as_reward_weights():
+    env_cfg = apply_env_overrides(EnvCfg(), {"rewards.weights.track_lin_vel_xy": 2.0, "rewards.weights.fallen": -1.0})
+    assert env_cfg.rewards.weights["track_lin_vel_xy"] == 2.0 and env_cfg.rewards.weights["fallen"] == -1.0
+    assert EnvCfg().rewards.weights["track_lin_vel_xy"] == 1.0  # the defaults are not touched
+    with pytest.raises(ConfigError, match="a section"):
+        apply_env_overrides(EnvCfg(), {"rewards.weights": 1.0})
+
+
+def test_a_bad_env_override_is_refused_before_the_run_dir_is_touched(tmp_path):
+    run = tmp_path / "r"
+    (run / "checkpoints").mkdir(parents=True)
+    recipe = json.dumps(to_dict(smoke()))
+    (run / "train_cfg.json").write_text(recipe)
+    (run / "checkpoints" / "model_1.pt").write_bytes(b"")
+    out = _run_py("--resume", str(run), "--set", "env.rewards.weights.no_such_term=1.0")
+    assert out.returncode == 2 and "no_such_term" in out.stderr, out.stderr
+    assert (run / "train_cfg.json").read_text() == recipe and not (run / "config_changes.jsonl").exists()

@@ -161,13 +161,19 @@ def to_dict(cfg) -> dict:
 
 def set_dotted(obj, dotted: str, value, what: str) -> None:
     """Set a dataclass field by dotted path (``terminations.long_down_s``); lists become tuples.
-    An unknown path or a section is a ValueError naming the path (``what`` says whose)."""
+    A dict field takes a key as the last part (``rewards.weights.fallen``: existing or new, the
+    owner's validation judges it). An unknown path or a section is a ValueError naming the path
+    (``what`` says whose)."""
     parts = dotted.split(".")
     for i, name in enumerate(parts):
+        last = i == len(parts) - 1
+        if isinstance(obj, dict) and last:
+            obj[name] = value
+            return
         if not dataclasses.is_dataclass(obj) or name not in {f.name for f in dataclasses.fields(obj)}:
             raise ValueError(f"{what} {dotted!r}: no field {'.'.join(parts[:i + 1])!r}")
-        if i == len(parts) - 1:
-            if dataclasses.is_dataclass(getattr(obj, name)):
+        if last:
+            if dataclasses.is_dataclass(getattr(obj, name)) or isinstance(getattr(obj, name), dict):
                 raise ValueError(f"{what} {dotted!r}: a section, not a value")
             setattr(obj, name, tuple(value) if isinstance(value, list) else value)
         else:
