@@ -113,3 +113,20 @@ def test_reference_state_init_uses_clip_frames():
         obs, _, done, _ = env.step(torch.zeros(24, 29))
     assert torch.isfinite(obs["policy"]).all() and not done.any()
     env.close()
+
+
+def test_feet_air_time_bookkeeping_on_a_standing_robot():
+    """Both feet on the ground: no air time accrues and the stepping reward pays nothing; a foot
+    lifted (bookkeeping forced to 0.3 s in the air) pays min(0.3 + dt, 0.5) when it lands."""
+    cfg = small_cfg(2)
+    cfg.rewards.weights = {"feet_air_time": 1.0}
+    cfg.commands.zero_fraction = 0.0
+    cfg.commands.normal.vx = (0.5, 0.6)
+    env = G1Env(cfg)
+    _, rew, _, extras = env.step(torch.zeros(2, 29))
+    assert (env.feet_air_time == 0.0).all() and float(rew.abs().max()) == 0.0
+    env.feet_air_time[0, 0] = 0.3
+    _, rew, _, _ = env.step(torch.zeros(2, 29))
+    np.testing.assert_allclose(rew.numpy(), [0.3 + env.step_dt, 0.0], rtol=1e-6)
+    assert env.feet_air_time[0, 0] == 0.0
+    env.close()

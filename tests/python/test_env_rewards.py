@@ -86,3 +86,16 @@ def test_a_good_walking_step_earns_order_one():
     x = _inputs(1, commands=np.array([[1.0, 0.0, 0.0]]), base_lin_vel_b=np.array([[1.0, 0.0, 0.0]]))
     total, _ = rw.RewardManager(cfg).compute(x)
     assert 1.0 <= total[0] <= 3.0
+
+
+def test_feet_air_time_pays_capped_swing_time_at_touchdown_when_commanded():
+    cfg = RewardCfg()  # cap 0.5 s
+    x = _inputs(n=4, commands=np.array([[0.5, 0, 0], [0.5, 0, 0], [0.0, 0, 0], [0.0, 0, 0.5]]),
+                touchdown_air_time=np.array([[0.3, 0.0], [0.8, 0.2], [0.3, 0.3], [0.0, 0.4]]),
+                fallen=np.array([False, False, False, False]))
+    # 0.3; min(0.8, 0.5) + 0.2; standing command pays nothing; a yaw command counts as moving.
+    np.testing.assert_allclose(rw.feet_air_time(x, cfg), [0.3, 0.7, 0.0, 0.4])
+    x.fallen = np.array([True, False, False, False])
+    assert rw.feet_air_time(x, cfg)[0] == 0.0
+    with pytest.raises(ValueError, match="touchdown_air_time"):
+        rw.feet_air_time(_inputs(), cfg)

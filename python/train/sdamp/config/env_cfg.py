@@ -177,6 +177,8 @@ class RewardCfg:
     fallen_gate_threshold: float = GATE_THRESHOLD
     """A robot counts as fallen when |g_z + 1| > this or the pelvis is below fallen_height_m."""
     fallen_height_m: float = 0.4
+    feet_air_time_cap_s: float = 0.5
+    """``feet_air_time`` pays min(air time, this) per touchdown (a 1 m/s walk swings a foot about 0.4 s)."""
 
 
 @dataclass
@@ -339,7 +341,7 @@ class EnvCfg:
             if not isinstance(w, (int, float)) or not math.isfinite(w):
                 raise ConfigError(f"rewards.weights[{name!r}]: weight {w!r} is not a finite number")
         for name in ("tracking_sigma_lin", "tracking_sigma_ang", "base_height_target_m", "base_height_sigma_m",
-                     "head_height_target_m", "fallen_gate_threshold", "fallen_height_m"):
+                     "head_height_target_m", "fallen_gate_threshold", "fallen_height_m", "feet_air_time_cap_s"):
             _check_positive(f"rewards.{name}", getattr(r, name))
 
         t = self.terminations

@@ -107,6 +107,8 @@ class G1Env(VecEnv):
         self.push_age_s = np.full(n, 1e3)
         self.fallen = np.zeros(n, dtype=bool)
         self.fallen_time_s = np.zeros(n)
+        self.feet_air_time = np.zeros((n, 2))
+        """Time (s) each foot has been off the ground (0 while touching), left/right."""
         self._contact = np.zeros((n, 2))
         self._kp = self.params.kp[:, None, :]
         self._kd = self.params.kd[:, None, :]
@@ -237,6 +239,7 @@ class G1Env(VecEnv):
         self.push_vel[ids] = 0.0
         self.push_age_s[ids] = 1e3
         self.fallen_time_s[ids] = 0.0
+        self.feet_air_time[ids] = 0.0
         self._contact[ids] = 0.0
         ep = self.episode_length_buf.cpu().numpy().copy()
         ep[ids] = 0
@@ -326,6 +329,9 @@ class G1Env(VecEnv):
         self.physics.step(start, self._ctrl, self._out_state, self._out_sensor)
         self.state = np.ascontiguousarray(self._out_state[:, -1])
         self._contact = (self._out_sensor[:, -1, lay.touch_adr] > 1.0).astype(np.float64)
+        touching = self._contact > 0.5
+        touchdown_air_time = np.where(touching & (self.feet_air_time > 0.0), self.feet_air_time + self.step_dt, 0.0)
+        self.feet_air_time = np.where(touching, 0.0, self.feet_air_time + self.step_dt)
 
         all_ids = np.arange(n)
         m = self._measure(all_ids)
@@ -346,6 +352,7 @@ class G1Env(VecEnv):
             action=self.actions, last_action=self.last_actions, torque=torque, joint_vel_sub=dq_sub,
             fallen=fallen, was_fallen=was_fallen, default_joint_pos=g1.DEFAULT_JOINT_POS,
             base_height_target=self.base_height_target, head_height_target=self.head_height_target,
+            touchdown_air_time=touchdown_air_time,
         )
         reward, parts = self.reward_mgr.compute(rin)
 

@@ -3,7 +3,7 @@
     R = w_v R_cmd + w_s R_smooth + w_p R_posture - w_e C_energy - w_f C_fall
 
 Group of each term (``REWARD_GROUPS``): R_cmd = track_lin_vel_xy, track_ang_vel_z (counted only
-while upright); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
+while upright) and feet_air_time (stepping when commanded to move; off by default); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
 (upright only) and, while fallen, recovery_height (pelvis and head height) and recovery_upright;
 C_energy = energy (|tau * qdot|), torque_sq; C_fall = fallen (every fallen step) and fall_event
 (the step a robot falls). Functions return the raw quantity (costs are positive); the sign and
@@ -37,6 +37,8 @@ class RewardInputs:
             joint velocities at the start of each substep.
         fallen, was_fallen: (N,) bool, now and after the previous step.
         default_joint_pos: (29,) rad.  base_height_target, head_height_target: m.
+        touchdown_air_time: (N, 2) left/right foot: the time it was off the ground (s) when it
+            touched down at this step, 0 for a foot that did not touch down now.
     """
 
     commands: np.ndarray
@@ -57,6 +59,7 @@ class RewardInputs:
     default_joint_pos: np.ndarray
     base_height_target: float
     head_height_target: float
+    touchdown_air_time: np.ndarray | None = None
 
 
 def is_fallen(gravity_b: np.ndarray, base_height: np.ndarray, gate_threshold: float, min_height_m: float) -> np.ndarray:
@@ -122,6 +125,20 @@ def torque_sq(x: RewardInputs, cfg) -> np.ndarray:
     return np.mean(np.sum(x.torque**2, axis=2), axis=1)
 
 
+def feet_air_time(x: RewardInputs, cfg) -> np.ndarray:
+    """Sum over the feet touching down at this step of min(air time, cap), s; only while upright
+    and commanded to move (|v_cmd_xy| > 0.1 m/s or |wz_cmd| > 0.1 rad/s), else 0. Every step
+    pays, a long one more, standing pays nothing: the incentive to leave the standing-still
+    optimum (policies/g1_unified/training_log.md, segment 6). No offset (unlike legged_gym's
+    air_time - 0.5): from a robot that stands, the first steps are short, and an offset would make
+    them cost."""
+    if x.touchdown_air_time is None:
+        raise ValueError("feet_air_time: RewardInputs.touchdown_air_time not given")
+    moving = (np.linalg.norm(x.commands[:, :2], axis=1) > 0.1) | (np.abs(x.commands[:, 2]) > 0.1)
+    t = np.minimum(x.touchdown_air_time, cfg.feet_air_time_cap_s)
+    return np.sum(t, axis=1) * moving * ~x.fallen
+
+
 def fallen(x: RewardInputs, cfg) -> np.ndarray:
     """1 while fallen (cost)."""
     return x.fallen.astype(np.float64)
@@ -146,6 +163,7 @@ REWARD_TERMS: dict[str, Callable[[RewardInputs, object], np.ndarray]] = {
     "torque_sq": torque_sq,
     "fallen": fallen,
     "fall_event": fall_event,
+    "feet_air_time": feet_air_time,
 }
 """Registry: name -> function (RewardInputs, RewardCfg) -> (N,)."""
 
@@ -156,6 +174,7 @@ REWARD_GROUPS: dict[str, str] = {
     "recovery_height": "R_posture", "recovery_upright": "R_posture",
     "energy": "C_energy", "torque_sq": "C_energy",
     "fallen": "C_fall", "fall_event": "C_fall",
+    "feet_air_time": "R_cmd",
 }
 
 
