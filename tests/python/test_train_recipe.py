@@ -57,6 +57,7 @@ def test_full_preset_carries_its_recipe_changes():
     cfg = full()
     env_cfg = apply_env_overrides(EnvCfg(), cfg.env).validate()
     assert env_cfg.fall_curriculum.enabled
+    assert env_cfg.rewards.weights["feet_air_time"] == 5.0 and env_cfg.rewards.weights["track_lin_vel_xy"] == 2.0
     assert cfg.amp.disc_update_interval == 2 and cfg.runner.torch_threads == 2
 
 

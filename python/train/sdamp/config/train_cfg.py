@@ -132,9 +132,17 @@ def full() -> TrainCfg:
     - ``disc_update_interval`` 2: both discriminators saturated (accuracy 1.00) within 50
       iterations at 1; training them every other iteration is also 1.2x faster end to end.
     - ``torch_threads`` 2 with OMP_WAIT_POLICY=PASSIVE (set by run.py): 1.1x faster end to end.
+    - Forward and yaw tracking weights 2.0 and 1.0 (defaults 1.0 and 0.5) and the stepping term
+      ``feet_air_time`` at 5.0 (default off): after 8.8 M steps the policy stood but never
+      stepped at any command; standing still was a local optimum (segments 5 and 6).
     """
     cfg = TrainCfg(preset="full")
-    cfg.env = {"fall_curriculum.enabled": True}
+    cfg.env = {
+        "fall_curriculum.enabled": True,
+        "rewards.weights.track_lin_vel_xy": 2.0,
+        "rewards.weights.track_ang_vel_z": 1.0,
+        "rewards.weights.feet_air_time": 5.0,
+    }
     cfg.amp.disc_update_interval = 2
     cfg.runner.torch_threads = 2
     return cfg
