@@ -198,15 +198,16 @@ class FallCurriculumCfg:
     On, it replaces ``terminations.long_down_s`` by ``lerp(long_down_s, level)`` and sets the share
     of fallen starts (recovery clip + fallen cache) to ``lerp(fallen_start_fraction, level)``, each
     side of the mix split in ``ResetCfg``'s proportions. The level moves by ``level_step`` every
-    ``update_interval_steps`` policy steps on the EMA of the fallen share of robots whose episode
-    started upright: up below ``fallen_to_advance``, down above ``fallen_to_retreat``."""
+    ``update_interval_steps`` policy steps on the EMA of the fall rate (falls per robot and second)
+    of robots whose episode started upright: up below ``falls_per_s_to_advance`` (one fall per 20 s
+    of upright time), down above ``falls_per_s_to_retreat``."""
 
     enabled: bool = False
     initial_level: float = 0.0
     long_down_s: Range = (1.5, 10.0)
     fallen_start_fraction: Range = (0.1, 0.4)
-    fallen_to_advance: float = 0.2
-    fallen_to_retreat: float = 0.4
+    falls_per_s_to_advance: float = 0.05
+    falls_per_s_to_retreat: float = 0.1
     level_step: float = 0.1
     update_interval_steps: int = 240
     ema_decay: float = 0.99
@@ -366,10 +367,9 @@ class EnvCfg:
         _check_range("fall_curriculum.fallen_start_fraction", fc.fallen_start_fraction, allow_point=True)
         for i, v in enumerate(fc.fallen_start_fraction):
             _check_fraction(f"fall_curriculum.fallen_start_fraction[{i}]", v)
-        _check_fraction("fall_curriculum.fallen_to_advance", fc.fallen_to_advance)
-        _check_fraction("fall_curriculum.fallen_to_retreat", fc.fallen_to_retreat)
-        if fc.fallen_to_retreat < fc.fallen_to_advance:
-            raise ConfigError("fall_curriculum.fallen_to_retreat: must be >= fallen_to_advance")
+        _check_positive("fall_curriculum.falls_per_s_to_advance", fc.falls_per_s_to_advance)
+        if fc.falls_per_s_to_retreat < fc.falls_per_s_to_advance:
+            raise ConfigError("fall_curriculum.falls_per_s_to_retreat: must be >= falls_per_s_to_advance")
         _check_positive("fall_curriculum.level_step", fc.level_step)
         _check_positive("fall_curriculum.update_interval_steps", fc.update_interval_steps)
         _check_fraction("fall_curriculum.ema_decay", fc.ema_decay)

@@ -2,9 +2,13 @@
 
 At level 0 few episodes start fallen and a fallen robot's episode ends after a short time; at
 level 1 the reset mix is ``ResetCfg``'s own and the limit is the long one. The level moves on a
-measurement, never on a step count: the fallen share of the robots whose episode started upright
-(a standing or locomotion-clip start), as an exponential moving average, compared every
-``update_interval_steps`` policy steps with ``fallen_to_advance`` / ``fallen_to_retreat``.
+measurement, never on a step count: the fall rate of the robots whose episode started upright (a
+standing or locomotion-clip start), falls per robot and second, as an exponential moving average,
+compared every ``update_interval_steps`` policy steps with ``falls_per_s_to_advance`` /
+``falls_per_s_to_retreat``. A rate, not the fallen share: the share grows with the limit itself
+(a robot that cannot get up lies for the whole limit), so at a higher level the same policy
+would look worse and be sent back (measured: the first version of this curriculum, on the fallen
+share, went up and down between levels 0 and 0.1 for that reason).
 
 Why (policies/g1_unified/training_log.md): with the paper's mix and a 10 s limit, 93 % of robot
 time was spent on the floor and in 5.6 M steps the policy learned to sit, not to stand. A fallen
@@ -29,7 +33,7 @@ class FallCurriculum:
         self.resets = resets
         self.default_long_down_s = long_down_s
         self.level = float(cfg.initial_level)
-        self.fallen_ema = float("nan")
+        self.fall_rate_ema = float("nan")
         self._steps = 0
 
     def _lerp(self, r: tuple[float, float]) -> float:
@@ -58,29 +62,31 @@ class FallCurriculum:
             out[side] = share * (part / part.sum() if part.sum() > 0 else np.full(2, 0.5))
         return out
 
-    def step(self, fallen: np.ndarray, started_upright: np.ndarray) -> None:
-        """One policy step: update the fallen share of upright starts and, every
+    def step(self, fell: np.ndarray, started_upright: np.ndarray, dt: float) -> None:
+        """One policy step of ``dt`` seconds: update the fall rate of upright starts (``fell``: (N,)
+        bool, the robots that went from upright to fallen at this step) and, every
         ``update_interval_steps``, the level."""
         cfg = self.cfg
         sel = started_upright
         if sel.any():
-            f = float(fallen[sel].mean())
-            self.fallen_ema = f if np.isnan(self.fallen_ema) else cfg.ema_decay * self.fallen_ema + (1 - cfg.ema_decay) * f
+            f = float(fell[sel].mean()) / dt
+            self.fall_rate_ema = f if np.isnan(self.fall_rate_ema) else cfg.ema_decay * self.fall_rate_ema + (1 - cfg.ema_decay) * f
         self._steps += 1
-        if cfg.enabled and self._steps % cfg.update_interval_steps == 0 and not np.isnan(self.fallen_ema):
-            if self.fallen_ema < cfg.fallen_to_advance:
+        if cfg.enabled and self._steps % cfg.update_interval_steps == 0 and not np.isnan(self.fall_rate_ema):
+            if self.fall_rate_ema < cfg.falls_per_s_to_advance:
                 self.level = min(1.0, self.level + cfg.level_step)
-            elif self.fallen_ema > cfg.fallen_to_retreat:
+            elif self.fall_rate_ema > cfg.falls_per_s_to_retreat:
                 self.level = max(0.0, self.level - cfg.level_step)
 
     def state_dict(self) -> dict:
-        return {"level": self.level, "fallen_ema": self.fallen_ema, "steps": self._steps}
+        return {"level": self.level, "fall_rate_ema": self.fall_rate_ema, "steps": self._steps}
 
     def load_state_dict(self, state: dict) -> None:
         """Restore ``state_dict()``; raises KeyError naming a missing key."""
-        for k in ("level", "fallen_ema", "steps"):
+        for k in ("level", "steps"):
             if k not in state:
                 raise KeyError(f"fall curriculum state: missing {k!r}")
         self.level = float(state["level"])
-        self.fallen_ema = float(state["fallen_ema"])
+        # A state of the first version (fallen-share EMA) restarts the rate measurement.
+        self.fall_rate_ema = float(state.get("fall_rate_ema", float("nan")))
         self._steps = int(state["steps"])

@@ -375,7 +375,7 @@ class G1Env(VecEnv):
 
         vx_err = np.abs(rin.commands[:, 0] - m["lin_vel_b"][:, 0])
         self.commands_mgr.step(vx_err, ~fallen)
-        self.fall_curriculum.step(fallen, np.isin(self.start_kind, UPRIGHT_KINDS))
+        self.fall_curriculum.step(fallen & ~was_fallen, np.isin(self.start_kind, UPRIGHT_KINDS), self.step_dt)
         self.push_age_s += self.step_dt
 
         done_ids = np.flatnonzero(done)
@@ -437,8 +437,8 @@ class G1Env(VecEnv):
         log["Env/curriculum_level"] = float(self.commands_mgr.level)
         fc = self.fall_curriculum
         log["Env/fall_curriculum_level"] = fc.level
-        if not np.isnan(fc.fallen_ema):
-            log["Env/fallen_frac_upright_starts"] = fc.fallen_ema
+        if not np.isnan(fc.fall_rate_ema):
+            log["Env/falls_per_s_upright_starts"] = fc.fall_rate_ema
         log["Env/fast_command_frac"] = float(fast.mean())
         return log
 
