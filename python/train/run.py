@@ -257,6 +257,10 @@ def train(args) -> int:
     runner = AmpRunner(env, to_rsl_rl_dict(cfg), amp_interface, log_dir=run_dir, device=device)
     if ckpt is not None:
         runner.load(ckpt)
+        if "ppo.learning_rate" in args.parsed_overrides:  # a --set rate wins over the checkpoint's
+            runner.alg.learning_rate = float(cfg.ppo.learning_rate)
+            for group in runner.alg.optimizer.param_groups:
+                group["lr"] = runner.alg.learning_rate
         if rank == 0:
             print(f"resumed {ckpt} at iteration {runner.current_learning_iteration}", flush=True)
 
