@@ -31,7 +31,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python" / "train"))
+sys.path.insert(0, str(ROOT / "tools"))
 
+import training_curves  # noqa: E402
 from sdamp.amp.gate import GATE_THRESHOLD  # noqa: E402
 
 GATE_37 = 1.0 - math.cos(math.radians(37.0))
@@ -104,10 +106,7 @@ def summarize(run_dir: Path) -> dict:
     """Training statistics (mean of the last 10 % of iterations) and evaluation metrics of one arm."""
     records = [json.loads(ln) for ln in (run_dir / "progress.jsonl").read_text().splitlines() if ln.strip()]
     tail = records[-max(1, len(records) // 10):]
-    train = {}
-    for label, key in TRAIN_KEYS.items():
-        vals = [r[key] for r in tail if key in r and (not key.startswith("loss/") or r.get(key.rsplit("/", 1)[0] + "/trained"))]
-        train[label] = sum(vals) / len(vals) if vals else None
+    train = {label: training_curves.mean_of(tail, key) for label, key in TRAIN_KEYS.items()}
     m = json.loads((run_dir / "eval" / "metrics.json").read_text())
     normal = [t for t in m["tracking"] if t["mode"] == "normal" and t["cmd_vy"] == 0 and t["cmd_wz"] == 0]
     errs = [t["err_mps"] for t in normal if t["err_mps"] is not None]

@@ -33,8 +33,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python" / "train"))
 sys.path.insert(0, str(ROOT / "tools"))
 
-RUN_FILES = ("train_cfg.json", "env_cfg.json", "env_bundle_info.json")
-
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -49,7 +47,7 @@ def main(argv=None) -> int:
 
     import training_curves
     from sdamp.amp.glue import export_run
-    from sdamp.amp.runner import atomic_torch_save, latest_checkpoint, slim_state
+    from sdamp.amp.runner import RECIPE_FILES, atomic_torch_save, latest_checkpoint, slim_state
 
     def fail(msg: str) -> int:
         print(f"ship_policy: {msg}", file=sys.stderr)
@@ -75,7 +73,7 @@ def main(argv=None) -> int:
     atomic_torch_save(loaded if loaded.get("slim") else slim_state(loaded), args.out / "checkpoint.pt")
     del loaded
     export_run(args.run_dir, args.out, ckpt=ckpt)
-    for name in RUN_FILES:
+    for name in RECIPE_FILES:
         if (args.run_dir / name).is_file():
             shutil.copy2(args.run_dir / name, args.out / name)
     # The history up to the shipped iteration (a run that goes on has written more).

@@ -69,10 +69,15 @@ def segments(records: list[dict], changes: list[dict]) -> list[tuple[int, int, d
     return out
 
 
-def _mean(rows: list[dict], key: str):
-    vals = [r[key] for r in rows if key in r]
-    if key.startswith("loss/"):
-        vals = [r[key] for r in rows if key in r and r.get(key.rsplit("/", 1)[0] + "/trained")]
+def has_value(record: dict, key: str) -> bool:
+    """Whether ``record`` holds a value of ``key``: a discriminator statistic (``loss/<D>/...``)
+    counts only in the iterations that trained that discriminator (``loss/<D>/trained``)."""
+    return key in record and (not key.startswith("loss/") or bool(record.get(key.rsplit("/", 1)[0] + "/trained")))
+
+
+def mean_of(rows: list[dict], key: str):
+    """Mean of ``key`` over the rows that have a value of it (``has_value``); None when none do."""
+    vals = [r[key] for r in rows if has_value(r, key)]
     return sum(vals) / len(vals) if vals else None
 
 
@@ -96,9 +101,9 @@ def table(records: list[dict], segs, window: int) -> str:
         sets_text = ", ".join(f"`{k}={json.dumps(v)}`" for k, v in sets.items()) or "(run start)"
         lines.append(
             f"| {n} | {a}–{b} | {steps} | {wall / 60:.1f} | {steps / max(wall, 1e-9):.0f} "
-            f"| {f(_mean(tail, 'env/Env/fallen_frac'))} | {f(_mean(tail, 'env/Env/track_err_xy_normal'))} "
-            f"| {f(_mean(tail, 'task_reward'))} | {f(_mean(tail, 'style_reward'))} "
-            f"| {f(_mean(tail, 'loss/loco/acc_policy'))} | {f(_mean(tail, 'loss/rec/acc_policy'))} | {sets_text} |")
+            f"| {f(mean_of(tail, 'env/Env/fallen_frac'))} | {f(mean_of(tail, 'env/Env/track_err_xy_normal'))} "
+            f"| {f(mean_of(tail, 'task_reward'))} | {f(mean_of(tail, 'style_reward'))} "
+            f"| {f(mean_of(tail, 'loss/loco/acc_policy'))} | {f(mean_of(tail, 'loss/rec/acc_policy'))} | {sets_text} |")
     return "\n".join(lines)
 
 
@@ -113,7 +118,7 @@ def plot(records: list[dict], segs, out: Path, window: int) -> None:
     steps = np.array([r["total_steps"] for r in records], dtype=float) / 1e6
     by_it = {r["iteration"]: r for r in records}
     for ax, (key, label) in zip(axes, CURVES):
-        pts = [(s, r[key]) for s, r in zip(steps, records) if key in r and (not key.startswith("loss/") or r.get(key.rsplit("/", 1)[0] + "/trained"))]
+        pts = [(s, r[key]) for s, r in zip(steps, records) if has_value(r, key)]
         if pts:
             x, y = np.array(pts).T
             ax.plot(x, y, lw=0.4, alpha=0.35, color="tab:blue")

@@ -146,7 +146,7 @@ def _resume_source(args):
     checkpoint.pt, no checkpoints/) is copied into a new run dir given by --out."""
     import shutil
 
-    from sdamp.amp.runner import CHECKPOINT_DIR, latest_checkpoint
+    from sdamp.amp.runner import CHECKPOINT_DIR, RECIPE_FILES, latest_checkpoint
 
     src = args.resume
     if (src / CHECKPOINT_DIR).is_dir():
@@ -163,7 +163,7 @@ def _resume_source(args):
 
     iters = int(torch.load(src / "checkpoint.pt", weights_only=False, map_location="cpu")["iter"])
     (args.out / CHECKPOINT_DIR).mkdir(parents=True)
-    for name in ("train_cfg.json", "env_cfg.json", "env_bundle_info.json", "config_changes.jsonl"):
+    for name in (*RECIPE_FILES, "config_changes.jsonl"):
         if (src / name).is_file():
             shutil.copy2(src / name, args.out / name)
     if (src / "progress.jsonl.gz").is_file():  # the history continues in the new run dir

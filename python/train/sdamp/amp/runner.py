@@ -29,6 +29,9 @@ from sdamp.amp.amp_ppo import AmpPPO
 from sdamp.amp.interface import AmpInterface
 
 CHECKPOINT_DIR = "checkpoints"
+RECIPE_FILES = ("train_cfg.json", "env_cfg.json", "env_bundle_info.json")
+"""What a run directory and a shipped policy folder share besides checkpoints and history: the
+train config (with its env overrides), the env as built, and the env facts the bundle is made of."""
 _CKPT_RE = re.compile(r"^model_(\d+)\.pt$")
 _SLIM_RE = re.compile(r"^slim_(\d+)\.pt$")
 
@@ -66,10 +69,10 @@ def latest_checkpoint(run_dir: Path) -> Path:
     found = []
     if ckpt_dir.is_dir():
         for p in ckpt_dir.iterdir():
-            for rank, pattern in ((1, _CKPT_RE), (0, _SLIM_RE)):
+            for preference, pattern in ((1, _CKPT_RE), (0, _SLIM_RE)):
                 m = pattern.match(p.name)
                 if m:
-                    found.append((int(m.group(1)), rank, p))
+                    found.append((int(m.group(1)), preference, p))
     if not found:
         raise FileNotFoundError(f"no checkpoint model_<N>.pt or slim_<N>.pt in {ckpt_dir}")
     return max(found)[2]
@@ -313,7 +316,8 @@ class AmpRunner(OnPolicyRunner):
         path = Path(path)
         # CPU first: RNG/generator states must stay CPU tensors; modules and optimizers copy to their device.
         loaded = torch.load(path, weights_only=False, map_location=map_location or "cpu")
-        if loaded.get("slim"):
+        slim = bool(loaded.get("slim"))
+        if slim:
             self.alg.load_slim(loaded, strict)
             if self.is_main:
                 self.printer(f"{path.name} is a slim checkpoint: optimizers restart at lr "
@@ -324,7 +328,7 @@ class AmpRunner(OnPolicyRunner):
         side = rank_sidecar(path, self.gpu_global_rank)
         if self.gpu_global_rank > 0 and side.exists():
             rank_state = torch.load(side, weights_only=False, map_location=map_location or "cpu")
-        if not loaded.get("slim"):
+        if not slim:
             self.alg.load_rank_state(rank_state)
         if "env_state" in rank_state and hasattr(self.env, "load_state_dict"):
             self.env.load_state_dict(rank_state["env_state"])
