@@ -154,7 +154,11 @@ void ParseObservation(const json& j, Bundle::Observation& obs) {
   long long total = 0;
   for (size_t t = 0; t < terms.size(); ++t) {
     const std::string path = "observation.terms[" + std::to_string(t) + "]";
-    Object(terms[t], path, {"name", "dim", "scale", "clip", "history_length"});
+    // The gait clock term carries its period (docs/bundle.md); every other term has the five keys.
+    const bool clock = terms[t].is_object() && terms[t].contains("name") && terms[t]["name"] == "gait_phase";
+    std::vector<std::string> keys = {"name", "dim", "scale", "clip", "history_length"};
+    if (clock) keys.push_back("period_s");
+    Object(terms[t], path, keys);
     ObsTerm term;
     term.name = String(terms[t]["name"], path + ".name");
     const int known = KnownObsTermDim(term.name);
@@ -181,6 +185,7 @@ void ParseObservation(const json& j, Bundle::Observation& obs) {
            "frame_major needs one history length for all terms: " + std::to_string(term.history_length) +
                " != " + std::to_string(obs.terms.front().history_length));
     }
+    if (clock) term.period_s = Positive(terms[t]["period_s"], path + ".period_s");
     total += static_cast<long long>(term.dim) * term.history_length;
     obs.terms.push_back(std::move(term));
   }
@@ -197,6 +202,7 @@ void ParseObservation(const json& j, Bundle::Observation& obs) {
 int KnownObsTermDim(const std::string& name) {
   if (name == "base_ang_vel" || name == "projected_gravity" || name == "velocity_commands") return 3;
   if (name == "joint_pos_rel" || name == "joint_vel" || name == "last_action") return kNumJoints;
+  if (name == "gait_phase") return 2;
   return -1;
 }
 

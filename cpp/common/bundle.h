@@ -46,10 +46,12 @@ struct ObsTerm {
   std::vector<float> scale;  // [dim]
   std::optional<float> clip; // symmetric clip after scaling; nullopt = none
   int history_length = 1;    // frames kept, >= 1
+  double period_s = 0.0;     // "gait_phase" only: the gait clock's period, s (> 0)
 };
 
 // Returns the per-frame dim of a known term name ("base_ang_vel" 3, "projected_gravity" 3,
-// "velocity_commands" 3, "joint_pos_rel" 29, "joint_vel" 29, "last_action" 29), or -1.
+// "velocity_commands" 3, "joint_pos_rel" 29, "joint_vel" 29, "last_action" 29, "gait_phase" 2),
+// or -1.
 int KnownObsTermDim(const std::string& name);
 
 struct Range {

@@ -1,6 +1,7 @@
 #include "observation_builder.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <string>
 
@@ -10,7 +11,8 @@ namespace g1::policy {
 
 ObservationBuilder::ObservationBuilder(const common::Bundle& bundle)
     : layout_(bundle.observation.history_layout),
-      motor_index_(bundle.motor_index) {
+      motor_index_(bundle.motor_index),
+      policy_dt_s_(bundle.timing.policy_dt_s) {
   for (int i = 0; i < common::kNumJoints; ++i) default_pos_[i] = static_cast<float>(bundle.joints.default_pos[i]);
   int offset = 0;
   for (size_t t = 0; t < bundle.observation.terms.size(); ++t) {
@@ -29,6 +31,9 @@ ObservationBuilder::ObservationBuilder(const common::Bundle& bundle)
       term.kind = Kind::kJointVel;
     } else if (src.name == "last_action") {
       term.kind = Kind::kLastAction;
+    } else if (src.name == "gait_phase") {
+      term.kind = Kind::kGaitPhase;
+      if (!(src.period_s > 0.0)) throw common::BundleError(field + ".period_s: expected > 0");
     } else {
       throw common::BundleError(field + ".name: unknown observation term \"" + src.name + "\"");
     }
@@ -42,6 +47,7 @@ ObservationBuilder::ObservationBuilder(const common::Bundle& bundle)
     term.scale = src.scale;
     term.has_clip = src.clip.has_value();
     term.clip = src.clip.value_or(0.0f);
+    term.period_s = src.period_s;
     offset += src.dim;
     max_history_ = std::max(max_history_, src.history_length);
     terms_.push_back(std::move(term));
@@ -89,6 +95,14 @@ void ObservationBuilder::Frame(const RobotState& s, const float cmd[3], const fl
       case Kind::kLastAction:
         for (int i = 0; i < common::kNumJoints; ++i) out[i] = last_action != nullptr ? last_action[i] : 0.0f;
         break;
+      case Kind::kGaitPhase: {
+        // Same double arithmetic as sdamp.envs.G1Env.gait_phase: frac(k * dt / period).
+        const double phase = std::fmod(static_cast<double>(ticks_) * policy_dt_s_ / term.period_s, 1.0);
+        const double a = 2.0 * M_PI * phase;
+        out[0] = static_cast<float>(std::sin(a));
+        out[1] = static_cast<float>(std::cos(a));
+        break;
+      }
     }
     for (int k = 0; k < term.dim; ++k) {
       float v = out[k] * term.scale[k];
@@ -98,7 +112,10 @@ void ObservationBuilder::Frame(const RobotState& s, const float cmd[3], const fl
   }
 }
 
-void ObservationBuilder::Reset() { newest_ = -1; }
+void ObservationBuilder::Reset() {
+  newest_ = -1;
+  ticks_ = 0;
+}
 
 void ObservationBuilder::Reset(const RobotState& state, const float cmd[3], const float* last_action,
                                float* obs_out) {
@@ -131,6 +148,7 @@ void ObservationBuilder::Build(const RobotState& state, const float cmd[3], cons
       }
     }
   }
+  ++ticks_;
 }
 
 }  // namespace g1::policy

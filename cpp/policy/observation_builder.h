@@ -5,6 +5,9 @@
 // history). Build() is the 50 Hz call: no allocation. The history is a ring of frames owned
 // by the builder; Reset() makes the next Build() fill every history slot with its frame (the
 // env does the same at reset; the FSM calls Reset() on entering POLICY).
+//
+// The gait clock ("gait_phase": sin, cos of 2 pi frac(t / period_s)) counts t = k * policy_dt_s
+// for the k-th Build() since Reset() (k = 0 first), as the env counts episode steps.
 #pragma once
 
 #include <array>
@@ -42,14 +45,14 @@ class ObservationBuilder {
              float* obs_out);
 
   // Writes the current frame's values (scaled and clipped, no history) to frame_out
-  // [frame_dim()]; does not touch the history.
+  // [frame_dim()], with the gait clock at the next Build()'s time; does not touch the history.
   void Frame(const RobotState& state, const float cmd[3], const float* last_action,
              float* frame_out) const;
   int frame_dim() const { return frame_dim_; }
 
  private:
   enum class Kind { kBaseAngVel, kProjectedGravity, kVelocityCommands, kJointPosRel, kJointVel,
-                    kLastAction };
+                    kLastAction, kGaitPhase };
   struct Term {
     Kind kind;
     int dim;
@@ -59,6 +62,7 @@ class ObservationBuilder {
     std::vector<float> scale;
     bool has_clip;
     float clip;
+    double period_s;  // kGaitPhase only
   };
 
   std::vector<Term> terms_;
@@ -70,6 +74,8 @@ class ObservationBuilder {
   std::array<float, common::kNumJoints> default_pos_{};
   std::vector<float> ring_;  // [max_history_ * frame_dim_], ring of frames
   int newest_ = -1;          // slot of the newest frame, -1 = empty (next Build fills all)
+  double policy_dt_s_ = 0.0;
+  long long ticks_ = 0;      // Build() calls since Reset(): the gait clock's step count
 };
 
 }  // namespace g1::policy

@@ -175,6 +175,40 @@ def _resume_source(args):
     return args.out, dst
 
 
+def _layouts(old_env_overrides: dict, new_env_overrides: dict):
+    """The observation layouts (``sdamp.envs.g1_env.obs_layout``) of the env before and after."""
+    from sdamp.amp.glue import apply_env_overrides
+    from sdamp.config.env_cfg import EnvCfg
+    from sdamp.envs.g1_env import obs_layout
+
+    return tuple(obs_layout(apply_env_overrides(EnvCfg(), o)) for o in (old_env_overrides, new_env_overrides))
+
+
+def _widen_if_needed(ckpt: Path, old_env_overrides: dict, new_env_overrides: dict, rank: int) -> Path:
+    """When the --set overrides changed the observation layout (checked to be a policy folder's
+    copy before anything was written), rewrite the copied checkpoint onto the new layout
+    (``sdamp.amp.widen``: added inputs start with zero weights) and return it; an unchanged
+    layout returns ``ckpt`` as it is."""
+    old, new = _layouts(old_env_overrides, new_env_overrides)
+    if old == new:
+        return ckpt
+    import torch
+
+    from sdamp.amp.runner import atomic_torch_save
+    from sdamp.amp.widen import LayoutError, widen_checkpoint
+
+    try:
+        widened = widen_checkpoint(torch.load(ckpt, weights_only=False, map_location="cpu"), old, new)
+    except LayoutError as e:
+        raise UsageError(f"--set: {e}") from None
+    if rank == 0:
+        atomic_torch_save(widened, ckpt)
+        added = [n for n, _ in new["policy"] if n not in dict(old["policy"])]
+        print(f"observation changed: {ckpt.name} widened to {sum(d for _, d in new['policy'])} policy inputs "
+              f"(new, zero-weighted: {', '.join(added)})", flush=True)
+    return ckpt
+
+
 LOCK_FILE = "run.lock"
 
 
@@ -227,12 +261,19 @@ def train(args) -> int:
     torch.set_num_threads(max(1, cfg.runner.torch_threads))
     seed_everything(cfg.runner.seed + rank)
 
+    old_env_overrides = {}
     if args.resume is not None:
         if world > 1 and not (args.resume / "checkpoints").is_dir():
             raise UsageError(f"--resume {args.resume}: a policy folder resumes single-process only; "
                              "resume it once without --distributed, then resume that run dir")
+        policy_folder = not (args.resume / "checkpoints").is_dir()
         run_dir, ckpt = _resume_source(args)
         lock = _lock_run_dir(run_dir) if rank == 0 else None  # noqa: F841 (held until the process exits)
+        old_env_overrides = json.loads((run_dir / "train_cfg.json").read_text()).get("env", {})
+        old_layout, new_layout = _layouts(old_env_overrides, cfg.env)
+        if not policy_folder and old_layout != new_layout:
+            raise UsageError("--set changes the observation; that needs a fresh run dir: resume a policy folder "
+                             "(tools/ship_policy.py makes one) with --out NEW_RUN_DIR")
         if rank == 0 and args.parsed_overrides:
             (run_dir / "train_cfg.json").write_text(json.dumps(to_dict(cfg), indent=2))
             with open(run_dir / "config_changes.jsonl", "a") as f:
@@ -256,6 +297,7 @@ def train(args) -> int:
             (run_dir / "env_bundle_info.json").write_text(json.dumps(env.bundle_info(), indent=1))
     runner = AmpRunner(env, to_rsl_rl_dict(cfg), amp_interface, log_dir=run_dir, device=device)
     if ckpt is not None:
+        ckpt = _widen_if_needed(ckpt, old_env_overrides, cfg.env, rank)
         runner.load(ckpt)
         if "ppo.learning_rate" in args.parsed_overrides:  # a --set rate wins over the checkpoint's
             runner.alg.learning_rate = float(cfg.ppo.learning_rate)

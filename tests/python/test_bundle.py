@@ -156,6 +156,14 @@ def _delete(parent: str, key: str):
     return mutate
 
 
+def _add_clock(**extra):
+    """Append a gait_phase term (with ``extra`` keys, e.g. period_s) to the fixture's terms."""
+    def mutate(doc):
+        doc["observation"]["terms"].append({"name": "gait_phase", "dim": 2, "scale": [1.0, 1.0], "clip": None,
+                                            "history_length": 4, **extra})
+    return mutate
+
+
 FIELD_CASES = [
     (_set("schema_version", 2), "bundle.json: schema_version: expected 1, got 2"),
     (_delete("", "robot"), "bundle.json: robot: missing"),
@@ -173,6 +181,10 @@ FIELD_CASES = [
     (_set("observation/terms/1/name", "gravity"), 'bundle.json: observation.terms[1].name: unknown observation term "gravity"'),
     (_set("observation/terms/3/dim", 28), 'bundle.json: observation.terms[3].dim: term "joint_pos_rel" has dim 29, got 28'),
     (_set("observation/terms/2/history_length", 3), "bundle.json: observation.terms[2].history_length: frame_major needs one history length for all terms: 3 != 4"),
+    (_add_clock(), "bundle.json: observation.terms[6].period_s: missing"),
+    (_add_clock(period_s=0), "bundle.json: observation.terms[6].period_s: expected > 0, got 0"),
+    (_add_clock(period_s=0.8), "bundle.json: observation.dim: expected the sum of dim * history_length over terms = 392, got 384"),
+    (_set("observation/terms/0/period_s", 0.8), "bundle.json: observation.terms[0].period_s: unknown field"),
     (_set("observation/dim", 383), "bundle.json: observation.dim: expected the sum of dim * history_length over terms = 384, got 383"),
     (_set("commands/fast/vx", [3.0, -1.5]), "bundle.json: commands.fast.vx: expected [lo, hi]"),
     (_set("onnx/input_name", ""), "bundle.json: onnx.input_name: empty string"),

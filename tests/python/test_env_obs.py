@@ -101,9 +101,9 @@ def test_projected_gravity_matches_mujoco_rotation(env):
 def test_term_specs_match_bundle_doc(env):
     doc = (ROOT / "docs" / "bundle.md").read_text().split("## Observation terms", 1)[1]
     doc_terms = [(n, int(d)) for n, d in re.findall(r"^\| `(\w+)` \| (\d+) \|", doc, flags=re.M)]
-    assert len(doc_terms) == 6 and set(OBS_TERMS) == {n for n, _ in doc_terms}
-    specs = env.obs_term_specs()
-    assert [(s["name"], s["dim"]) for s in specs] == doc_terms
+    assert len(doc_terms) == 7 and set(OBS_TERMS) == {n for n, _ in doc_terms}
+    specs = env.obs_term_specs()  # the defaults: every term but the gait clock
+    assert [(s["name"], s["dim"]) for s in specs] == doc_terms[:6] and doc_terms[6] == ("gait_phase", 2)
     assert sum(s["dim"] for s in specs) == 96
     assert all(s["history_length"] == 4 and len(s["scale"]) == s["dim"] for s in specs)
     info = env.bundle_info()
@@ -122,7 +122,9 @@ def _cpp_module():
     return sdamp_cpp
 
 
-def test_cpp_observation_builder_parity(env, tmp_path):
+def _cpp_parity(env, tmp_path, dim: int) -> float:
+    """Worst |C++ - Python| over 6 frames of random states, commands and actions, with the env's
+    step counter (the gait clock) advancing one step per frame as in training."""
     cpp = _cpp_module()
     if cpp is None:
         pytest.skip("sdamp_cpp is not built (no $SDAMP_BUILD_DIR/cpp/python/sdamp_cpp*.so; default build/): "
@@ -134,9 +136,10 @@ def test_cpp_observation_builder_parity(env, tmp_path):
                           sim_dt_s=env.sim_dt, decimation=env.decimation,
                           commands_normal=info["commands"]["normal"], commands_fast=info["commands"]["fast"],
                           action_clip=env.cfg.sim.action_clip)
+    assert [t.to_json() for t in spec.terms] == info["observation"]["terms"]
     write_bundle(tmp_path, spec, torch.nn.Linear(spec.obs_dim, 29), None, parity_samples=4)
     builder = cpp.ObservationBuilder(str(tmp_path))
-    assert builder.dim == 384
+    assert builder.dim == dim
     rng = np.random.default_rng(3)
     ids = np.array([0])
     worst = 0.0
@@ -149,6 +152,9 @@ def test_cpp_observation_builder_parity(env, tmp_path):
         _set_state(env, 0, qpos, qvel)
         env.commands_mgr.commands[0] = rng.uniform(-1, 1, 3)
         env.actions[0] = rng.uniform(-1, 1, 29)
+        buf = env.episode_length_buf.clone()
+        buf[0] = k
+        env.episode_length_buf = buf
         if k == 0:
             env._observe(ids, first=True)
         else:
@@ -160,5 +166,52 @@ def test_cpp_observation_builder_parity(env, tmp_path):
             builder.reset()
         cc = builder.build(s.joint_pos[0], s.joint_vel[0], s.imu_quat_wxyz[0], s.imu_gyro_b[0], s.commands[0], env.actions[0])
         worst = max(worst, float(np.abs(np.asarray(cc) - py).max()))
+    return worst
+
+
+def test_cpp_observation_builder_parity(env, tmp_path):
+    worst = _cpp_parity(env, tmp_path, 384)
     print(f"C++ vs Python observation: max |diff| = {worst:.3g} over 6 frames")
     assert worst <= 1e-6, f"C++ and Python 384-vectors differ by {worst}"
+
+
+@pytest.fixture(scope="module")
+def clock_env():
+    cfg = small_cfg(2)
+    cfg.observations.gait_clock = True
+    cfg.observations.gait_period_s = 0.7
+    e = G1Env(cfg)
+    yield e
+    e.close()
+
+
+def test_gait_clock_term(clock_env):
+    """The frame ends with sin, cos of 2 pi k dt / period at episode step k; the bundle spec
+    carries the period; a reset restarts the clock at phase 0 (sin 0, cos 1)."""
+    env = clock_env
+    spec = env.obs_term_specs()[-1]
+    assert spec == {"name": "gait_phase", "dim": 2, "scale": [1.0, 1.0], "clip": None, "history_length": 4,
+                    "period_s": 0.7}
+    assert env.get_observations()["policy"].shape == (2, 4 * 98)
+    env._reset(np.arange(2))
+    env._observe(np.arange(2), first=True)
+    for _ in range(9):
+        obs, *_ = env.step(torch.zeros(2, 29))
+    k = env.episode_length_buf.numpy()
+    assert (k == 9).all()
+    a = 2 * np.pi * 9 * 0.02 / 0.7
+    np.testing.assert_allclose(obs["policy"][:, -2:].numpy(), [[np.sin(a), np.cos(a)]] * 2, atol=1e-6)
+    a_old = 2 * np.pi * 6 * 0.02 / 0.7  # the oldest of the 4 frames: step 6
+    np.testing.assert_allclose(obs["policy"][:, 96:98].numpy(), [[np.sin(a_old), np.cos(a_old)]] * 2, atol=1e-6)
+    env._reset(np.array([1]))
+    env._observe(np.array([1]))
+    env._push_history(np.array([1]))
+    np.testing.assert_allclose(env.get_observations()["policy"][1, -2:].numpy(), [0.0, 1.0], atol=1e-7)
+    # the critic sees the clock too (its frame precedes the privileged terms)
+    np.testing.assert_allclose(env.get_observations()["critic"][0, 96:98].numpy(), [np.sin(a), np.cos(a)], atol=1e-6)
+
+
+def test_cpp_observation_builder_parity_with_gait_clock(clock_env, tmp_path):
+    worst = _cpp_parity(clock_env, tmp_path, 392)
+    print(f"C++ vs Python observation with the gait clock: max |diff| = {worst:.3g} over 6 frames")
+    assert worst <= 1e-6, f"C++ and Python 392-vectors differ by {worst}"

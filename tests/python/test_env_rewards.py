@@ -99,3 +99,46 @@ def test_feet_air_time_pays_capped_swing_time_at_touchdown_when_commanded():
     assert rw.feet_air_time(x, cfg)[0] == 0.0
     with pytest.raises(ValueError, match="touchdown_air_time"):
         rw.feet_air_time(_inputs(), cfg)
+
+
+def test_gait_contact_counts_feet_matching_the_clock():
+    cfg = RewardCfg()  # stance while the leg's phase < 0.55; the right leg half a cycle behind
+    walk = [0.5, 0.0, 0.0]
+    x = _inputs(n=5, commands=np.array([walk, walk, walk, [0.0, 0.0, 0.0], walk]),
+                gait_phase=np.array([0.2, 0.2, 0.7, 0.7, 0.2]),
+                contact=np.array([[1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]]),
+                fallen=np.array([False, False, False, False, True]))
+    # phase 0.2: left stance (0.2), right swing (0.7) -> [1, 0] matches both; both down matches one;
+    # phase 0.7: left swing, right stance (0.2) -> [0, 1] matches both; a zero command wants both
+    # feet down (2); fallen pays nothing.
+    np.testing.assert_allclose(rw.gait_contact(x, cfg), [2.0, 1.0, 2.0, 2.0, 0.0])
+    np.testing.assert_array_equal(rw.gait_stance(x, cfg)[:4], [[True, False], [True, False], [False, True], [True, True]])
+    with pytest.raises(ValueError, match="gait_phase"):
+        rw.gait_contact(_inputs(contact=np.ones((2, 2))), cfg)
+
+
+def test_feet_swing_height_costs_the_clearance_error_of_swinging_feet():
+    cfg = RewardCfg()  # target 0.08 m
+    walk = [0.5, 0.0, 0.0]
+    x = _inputs(n=3, commands=np.array([walk, [0.0, 0.0, 0.0], walk]),
+                contact=np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0]]),
+                foot_clearance=np.array([[0.0, 0.03], [0.0, 0.0], [0.08, 0.18]]),
+                fallen=np.array([False, False, False]))
+    # only the swinging right foot: (0.03 - 0.08)^2; a zero command costs nothing; 0 + 0.1^2.
+    np.testing.assert_allclose(rw.feet_swing_height(x, cfg), [0.0025, 0.0, 0.01])
+    with pytest.raises(ValueError, match="foot_clearance"):
+        rw.feet_swing_height(_inputs(contact=np.ones((2, 2))), cfg)
+
+
+def test_gait_terms_need_the_clock_in_the_observation():
+    from sdamp.config.env_cfg import ConfigError, EnvCfg
+
+    cfg = EnvCfg()
+    cfg.rewards.weights["gait_contact"] = 0.5
+    with pytest.raises(ConfigError, match="gait_contact and feet_swing_height need observations.gait_clock"):
+        cfg.validate()
+    cfg.observations.gait_clock = True
+    cfg.validate()
+    cfg.rewards.gait_stance_fraction = 1.0
+    with pytest.raises(ConfigError, match=r"rewards.gait_stance_fraction: 1.0 is not in \(0, 1\)"):
+        cfg.validate()

@@ -135,3 +135,21 @@ def test_a_shipped_policy_folder_resumes_into_a_new_run_with_its_recipe_and_hist
     assert change["from_checkpoint"] == "slim_3.pt" and change["set"]["amp.disc.gp_weight"] == 20
     first = torch.load(folder / "checkpoint.pt", weights_only=False)
     assert first["iter"] == 3 and torch.load(new / "checkpoints" / "slim_5.pt", weights_only=False)["iter"] == 5
+
+    # An observation change (the gait clock) warm-starts from the folder: the copied checkpoint is
+    # widened (new inputs zero-weighted) and training goes on with 392 policy inputs.
+    clock = tmp_path / "c"
+    out, _ = _run("--resume", str(folder), "--out", str(clock), "--max-iterations", "4", "--no-export",
+                  "--set", "env.observations.gait_clock=true", "--set", "env.rewards.weights.gait_contact=0.5")
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "widened to 392 policy inputs (new, zero-weighted: h0/gait_phase, h1/gait_phase" in out.stdout
+    w = torch.load(clock / "checkpoints" / "slim_4.pt", weights_only=False)["actor_state_dict"]["mlp.0.weight"]
+    assert w.shape[1] == 392
+    assert json.loads((clock / "env_bundle_info.json").read_text())["observation"]["terms"][-1]["period_s"] == 0.8
+    # widening needs a fresh run dir: an in-place resume that changes the observation is refused
+    # before the run dir's recipe is touched
+    recipe = (new / "train_cfg.json").read_text()
+    out, _ = _run("--resume", str(new), "--max-iterations", "6", "--no-export", "--set", "env.observations.gait_clock=true",
+                  "--set", "env.rewards.weights.gait_contact=0.5")
+    assert out.returncode == 2 and "needs a fresh run dir" in out.stderr, out.stderr[-2000:]
+    assert (new / "train_cfg.json").read_text() == recipe

@@ -156,5 +156,40 @@ TEST(ObservationBuilder, TermSubsetAndOrderFollowTheBundle) {
   EXPECT_EQ(obs[32 + 3 + 20], 1.5f);
 }
 
+TEST(ObservationBuilder, GaitClockCountsBuildsSinceResetAndRestartsAtZero) {
+  // gait_phase alone, history 2: the k-th Build() since Reset() shows sin, cos of 2 pi k dt / T.
+  json j = testing::ValidBundleJson(1);
+  json terms = json::array();
+  terms.push_back({{"name", "gait_phase"}, {"dim", 2}, {"scale", {1.0, 1.0}}, {"clip", nullptr},
+                   {"history_length", 2}, {"period_s", 0.7}});
+  j["observation"]["terms"] = terms;
+  j["observation"]["dim"] = 4;
+  j["onnx"]["input_dim"] = 4;
+  j["selftest"]["obs"] = std::vector<double>(4, 0.0);
+  const common::Bundle bundle = LoadJson(j);
+  ASSERT_EQ(bundle.observation.terms[0].period_s, 0.7);
+  const double dt = bundle.timing.policy_dt_s;  // 0.02 s
+  ObservationBuilder builder(bundle);
+  const RobotState s = HandState();
+  const float cmd[3] = {0, 0, 0};
+  std::vector<float> obs(4);
+  builder.Reset(s, cmd, nullptr, obs.data());  // k = 0 fills both slots: (0, 1, 0, 1)
+  EXPECT_EQ(obs, (std::vector<float>{0.0f, 1.0f, 0.0f, 1.0f}));
+  for (int k = 1; k <= 40; ++k) {
+    builder.Build(s, cmd, nullptr, obs.data());
+    const double a_new = 2.0 * M_PI * std::fmod(k * dt / 0.7, 1.0);
+    const double a_old = 2.0 * M_PI * std::fmod((k - 1) * dt / 0.7, 1.0);
+    EXPECT_NEAR(obs[0], std::sin(a_old), 1e-6) << k;  // oldest first
+    EXPECT_NEAR(obs[1], std::cos(a_old), 1e-6) << k;
+    EXPECT_NEAR(obs[2], std::sin(a_new), 1e-6) << k;
+    EXPECT_NEAR(obs[3], std::cos(a_new), 1e-6) << k;
+  }
+  // 35 steps of 0.02 s = 0.7 s = one full cycle: back to phase 0
+  builder.Reset();
+  for (int k = 0; k <= 35; ++k) builder.Build(s, cmd, nullptr, obs.data());
+  EXPECT_NEAR(obs[2], 0.0f, 1e-5f);
+  EXPECT_NEAR(obs[3], 1.0f, 1e-6f);
+}
+
 }  // namespace
 }  // namespace g1::policy

@@ -99,6 +99,13 @@ class ObservationCfg:
     history_length: int = 4
     critic_history_length: int = 1
     add_noise: bool = True
+    gait_clock: bool = False
+    """Append the ``gait_phase`` term (sin, cos of 2 pi t / gait_period_s, t = time since the
+    policy started) to the policy and critic frames, after ``terms``. Off in the defaults (the
+    paper's 384-d observation); the ``full`` preset turns it on (decision in docs/env.md: a clock
+    gives the stepping prior that 15 M steps without one never found)."""
+    gait_period_s: float = 0.8
+    """One gait cycle (left and right step), s; the right leg runs half a cycle after the left."""
 
 
 @dataclass
@@ -179,6 +186,11 @@ class RewardCfg:
     fallen_height_m: float = 0.4
     feet_air_time_cap_s: float = 0.5
     """``feet_air_time`` pays min(air time, this) per touchdown (a 1 m/s walk swings a foot about 0.4 s)."""
+    gait_stance_fraction: float = 0.55
+    """``gait_contact``: a foot should touch the ground while its clock phase is below this."""
+    feet_swing_height_m: float = 0.08
+    """``feet_swing_height``: target clearance of a swinging foot (its body origin above where it
+    stands), m."""
 
 
 @dataclass
@@ -277,6 +289,12 @@ class EnvCfg:
     domain_rand: DomainRandCfg = field(default_factory=DomainRandCfg)
     fall_curriculum: FallCurriculumCfg = field(default_factory=FallCurriculumCfg)
 
+    def policy_terms(self) -> tuple[ObsTermCfg, ...]:
+        """The policy and critic frame terms: ``observations.terms`` plus ``gait_phase`` when
+        ``observations.gait_clock`` is on."""
+        o = self.observations
+        return tuple(o.terms) + ((ObsTermCfg("gait_phase"),) if o.gait_clock else ())
+
     def to_dict(self) -> dict:
         """Plain nested dict (for logging with the run)."""
         return dataclasses.asdict(self)
@@ -316,6 +334,9 @@ class EnvCfg:
         for name in ("history_length", "critic_history_length"):
             if getattr(o, name) < 1:
                 raise ConfigError(f"observations.{name}: must be >= 1")
+        if any(t.name == "gait_phase" for t in o.terms):
+            raise ConfigError("observations.terms: gait_phase is not listed; set observations.gait_clock = True")
+        _check_positive("observations.gait_period_s", o.gait_period_s)
 
         c = self.commands
         for mode in ("normal", "fast"):
@@ -342,8 +363,14 @@ class EnvCfg:
             if not isinstance(w, (int, float)) or not math.isfinite(w):
                 raise ConfigError(f"rewards.weights[{name!r}]: weight {w!r} is not a finite number")
         for name in ("tracking_sigma_lin", "tracking_sigma_ang", "base_height_target_m", "base_height_sigma_m",
-                     "head_height_target_m", "fallen_gate_threshold", "fallen_height_m", "feet_air_time_cap_s"):
+                     "head_height_target_m", "fallen_gate_threshold", "fallen_height_m", "feet_air_time_cap_s",
+                     "feet_swing_height_m"):
             _check_positive(f"rewards.{name}", getattr(r, name))
+        if not (0.0 < r.gait_stance_fraction < 1.0):
+            raise ConfigError(f"rewards.gait_stance_fraction: {r.gait_stance_fraction} is not in (0, 1)")
+        if not o.gait_clock and any(n in r.weights for n in ("gait_contact", "feet_swing_height")):
+            raise ConfigError("rewards.weights: gait_contact and feet_swing_height need observations.gait_clock = True "
+                              "(the policy must see the clock it is paid to follow)")
 
         t = self.terminations
         if t.long_down_s is not None:

@@ -80,12 +80,14 @@ class G1Env(VecEnv):
         geoms = [gi for gi in range(model.ngeom) if model.geom_bodyid[gi] == head]
         self._head_point_b = model.geom_pos[geoms[0]].copy() if geoms else np.zeros(3)
         stand = lay.stand_qpos[None]
-        _, head_h = self._kin(stand)
+        _, head_h, feet_z = self._kin(stand)
+        self.feet_height_stand = feet_z[0]
+        """World height of the foot bodies (FEET_BODIES) in the standing pose, m."""
         self.base_height_target = float(stand[0, 2])
         self.head_height_target = float(head_h[0])
 
-        self.obs_builder = ObservationBuilder(cfg.observations.terms, cfg.observations.history_length, n)
-        self.critic_builder = ObservationBuilder(cfg.observations.terms, cfg.observations.critic_history_length, n)
+        self.obs_builder = ObservationBuilder(cfg.policy_terms(), cfg.observations.history_length, n)
+        self.critic_builder = ObservationBuilder(cfg.policy_terms(), cfg.observations.critic_history_length, n)
         self.commands_mgr = CommandManager(cfg.commands, n, self.step_dt, self.rng)
         self.fall_curriculum = FallCurriculum(cfg.fall_curriculum, cfg.resets, cfg.terminations.long_down_s)
         self.start_kind = np.zeros(n, dtype=np.int64)
@@ -122,24 +124,25 @@ class G1Env(VecEnv):
         self._reset(all_ids)
         self._observe(all_ids, first=True)
 
-    def _kin(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Key bodies relative to the pelvis in the pelvis frame (n, K, 3) m, and the height of the
-        head point (centre of the head capsule) (n,) m, of qpos rows (n, nq)."""
+    def _kin(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Key bodies relative to the pelvis in the pelvis frame (n, K, 3) m, the height of the
+        head point (centre of the head capsule) (n,) m and the world height of the two foot bodies
+        (n, 2) m, of qpos rows (n, nq)."""
         pos, rot = self._fk(qpos)
         r_pel, p_pel = rot[:, 0], pos[:, 0]
         key_b = np.einsum("nji,nkj->nki", r_pel, pos[:, 1:1 + len(KEY_BODIES)] - p_pel[:, None])
         head_w = pos[:, -1] + np.einsum("nij,j->ni", rot[:, -1], self._head_point_b)
-        return key_b, head_w[:, 2]
+        return key_b, head_w[:, 2], pos[:, 1:1 + len(g1.FEET_BODIES), 2]
 
     def _measure(self, ids: np.ndarray) -> dict:
         """Noise-free quantities of the current state of robots ``ids`` (all batched)."""
         st = self.state[ids]
         qpos = st[:, self.layout.state_qpos]
         qvel = st[:, self.layout.state_qvel]
-        key_b, head_h = self._kin(qpos)
+        key_b, head_h, feet_z = self._kin(qpos)
         quat = qpos[:, 3:7] / np.linalg.norm(qpos[:, 3:7], axis=1, keepdims=True)
         return {
-            "qpos": qpos, "qvel": qvel, "quat": quat, "key_b": key_b, "head_height": head_h,
+            "qpos": qpos, "qvel": qvel, "quat": quat, "key_b": key_b, "head_height": head_h, "feet_z": feet_z,
             "base_height": qpos[:, 2].copy(),
             "gravity_b": projected_gravity(quat),
             "lin_vel_b": quat_rotate_inverse(quat, qvel[:, 0:3]),
@@ -157,7 +160,14 @@ class G1Env(VecEnv):
             quat = quat_mul(quat, self.tilt_bias_quat[ids])
             gyro = gyro + self.gyro_bias[ids]
         return LowState(quat, gyro, m["joint_pos"], m["joint_vel"],
-                        self.commands_mgr.commands[ids].astype(np.float64), self.actions[ids])
+                        self.commands_mgr.commands[ids].astype(np.float64), self.actions[ids],
+                        self.gait_phase()[ids])
+
+    def gait_phase(self) -> np.ndarray:
+        """(N,) phase of the gait clock in [0, 1): frac(episode time / gait_period_s); 0 at a reset
+        (g1_fsm starts its clock at 0 when it enters the policy state)."""
+        t = self.episode_length_buf.cpu().numpy() * self.step_dt
+        return np.mod(t / self.cfg.observations.gait_period_s, 1.0)
 
     def _fallen_states(self) -> dict:
         if self._fallen_cache is None:
@@ -353,6 +363,9 @@ class G1Env(VecEnv):
             fallen=fallen, was_fallen=was_fallen, default_joint_pos=g1.DEFAULT_JOINT_POS,
             base_height_target=self.base_height_target, head_height_target=self.head_height_target,
             touchdown_air_time=touchdown_air_time,
+            gait_phase=np.mod((self.episode_length_buf.cpu().numpy() + 1) * self.step_dt
+                              / self.cfg.observations.gait_period_s, 1.0),
+            contact=self._contact, foot_clearance=m["feet_z"] - self.feet_height_stand,
         )
         reward, parts = self.reward_mgr.compute(rin)
 
@@ -443,8 +456,9 @@ class G1Env(VecEnv):
         return log
 
     def obs_term_specs(self) -> list[dict]:
-        """The policy observation terms for bundle.json (docs/bundle.md), frame-major history."""
-        return self.obs_builder.specs()
+        """The policy observation terms for bundle.json (docs/bundle.md), frame-major history;
+        ``gait_phase`` carries its clock period ``period_s``."""
+        return self.obs_builder.specs({"gait_phase": {"period_s": float(self.cfg.observations.gait_period_s)}})
 
     def bundle_info(self) -> dict:
         """What the exporter writes besides the network: timing, the observation (terms, layout,
@@ -486,3 +500,18 @@ class G1Env(VecEnv):
 
     def close(self) -> None:
         self.physics.close()
+
+
+def obs_layout(cfg: EnvCfg) -> dict[str, list[tuple[str, int]]]:
+    """Named segments of the ``policy`` and ``critic`` observations of an env built from ``cfg``,
+    in order: ``("h<k>/<term>", dim)`` for history frame k (oldest first) and, for the critic,
+    the privileged terms. Two configs whose layouts share names can share network inputs
+    (``sdamp.amp.widen``)."""
+    from sdamp.envs.observations import OBS_TERMS
+
+    def frames(h: int) -> list[tuple[str, int]]:
+        return [(f"h{k}/{t.name}", OBS_TERMS[t.name].dim) for k in range(h) for t in cfg.policy_terms()]
+
+    o = cfg.observations
+    return {"policy": frames(o.history_length),
+            "critic": frames(o.critic_history_length) + [(f"priv/{n}", d) for n, d in PRIVILEGED_TERMS]}

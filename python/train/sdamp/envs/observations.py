@@ -25,6 +25,8 @@ class LowState:
         joint_pos: (N, 29) rad.  joint_vel: (N, 29) rad/s.
         commands: (N, 3) vx, vy (m/s, body frame), wz (rad/s).
         last_action: (N, 29) raw previous policy action.
+        gait_phase: (N,) gait clock phase in [0, 1): frac(t / period), t = time since the policy
+            started (the episode in training; entering the policy state in g1_fsm). None: no clock.
     """
 
     imu_quat_wxyz: np.ndarray
@@ -33,9 +35,10 @@ class LowState:
     joint_vel: np.ndarray
     commands: np.ndarray
     last_action: np.ndarray
+    gait_phase: np.ndarray | None = None
 
     def rows(self, ids: np.ndarray) -> "LowState":
-        return LowState(*(getattr(self, f)[ids] for f in self.__dataclass_fields__))
+        return LowState(*(None if getattr(self, f) is None else getattr(self, f)[ids] for f in self.__dataclass_fields__))
 
 
 def base_ang_vel(s: LowState) -> np.ndarray:
@@ -68,6 +71,14 @@ def last_action(s: LowState) -> np.ndarray:
     return s.last_action
 
 
+def gait_phase(s: LowState) -> np.ndarray:
+    """sin and cos of 2 pi * phase (the left leg's clock; docs/bundle.md). Shape: (N, 2)."""
+    if s.gait_phase is None:
+        raise ValueError("gait_phase: LowState.gait_phase not given (the bundle asks for the gait clock)")
+    a = 2.0 * np.pi * np.asarray(s.gait_phase, dtype=np.float64)
+    return np.stack([np.sin(a), np.cos(a)], axis=-1)
+
+
 @dataclass(frozen=True)
 class ObsTerm:
     fn: Callable[[LowState], np.ndarray]
@@ -81,6 +92,7 @@ OBS_TERMS: dict[str, ObsTerm] = {
     "joint_pos_rel": ObsTerm(joint_pos_rel, g1.NUM_JOINTS),
     "joint_vel": ObsTerm(joint_vel, g1.NUM_JOINTS),
     "last_action": ObsTerm(last_action, g1.NUM_JOINTS),
+    "gait_phase": ObsTerm(gait_phase, 2),
 }
 """Registry: term name (docs/bundle.md) -> function and dimension."""
 
@@ -128,15 +140,17 @@ class ObservationBuilder:
             h[reset_ids] = frame[reset_ids, None, :]
         return h.reshape(h.shape[0], -1)
 
-    def specs(self) -> list[dict]:
+    def specs(self, extra: dict[str, dict] | None = None) -> list[dict]:
         """Term specs for bundle.json's ``observation.terms``: name, dim, scale (per element),
-        clip (float or None), history_length."""
+        clip (float or None), history_length, plus ``extra[name]`` (e.g. gait_phase's period_s)."""
+        extra = extra or {}
         out, start = [], 0
         for t in self.terms:
             d = OBS_TERMS[t.name].dim
             out.append({
                 "name": t.name, "dim": d, "scale": [float(x) for x in self.scale[start:start + d]],
                 "clip": None if t.clip is None else float(t.clip), "history_length": self.history_length,
+                **extra.get(t.name, {}),
             })
             start += d
         return out

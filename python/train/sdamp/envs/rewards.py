@@ -3,7 +3,8 @@
     R = w_v R_cmd + w_s R_smooth + w_p R_posture - w_e C_energy - w_f C_fall
 
 Group of each term (``REWARD_GROUPS``): R_cmd = track_lin_vel_xy, track_ang_vel_z (counted only
-while upright) and feet_air_time (stepping when commanded to move; off by default); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
+while upright) feet_air_time, gait_contact and feet_swing_height (stepping when commanded to move, the last two
+following the gait clock; off by default); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
 (upright only) and, while fallen, recovery_height (pelvis and head height) and recovery_upright;
 C_energy = energy (|tau * qdot|), torque_sq; C_fall = fallen (every fallen step) and fall_event
 (the step a robot falls). Functions return the raw quantity (costs are positive); the sign and
@@ -39,6 +40,9 @@ class RewardInputs:
         default_joint_pos: (29,) rad.  base_height_target, head_height_target: m.
         touchdown_air_time: (N, 2) left/right foot: the time it was off the ground (s) when it
             touched down at this step, 0 for a foot that did not touch down now.
+        gait_phase: (N,) the gait clock's phase in [0, 1) after this step (left leg).
+        contact: (N, 2) left/right foot touching the ground (0/1).
+        foot_clearance: (N, 2) height of each foot body origin above its height when standing, m.
     """
 
     commands: np.ndarray
@@ -60,6 +64,9 @@ class RewardInputs:
     base_height_target: float
     head_height_target: float
     touchdown_air_time: np.ndarray | None = None
+    gait_phase: np.ndarray | None = None
+    contact: np.ndarray | None = None
+    foot_clearance: np.ndarray | None = None
 
 
 def is_fallen(gravity_b: np.ndarray, base_height: np.ndarray, gate_threshold: float, min_height_m: float) -> np.ndarray:
@@ -134,9 +141,43 @@ def feet_air_time(x: RewardInputs, cfg) -> np.ndarray:
     them cost."""
     if x.touchdown_air_time is None:
         raise ValueError("feet_air_time: RewardInputs.touchdown_air_time not given")
-    moving = (np.linalg.norm(x.commands[:, :2], axis=1) > 0.1) | (np.abs(x.commands[:, 2]) > 0.1)
     t = np.minimum(x.touchdown_air_time, cfg.feet_air_time_cap_s)
-    return np.sum(t, axis=1) * moving * ~x.fallen
+    return np.sum(t, axis=1) * _commanded(x) * ~x.fallen
+
+
+def _commanded(x: RewardInputs) -> np.ndarray:
+    return (np.linalg.norm(x.commands[:, :2], axis=1) > 0.1) | (np.abs(x.commands[:, 2]) > 0.1)
+
+
+def _need(x: RewardInputs, term: str, *fields: str) -> None:
+    for f in fields:
+        if getattr(x, f) is None:
+            raise ValueError(f"{term}: RewardInputs.{f} not given")
+
+
+def gait_stance(x: RewardInputs, cfg) -> np.ndarray:
+    """(N, 2) bool: where each foot should be on the ground. Commanded to move, the left foot's
+    phase is the clock's, the right's half a cycle later, and a foot stands while its phase is
+    below ``gait_stance_fraction``; at a zero command both feet stand (decision: stand still when
+    told to, so the clock never makes a standing robot march)."""
+    phase = (x.gait_phase[:, None] + np.array([0.0, 0.5])) % 1.0
+    return (phase < cfg.gait_stance_fraction) | ~_commanded(x)[:, None]
+
+
+def gait_contact(x: RewardInputs, cfg) -> np.ndarray:
+    """Number of feet (0-2) whose contact matches ``gait_stance``, while upright, else 0: the
+    stepping prior of a gait clock (unitree_rl_gym's contact reward for its bipeds)."""
+    _need(x, "gait_contact", "gait_phase", "contact")
+    match = (x.contact > 0.5) == gait_stance(x, cfg)
+    return np.sum(match, axis=1) * ~x.fallen
+
+
+def feet_swing_height(x: RewardInputs, cfg) -> np.ndarray:
+    """Sum over the feet off the ground of (clearance - feet_swing_height_m)^2, m^2, while upright
+    and commanded to move (cost): lift a swinging foot, do not shuffle it."""
+    _need(x, "feet_swing_height", "contact", "foot_clearance")
+    err = (x.foot_clearance - cfg.feet_swing_height_m) ** 2 * (x.contact < 0.5)
+    return np.sum(err, axis=1) * _commanded(x) * ~x.fallen
 
 
 def fallen(x: RewardInputs, cfg) -> np.ndarray:
@@ -164,6 +205,8 @@ REWARD_TERMS: dict[str, Callable[[RewardInputs, object], np.ndarray]] = {
     "fallen": fallen,
     "fall_event": fall_event,
     "feet_air_time": feet_air_time,
+    "gait_contact": gait_contact,
+    "feet_swing_height": feet_swing_height,
 }
 """Registry: name -> function (RewardInputs, RewardCfg) -> (N,)."""
 
@@ -174,7 +217,7 @@ REWARD_GROUPS: dict[str, str] = {
     "recovery_height": "R_posture", "recovery_upright": "R_posture",
     "energy": "C_energy", "torque_sq": "C_energy",
     "fallen": "C_fall", "fall_event": "C_fall",
-    "feet_air_time": "R_cmd",
+    "feet_air_time": "R_cmd", "gait_contact": "R_cmd", "feet_swing_height": "R_cmd",
 }
 
 

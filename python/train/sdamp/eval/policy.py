@@ -67,11 +67,16 @@ class ObservationBuilder:
         names = bundle["joint_names"]
         self.motor_index = np.asarray(bundle.get("motor_index", [g1.JOINT_NAMES.index(n) for n in names]), dtype=np.int64)
         self.default_pos = np.asarray(bundle["joints"]["default_pos"], dtype=np.float64)
+        self.policy_dt_s = float(bundle["timing"]["policy_dt_s"])
+        self.period_s = next((float(t["period_s"]) for t in self.terms if t["name"] == "gait_phase"), None)
         self.hist: list[list[np.ndarray]] | None = None
+        self.ticks = 0
+        """Calls since ``reset``: the gait clock counts ticks * policy_dt_s, as g1_fsm does."""
 
     def reset(self) -> None:
-        """Forget the history (next call fills it with the current frame)."""
+        """Forget the history (next call fills it with the current frame) and restart the gait clock."""
         self.hist = None
+        self.ticks = 0
 
     def _term(self, name: str, s: LowState, env_state: EnvLowState) -> np.ndarray:
         if name == "joint_pos_rel":
@@ -88,7 +93,9 @@ class ObservationBuilder:
             imu_quat_wxyz=np.asarray(s.imu_quat_wxyz, dtype=np.float64)[None],
             imu_gyro_b=np.asarray(s.imu_gyro_b, dtype=np.float64)[None],
             joint_pos=np.asarray(s.q, dtype=np.float64)[None], joint_vel=np.asarray(s.dq, dtype=np.float64)[None],
-            commands=np.asarray(cmd, dtype=np.float64)[None], last_action=np.asarray(last_action, dtype=np.float64)[None])
+            commands=np.asarray(cmd, dtype=np.float64)[None], last_action=np.asarray(last_action, dtype=np.float64)[None],
+            gait_phase=None if self.period_s is None else np.mod(np.array([self.ticks * self.policy_dt_s]) / self.period_s, 1.0))
+        self.ticks += 1
         cur = []
         for t in self.terms:
             v = self._term(t["name"], s, env_state) * np.asarray(t["scale"], dtype=np.float64)

@@ -53,11 +53,14 @@ TERM_DIMS: dict[str, int] = {
     "joint_pos_rel": g1.NUM_JOINTS,
     "joint_vel": g1.NUM_JOINTS,
     "last_action": g1.NUM_JOINTS,
+    "gait_phase": 2,
 }
 """Observation terms of the schema (docs/bundle.md) and their per-frame dims; the C++ builder's
 registry (cpp/common KnownObsTermDim) and sdamp.envs.observations.OBS_TERMS hold the same."""
 
 HISTORY_LAYOUTS = ("frame_major", "term_major")
+CLOCK_TERM = "gait_phase"
+"""The one term with an extra key: ``period_s`` (the clock restarts when g1_fsm enters POLICY)."""
 
 
 class BundleError(ValueError):
@@ -72,10 +75,21 @@ class ObsTermSpec:
     scale: float | Sequence[float] = 1.0
     clip: float | None = None
     history_length: int = 1
+    period_s: float | None = None
+    """``gait_phase`` only (and required there): the gait clock's period, s."""
 
     @property
     def dim(self) -> int:
         return TERM_DIMS[self.name]
+
+    def to_json(self) -> dict:
+        out = {"name": self.name, "dim": self.dim, "scale": self.scale_list(),
+               "clip": None if self.clip is None else float(self.clip), "history_length": int(self.history_length)}
+        if self.name == CLOCK_TERM:
+            if self.period_s is None:
+                raise BundleError("observation term gait_phase: period_s not given")
+            out["period_s"] = float(self.period_s)
+        return out
 
     def scale_list(self) -> list[float]:
         s = np.broadcast_to(np.asarray(self.scale, dtype=np.float64), (self.dim,))
@@ -194,7 +208,8 @@ def spec_from_env_info(info: dict, *, name: str, source: str) -> BundleSpec:
     training model: timing, observation, commands, action_clip, joints) plus the robot facts the
     env does not hold (stand and damping gains from g1.py). Joint order = motor order."""
     obs, j = info["observation"], info["joints"]
-    terms = [ObsTermSpec(t["name"], tuple(t["scale"]), t["clip"], int(t["history_length"])) for t in obs["terms"]]
+    terms = [ObsTermSpec(t["name"], tuple(t["scale"]), t["clip"], int(t["history_length"]), t.get("period_s"))
+             for t in obs["terms"]]
     for t, given in zip(terms, obs["terms"]):
         if t.dim != given["dim"]:
             raise BundleError(f"env bundle_info: observation term {t.name!r} has dim {given['dim']}, schema says {t.dim}")
@@ -217,7 +232,10 @@ def spec_from_env_info(info: dict, *, name: str, source: str) -> BundleSpec:
 def terms_from_env_cfg(obs_cfg: Any) -> list[ObsTermSpec]:
     """ObsTermSpecs from the env's ``ObservationCfg`` (terms with name/scale/clip, one
     frame-major ``history_length``). Noise is a training-only setting and is not exported."""
-    return [ObsTermSpec(t.name, t.scale, t.clip, int(obs_cfg.history_length)) for t in obs_cfg.terms]
+    terms = [ObsTermSpec(t.name, t.scale, t.clip, int(obs_cfg.history_length)) for t in obs_cfg.terms]
+    if getattr(obs_cfg, "gait_clock", False):
+        terms.append(ObsTermSpec(CLOCK_TERM, 1.0, None, int(obs_cfg.history_length), float(obs_cfg.gait_period_s)))
+    return terms
 
 
 class _ExportModule:
@@ -357,9 +375,7 @@ def write_bundle(out_dir: str | os.PathLike, spec: BundleSpec, actor, obs_normal
         "damping": {"kd": _floats(spec.damping_kd)},
         "observation": {
             "history_layout": spec.history_layout,
-            "terms": [{"name": t.name, "dim": t.dim, "scale": t.scale_list(),
-                       "clip": None if t.clip is None else float(t.clip), "history_length": int(t.history_length)}
-                      for t in spec.terms],
+            "terms": [t.to_json() for t in spec.terms],
             "dim": obs_dim,
         },
         "commands": {
@@ -551,7 +567,8 @@ def validate(doc: dict, onnx_bytes: bytes | None) -> None:
     total, seen_terms, hist0 = 0, set(), None
     for k, term in enumerate(terms):
         p = f"observation.terms[{k}]"
-        c.obj(term, p, ("name", "dim", "scale", "clip", "history_length"))
+        clock = isinstance(term, dict) and term.get("name") == CLOCK_TERM
+        c.obj(term, p, ("name", "dim", "scale", "clip", "history_length") + (("period_s",) if clock else ()))
         name = c.str_(term["name"], f"{p}.name")
         if name not in TERM_DIMS:
             c.fail(f"{p}.name", f'unknown observation term "{name}"')
@@ -570,6 +587,8 @@ def validate(doc: dict, onnx_bytes: bytes | None) -> None:
         if layout == "frame_major" and hist0 is not None and h != hist0:
             c.fail(f"{p}.history_length", f"frame_major needs one history length for all terms: {h} != {hist0}")
         hist0 = h if hist0 is None else hist0
+        if clock:
+            c.pos(term["period_s"], f"{p}.period_s")
         total += dim * h
     if c.int_(o["dim"], "observation.dim") != total:
         c.fail("observation.dim", f"expected the sum of dim * history_length over terms = {total}, got {o['dim']}")
