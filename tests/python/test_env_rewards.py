@@ -135,10 +135,24 @@ def test_gait_terms_need_the_clock_in_the_observation():
 
     cfg = EnvCfg()
     cfg.rewards.weights["gait_contact"] = 0.5
-    with pytest.raises(ConfigError, match="gait_contact and feet_swing_height need observations.gait_clock"):
+    with pytest.raises(ConfigError, match="gait_contact, gait_force and feet_swing_height need observations.gait_clock"):
         cfg.validate()
     cfg.observations.gait_clock = True
     cfg.validate()
     cfg.rewards.gait_stance_fraction = 1.0
     with pytest.raises(ConfigError, match=r"rewards.gait_stance_fraction: 1.0 is not in \(0, 1\)"):
         cfg.validate()
+
+
+def test_gait_force_pays_the_load_on_the_foot_the_clock_wants_down():
+    cfg = RewardCfg()
+    walk = [0.5, 0.0, 0.0]
+    w = 300.0  # m g; half of it = 150 N is a full load for one foot
+    x = _inputs(n=4, commands=np.array([walk, walk, walk, [0.0, 0.0, 0.0]]),
+                gait_phase=np.array([0.2, 0.2, 0.2, 0.2]),  # left stance, right swing
+                foot_force=np.array([[150.0, 150.0], [300.0, 0.0], [225.0, 75.0], [150.0, 150.0]]),
+                body_weight=w, fallen=np.zeros(4, bool))
+    # square on both: 1 + 0; all on the left: 1 + 1; a half shift: 1 + 0.5; zero command: 1 + 1
+    np.testing.assert_allclose(rw.gait_force(x, cfg), [1.0, 2.0, 1.5, 2.0])
+    x.fallen = np.array([True, False, False, False])
+    assert rw.gait_force(x, cfg)[0] == 0.0

@@ -368,8 +368,8 @@ class EnvCfg:
             _check_positive(f"rewards.{name}", getattr(r, name))
         if not (0.0 < r.gait_stance_fraction < 1.0):
             raise ConfigError(f"rewards.gait_stance_fraction: {r.gait_stance_fraction} is not in (0, 1)")
-        if not o.gait_clock and any(n in r.weights for n in ("gait_contact", "feet_swing_height")):
-            raise ConfigError("rewards.weights: gait_contact and feet_swing_height need observations.gait_clock = True "
+        if not o.gait_clock and any(n in r.weights for n in ("gait_contact", "gait_force", "feet_swing_height")):
+            raise ConfigError("rewards.weights: gait_contact, gait_force and feet_swing_height need observations.gait_clock = True "
                               "(the policy must see the clock it is paid to follow)")
 
         t = self.terminations

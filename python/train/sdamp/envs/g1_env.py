@@ -83,6 +83,8 @@ class G1Env(VecEnv):
         _, head_h, feet_z = self._kin(stand)
         self.feet_height_stand = feet_z[0]
         """World height of the foot bodies (FEET_BODIES) in the standing pose, m."""
+        self.body_weight = float(model.body_mass.sum() * -model.opt.gravity[2])
+        """The nominal robot's weight m g (N), before mass randomization."""
         self.base_height_target = float(stand[0, 2])
         self.head_height_target = float(head_h[0])
 
@@ -338,7 +340,8 @@ class G1Env(VecEnv):
         start = self.state
         self.physics.step(start, self._ctrl, self._out_state, self._out_sensor)
         self.state = np.ascontiguousarray(self._out_state[:, -1])
-        self._contact = (self._out_sensor[:, -1, lay.touch_adr] > 1.0).astype(np.float64)
+        foot_force = self._out_sensor[:, -1, lay.touch_adr]
+        self._contact = (foot_force > 1.0).astype(np.float64)
         touching = self._contact > 0.5
         touchdown_air_time = np.where(touching & (self.feet_air_time > 0.0), self.feet_air_time + self.step_dt, 0.0)
         self.feet_air_time = np.where(touching, 0.0, self.feet_air_time + self.step_dt)
@@ -366,6 +369,7 @@ class G1Env(VecEnv):
             gait_phase=np.mod((self.episode_length_buf.cpu().numpy() + 1) * self.step_dt
                               / self.cfg.observations.gait_period_s, 1.0),
             contact=self._contact, foot_clearance=m["feet_z"] - self.feet_height_stand,
+            foot_force=foot_force, body_weight=self.body_weight,
         )
         reward, parts = self.reward_mgr.compute(rin)
 

@@ -3,8 +3,8 @@
     R = w_v R_cmd + w_s R_smooth + w_p R_posture - w_e C_energy - w_f C_fall
 
 Group of each term (``REWARD_GROUPS``): R_cmd = track_lin_vel_xy, track_ang_vel_z (counted only
-while upright) feet_air_time, gait_contact and feet_swing_height (stepping when commanded to move, the last two
-following the gait clock; off by default); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
+while upright) feet_air_time, gait_contact, gait_force and feet_swing_height (stepping when commanded to move,
+the last three following the gait clock; off by default); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
 (upright only) and, while fallen, recovery_height (pelvis and head height) and recovery_upright;
 C_energy = energy (|tau * qdot|), torque_sq; C_fall = fallen (every fallen step) and fall_event
 (the step a robot falls). Functions return the raw quantity (costs are positive); the sign and
@@ -43,6 +43,8 @@ class RewardInputs:
         gait_phase: (N,) the gait clock's phase in [0, 1) after this step (left leg).
         contact: (N, 2) left/right foot touching the ground (0/1).
         foot_clearance: (N, 2) height of each foot body origin above its height when standing, m.
+        foot_force: (N, 2) each foot's touch sensor (normal force, N) at the last substep.
+        body_weight: the nominal robot's weight m g, N.
     """
 
     commands: np.ndarray
@@ -67,6 +69,8 @@ class RewardInputs:
     gait_phase: np.ndarray | None = None
     contact: np.ndarray | None = None
     foot_clearance: np.ndarray | None = None
+    foot_force: np.ndarray | None = None
+    body_weight: float = 0.0
 
 
 def is_fallen(gravity_b: np.ndarray, base_height: np.ndarray, gate_threshold: float, min_height_m: float) -> np.ndarray:
@@ -172,6 +176,20 @@ def gait_contact(x: RewardInputs, cfg) -> np.ndarray:
     return np.sum(match, axis=1) * ~x.fallen
 
 
+def gait_force(x: RewardInputs, cfg) -> np.ndarray:
+    """The dense companion of ``gait_contact``, while upright: per foot, its load
+    l = clip(force / (m g / 2), 0, 1) where ``gait_stance`` says stand and 1 - l where it says
+    swing; summed over both feet, in [0, 2]. Standing square on both feet scores 1 per standing
+    foot and 0 per swinging one, as gait_contact does; but shifting weight towards the stance
+    foot already pays, where gait_contact pays only once the swing foot is off the ground (the
+    periodic force reward of Siekmann et al. 2021, "Sim-to-real learning of all common bipedal
+    gaits via periodic reward composition")."""
+    _need(x, "gait_force", "gait_phase", "foot_force")
+    load = np.clip(x.foot_force / (0.5 * x.body_weight), 0.0, 1.0)
+    stance = gait_stance(x, cfg)
+    return np.sum(np.where(stance, load, 1.0 - load), axis=1) * ~x.fallen
+
+
 def feet_swing_height(x: RewardInputs, cfg) -> np.ndarray:
     """Sum over the feet off the ground of (clearance - feet_swing_height_m)^2, m^2, while upright
     and commanded to move (cost): lift a swinging foot, do not shuffle it."""
@@ -206,6 +224,7 @@ REWARD_TERMS: dict[str, Callable[[RewardInputs, object], np.ndarray]] = {
     "fall_event": fall_event,
     "feet_air_time": feet_air_time,
     "gait_contact": gait_contact,
+    "gait_force": gait_force,
     "feet_swing_height": feet_swing_height,
 }
 """Registry: name -> function (RewardInputs, RewardCfg) -> (N,)."""
@@ -217,7 +236,8 @@ REWARD_GROUPS: dict[str, str] = {
     "recovery_height": "R_posture", "recovery_upright": "R_posture",
     "energy": "C_energy", "torque_sq": "C_energy",
     "fallen": "C_fall", "fall_event": "C_fall",
-    "feet_air_time": "R_cmd", "gait_contact": "R_cmd", "feet_swing_height": "R_cmd",
+    "feet_air_time": "R_cmd", "gait_contact": "R_cmd", "gait_force": "R_cmd",
+    "feet_swing_height": "R_cmd",
 }
 
 
