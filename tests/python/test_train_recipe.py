@@ -232,3 +232,26 @@ def test_a_bad_env_override_is_refused_before_the_run_dir_is_touched(tmp_path):
     out = _run_py("--resume", str(run), "--set", "env.rewards.weights.no_such_term=1.0")
     assert out.returncode == 2 and "no_such_term" in out.stderr, out.stderr
     assert (run / "train_cfg.json").read_text() == recipe and not (run / "config_changes.jsonl").exists()
+
+
+PROBE = ROOT / "tools" / "probe_gait.py"
+
+
+def test_probe_gait_names_bad_arguments(tmp_path):
+    out = subprocess.run([sys.executable, str(PROBE), str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "train_cfg.json not found" in out.stderr, out.stderr
+    out = subprocess.run([sys.executable, str(PROBE), str(SHIPPED), "--seconds", "1"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "--seconds" in out.stderr, out.stderr
+
+
+@pytest.mark.skipif(not (SHIPPED / "checkpoint.pt").is_file(), reason="no shipped policy checkpoint")
+def test_probe_gait_sees_the_shipped_policy_stand_still():
+    """The shipped policy stands at a zero command (policies/g1_unified/eval: 100 % double support)."""
+    out = subprocess.run([sys.executable, str(PROBE), str(SHIPPED), "--checkpoint", str(SHIPPED / "checkpoint.pt"),
+                          "--vx", "0.0", "--robots", "4", "--seconds", "3"], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    line = [ln for ln in out.stdout.splitlines() if ln.startswith("vx cmd +0.00")][0]
+    import re
+
+    num = lambda name: float(re.search(rf"{name} ([-+0-9.]+)", line).group(1))  # noqa: E731
+    assert abs(num("vx")) < 0.05 and num("double support") >= 0.95 and num("fallen") == 0.0

@@ -149,8 +149,13 @@ def feet_air_time(x: RewardInputs, cfg) -> np.ndarray:
     return np.sum(t, axis=1) * _commanded(x) * ~x.fallen
 
 
+def commanded(commands: np.ndarray) -> np.ndarray:
+    """(N,) bool: told to move (|v_cmd_xy| > 0.1 m/s or |wz_cmd| > 0.1 rad/s)."""
+    return (np.linalg.norm(commands[:, :2], axis=1) > 0.1) | (np.abs(commands[:, 2]) > 0.1)
+
+
 def _commanded(x: RewardInputs) -> np.ndarray:
-    return (np.linalg.norm(x.commands[:, :2], axis=1) > 0.1) | (np.abs(x.commands[:, 2]) > 0.1)
+    return commanded(x.commands)
 
 
 def _need(x: RewardInputs, term: str, *fields: str) -> None:
@@ -159,13 +164,18 @@ def _need(x: RewardInputs, term: str, *fields: str) -> None:
             raise ValueError(f"{term}: RewardInputs.{f} not given")
 
 
-def gait_stance(x: RewardInputs, cfg) -> np.ndarray:
+def stance_mask(commands: np.ndarray, gait_phase: np.ndarray, stance_fraction: float) -> np.ndarray:
     """(N, 2) bool: where each foot should be on the ground. Commanded to move, the left foot's
     phase is the clock's, the right's half a cycle later, and a foot stands while its phase is
-    below ``gait_stance_fraction``; at a zero command both feet stand (decision: stand still when
+    below ``stance_fraction``; at a zero command both feet stand (decision: stand still when
     told to, so the clock never makes a standing robot march)."""
-    phase = (x.gait_phase[:, None] + np.array([0.0, 0.5])) % 1.0
-    return (phase < cfg.gait_stance_fraction) | ~_commanded(x)[:, None]
+    phase = (gait_phase[:, None] + np.array([0.0, 0.5])) % 1.0
+    return (phase < stance_fraction) | ~commanded(commands)[:, None]
+
+
+def gait_stance(x: RewardInputs, cfg) -> np.ndarray:
+    """``stance_mask`` of this step (``gait_stance_fraction``)."""
+    return stance_mask(x.commands, x.gait_phase, cfg.gait_stance_fraction)
 
 
 def gait_contact(x: RewardInputs, cfg) -> np.ndarray:

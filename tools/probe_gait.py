@@ -1,0 +1,128 @@
+"""Probe a training checkpoint's deterministic gait in the training env, without exporting it.
+
+    python tools/probe_gait.py RUN_DIR [--checkpoint PATH] [--vx 0.0 0.5 1.0] [--robots 16] [--seconds 8]
+
+For each forward command: RUN_DIR's env recipe (train_cfg.json, with its env overrides and domain
+randomization), every robot starting standing, no pushes, no observation noise, the command held
+fixed, the actor's mean action. Over the time after the first 2 s it prints, per command:
+
+- ``vx``: mean forward pelvis speed of the upright robots (m/s);
+- ``airborne L/R``: share of upright robot-time each foot is off the ground (touch <= 1 N);
+- ``double support``: share of upright robot-time with both feet down;
+- ``load shift``: with the gait clock, mean (load on the foot the clock wants down - load on the
+  other) / m g while commanded to move; 0 for a robot that stands square, 1 for all weight on
+  the stance foot (absent without the clock);
+- ``fallen``: share of robot-time fallen (the env's definition; a fallen robot stays down here:
+  no long-down limit within the probe).
+
+A quick monitor between checkpoints; tools/evaluate.py is the evaluation of record.
+Exit status 2 on a bad argument or a missing run dir or checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "python" / "train"))
+
+
+def probe(run_dir: Path, ckpt: Path, commands: list[float], robots: int, seconds: float) -> list[dict]:
+    import numpy as np
+    import torch
+    from tensordict import TensorDict
+
+    from sdamp.amp.glue import actor_from_checkpoint, apply_env_overrides
+    from sdamp.config.env_cfg import EnvCfg
+    from sdamp.config.train_cfg import from_dict
+    from sdamp.envs.g1_env import G1Env
+    from sdamp.envs.rewards import stance_mask
+
+    tc = from_dict(json.loads((run_dir / "train_cfg.json").read_text()))
+    actor = actor_from_checkpoint(torch.load(ckpt, weights_only=False, map_location="cpu"), tc)
+    out = []
+    for vx in commands:
+        cfg = apply_env_overrides(EnvCfg(), tc.env)
+        cfg.sim.num_envs, cfg.sim.num_threads = robots, 1
+        cfg.observations.add_noise = False
+        r = cfg.resets
+        r.standing_fraction, r.rsi_locomotion_fraction, r.rsi_recovery_fraction, r.fallen_cache_fraction = 1.0, 0.0, 0.0, 0.0
+        cfg.fall_curriculum.enabled = False
+        cfg.terminations.long_down_s = None
+        cfg.commands.resample_interval_s = (2 * seconds, 2 * seconds)
+        cfg.commands.curriculum.enabled = False
+        cfg.domain_rand.pushes = False
+        env = G1Env(cfg)
+        ids = np.arange(robots)
+        env.commands_mgr.commands[:] = [vx, 0.0, 0.0]
+        env._observe(ids, first=True)
+        obs = env.get_observations()
+        steps, skip = int(round(seconds / env.step_dt)), int(round(2.0 / env.step_dt))
+        vxs, air, fallen, shift = [], [], [], []
+        for t in range(steps):
+            with torch.no_grad():
+                a = actor(TensorDict({"policy": obs["policy"]}, batch_size=[robots]))
+            obs, *_ = env.step(a)
+            if t < skip:
+                continue
+            m = env._measure(ids)
+            vxs.append(m["lin_vel_b"][:, 0])
+            air.append(1.0 - env._contact)
+            fallen.append(env.fallen.copy())
+            if cfg.observations.gait_clock and vx != 0.0:
+                stance = stance_mask(env.commands_mgr.commands.astype(np.float64), env.gait_phase(),
+                                     cfg.rewards.gait_stance_fraction)
+                force = env._out_sensor[:, -1, env.layout.touch_adr]
+                shift.append(np.where(stance[:, 0], force[:, 0] - force[:, 1], force[:, 1] - force[:, 0]) / env.body_weight)
+        env.close()
+        vxs, air, fallen = np.array(vxs), np.array(air), np.array(fallen)
+        up = ~fallen
+        row = {"vx_cmd": vx, "vx": float(vxs[up].mean()) if up.any() else float("nan"),
+               "airborne_left": float(air[..., 0][up].mean()) if up.any() else float("nan"),
+               "airborne_right": float(air[..., 1][up].mean()) if up.any() else float("nan"),
+               "double_support": float((air.sum(-1) == 0)[up].mean()) if up.any() else float("nan"),
+               "fallen": float(fallen.mean())}
+        if shift:
+            row["load_shift"] = float(np.array(shift)[up].mean())
+        out.append(row)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    p.add_argument("--checkpoint", type=Path, default=None, help="default: the run's newest checkpoint")
+    p.add_argument("--vx", type=float, nargs="+", default=[0.0, 0.5, 1.0], help="forward commands, m/s")
+    p.add_argument("--robots", type=int, default=16)
+    p.add_argument("--seconds", type=float, default=8.0)
+    args = p.parse_args(argv)
+    if not (args.run_dir / "train_cfg.json").is_file():
+        p.error(f"RUN_DIR: {args.run_dir / 'train_cfg.json'} not found (is {args.run_dir} a run directory?)")
+    if args.robots < 1:
+        p.error(f"--robots: {args.robots} must be >= 1")
+    if not args.seconds > 2.0:
+        p.error(f"--seconds: {args.seconds} must be > 2 (the first 2 s are not counted)")
+    from sdamp.amp.runner import latest_checkpoint
+
+    try:
+        ckpt = args.checkpoint or latest_checkpoint(args.run_dir)
+    except FileNotFoundError as e:
+        p.error(f"RUN_DIR: {e}")
+    if not ckpt.is_file():
+        p.error(f"--checkpoint: {ckpt} not found")
+    import torch
+
+    torch.set_num_threads(1)
+    print(f"{ckpt} | {args.robots} robots standing, {args.seconds} s, no pushes, no noise, mean action")
+    for r in probe(args.run_dir, ckpt, args.vx, args.robots, args.seconds):
+        shift = f" | load shift {r['load_shift']:.3f}" if "load_shift" in r else ""
+        print(f"vx cmd {r['vx_cmd']:+.2f}: vx {r['vx']:+.3f} m/s | airborne L {r['airborne_left']:.3f} "
+              f"R {r['airborne_right']:.3f} | double support {r['double_support']:.3f}{shift} | fallen {r['fallen']:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
