@@ -182,15 +182,20 @@ def test_run_py_resume_of_a_policy_folder_needs_out(tmp_path):
     assert out.returncode == 2 and "--out NEW_RUN_DIR" in out.stderr, out.stderr
 
 
-@pytest.mark.skipif(not (SHIPPED / "checkpoint.pt").is_file(), reason="no shipped policy checkpoint yet")
-def test_shipped_checkpoint_is_slim_small_and_is_the_bundles_policy():
+COMMITTED_POLICIES = [SHIPPED, ROOT / "policies" / "g1_clock_wip"]
+
+
+@pytest.mark.parametrize("folder", COMMITTED_POLICIES, ids=lambda p: p.name)
+def test_committed_checkpoint_is_slim_small_and_is_the_bundles_policy(folder):
     from sdamp.amp.glue import actor_from_checkpoint
 
-    assert (SHIPPED / "checkpoint.pt").stat().st_size < 8 * 2**20
-    ckpt = torch.load(SHIPPED / "checkpoint.pt", weights_only=False, map_location="cpu")
+    if not (folder / "checkpoint.pt").is_file():
+        pytest.skip(f"no {folder.name}/checkpoint.pt")
+    assert (folder / "checkpoint.pt").stat().st_size < 8 * 2**20
+    ckpt = torch.load(folder / "checkpoint.pt", weights_only=False, map_location="cpu")
     assert ckpt["slim"] is True
-    actor = actor_from_checkpoint(ckpt, from_dict(json.loads((SHIPPED / "train_cfg.json").read_text())))
-    doc = json.loads((SHIPPED / "bundle.json").read_text())
+    actor = actor_from_checkpoint(ckpt, from_dict(json.loads((folder / "train_cfg.json").read_text())))
+    doc = json.loads((folder / "bundle.json").read_text())
     from tensordict import TensorDict
 
     obs = torch.tensor([doc["selftest"]["obs"]], dtype=torch.float32)
