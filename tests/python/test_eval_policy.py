@@ -164,3 +164,35 @@ def test_unknown_scenario_names_the_examples():
     r = {"vx": [-0.5, 1.0], "vy": [-0.5, 0.5], "wz": [-1.0, 1.0]}
     with pytest.raises(ValueError, match="not a scenario.*demo_supine"):
         scenario_by_name("walk_on_the_moon", 0, r, r)
+
+
+def test_gait_clock_of_the_evaluation_builder_matches_the_cpp_builder(fixture_bundle, tmp_path):
+    """A bundle with the gait clock: the evaluation's builder and g1_fsm's (sdamp_cpp) agree over
+    40 ticks and after a reset, when the clock restarts at phase 0."""
+    sdamp_cpp = pytest.importorskip("sdamp_cpp")
+    import json
+    import shutil
+
+    src, _ = fixture_bundle
+    dst = tmp_path / "clock"
+    shutil.copytree(src, dst)
+    doc = json.loads((dst / "bundle.json").read_text())
+    doc["observation"]["terms"].append({"name": "gait_phase", "dim": 2, "scale": [1.0, 1.0], "clip": None,
+                                        "history_length": 4, "period_s": 0.7})
+    doc["observation"]["dim"] += 8
+    doc["onnx"]["input_dim"] += 8  # the JSON must be consistent; the network itself is not run here
+    doc["selftest"]["obs"] += [0.0] * 8
+    (dst / "bundle.json").write_text(json.dumps(doc))
+    ours, cpp = ObservationBuilder(doc), sdamp_cpp.ObservationBuilder(str(dst))
+    rng = np.random.default_rng(5)
+    cpp.reset()
+    for k in range(45):
+        if k == 40:  # a new policy start: both clocks restart
+            ours.reset()
+            cpp.reset()
+        s, cmd, act = random_state(rng), rng.normal(size=3), rng.normal(size=29)
+        got = ours(s, cmd, act)
+        want = np.asarray(cpp.build(s.q, s.dq, s.imu_quat_wxyz, s.imu_gyro_b, cmd, act))
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
+        a = 2 * np.pi * (k % 40) * 0.02 / 0.7
+        np.testing.assert_allclose(got[-2:], [np.sin(a), np.cos(a)], atol=1e-6)

@@ -335,7 +335,7 @@ class EnvCfg:
             if getattr(o, name) < 1:
                 raise ConfigError(f"observations.{name}: must be >= 1")
         if any(t.name == "gait_phase" for t in o.terms):
-            raise ConfigError("observations.terms: gait_phase is not listed; set observations.gait_clock = True")
+            raise ConfigError("observations.terms: gait_phase cannot be listed here; set observations.gait_clock = True")
         _check_positive("observations.gait_period_s", o.gait_period_s)
 
         c = self.commands

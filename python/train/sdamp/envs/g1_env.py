@@ -20,7 +20,7 @@ from sdamp.envs import resets as R
 from sdamp.envs.commands import CommandManager
 from sdamp.envs.fall_curriculum import UPRIGHT_KINDS, FallCurriculum
 from sdamp.envs.kinematics import BatchedFK
-from sdamp.envs.observations import LowState, ObservationBuilder
+from sdamp.envs.observations import LowState, ObservationBuilder, clock_phase
 from sdamp.envs.rewards import RewardInputs, RewardManager, is_fallen
 from sdamp.envs.sim import BatchedPhysics, load_training_model, make_robot_models, randomize_params
 from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
@@ -165,11 +165,11 @@ class G1Env(VecEnv):
                         self.commands_mgr.commands[ids].astype(np.float64), self.actions[ids],
                         self.gait_phase()[ids])
 
-    def gait_phase(self) -> np.ndarray:
-        """(N,) phase of the gait clock in [0, 1): frac(episode time / gait_period_s); 0 at a reset
-        (g1_fsm starts its clock at 0 when it enters the policy state)."""
-        t = self.episode_length_buf.cpu().numpy() * self.step_dt
-        return np.mod(t / self.cfg.observations.gait_period_s, 1.0)
+    def gait_phase(self, ahead: int = 0) -> np.ndarray:
+        """(N,) phase of the gait clock in [0, 1): frac(episode time / gait_period_s), ``ahead``
+        policy steps on; 0 at a reset (g1_fsm starts its clock at 0 when it enters POLICY)."""
+        return clock_phase(self.episode_length_buf.cpu().numpy() + ahead, self.step_dt,
+                           self.cfg.observations.gait_period_s)
 
     def _fallen_states(self) -> dict:
         if self._fallen_cache is None:
@@ -366,8 +366,7 @@ class G1Env(VecEnv):
             fallen=fallen, was_fallen=was_fallen, default_joint_pos=g1.DEFAULT_JOINT_POS,
             base_height_target=self.base_height_target, head_height_target=self.head_height_target,
             touchdown_air_time=touchdown_air_time,
-            gait_phase=np.mod((self.episode_length_buf.cpu().numpy() + 1) * self.step_dt
-                              / self.cfg.observations.gait_period_s, 1.0),
+            gait_phase=self.gait_phase(ahead=1),  # the state after this step (the counter moves below)
             contact=self._contact, foot_clearance=m["feet_z"] - self.feet_height_stand,
             foot_force=foot_force, body_weight=self.body_weight,
         )

@@ -71,6 +71,12 @@ def last_action(s: LowState) -> np.ndarray:
     return s.last_action
 
 
+def clock_phase(steps, policy_dt_s: float, period_s: float) -> np.ndarray:
+    """The gait clock's phase frac(k * dt / period) in [0, 1) after k policy steps (k = 0 at the
+    policy's start); the C++ builder computes the same in double precision."""
+    return np.mod(np.asarray(steps, dtype=np.float64) * policy_dt_s / period_s, 1.0)
+
+
 def gait_phase(s: LowState) -> np.ndarray:
     """sin and cos of 2 pi * phase (the left leg's clock; docs/bundle.md). Shape: (N, 2)."""
     if s.gait_phase is None:

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sdamp.envs.observations import OBS_TERMS, LowState as EnvLowState
+from sdamp.envs.observations import OBS_TERMS, clock_phase
+from sdamp.envs.observations import LowState as EnvLowState
 from sdamp.robot import g1
 
 
@@ -94,7 +95,7 @@ class ObservationBuilder:
             imu_gyro_b=np.asarray(s.imu_gyro_b, dtype=np.float64)[None],
             joint_pos=np.asarray(s.q, dtype=np.float64)[None], joint_vel=np.asarray(s.dq, dtype=np.float64)[None],
             commands=np.asarray(cmd, dtype=np.float64)[None], last_action=np.asarray(last_action, dtype=np.float64)[None],
-            gait_phase=None if self.period_s is None else np.mod(np.array([self.ticks * self.policy_dt_s]) / self.period_s, 1.0))
+            gait_phase=None if self.period_s is None else clock_phase([self.ticks], self.policy_dt_s, self.period_s))
         self.ticks += 1
         cur = []
         for t in self.terms:
