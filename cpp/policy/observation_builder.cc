@@ -96,7 +96,7 @@ void ObservationBuilder::Frame(const RobotState& s, const float cmd[3], const fl
         for (int i = 0; i < common::kNumJoints; ++i) out[i] = last_action != nullptr ? last_action[i] : 0.0f;
         break;
       case Kind::kGaitPhase: {
-        // Same double arithmetic as sdamp.envs.G1Env.gait_phase: frac(k * dt / period).
+        // Same double arithmetic as sdamp.envs.observations.clock_phase: frac(k * dt / period).
         const double phase = std::fmod(static_cast<double>(ticks_) * policy_dt_s_ / term.period_s, 1.0);
         const double a = 2.0 * M_PI * phase;
         out[0] = static_cast<float>(std::sin(a));
