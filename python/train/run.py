@@ -184,12 +184,11 @@ def _layouts(old_env_overrides: dict, new_env_overrides: dict):
     return tuple(obs_layout(apply_env_overrides(EnvCfg(), o)) for o in (old_env_overrides, new_env_overrides))
 
 
-def _widen_if_needed(ckpt: Path, old_env_overrides: dict, new_env_overrides: dict, rank: int) -> Path:
-    """When the --set overrides changed the observation layout (checked to be a policy folder's
-    copy before anything was written), rewrite the copied checkpoint onto the new layout
-    (``sdamp.amp.widen``: added inputs start with zero weights) and return it; an unchanged
-    layout returns ``ckpt`` as it is."""
-    old, new = _layouts(old_env_overrides, new_env_overrides)
+def _widen_if_needed(ckpt: Path, old: dict, new: dict, rank: int) -> Path:
+    """When the --set overrides changed the observation layout from ``old`` to ``new`` (checked to
+    be a policy folder's copy before anything was written), rewrite the copied checkpoint onto the
+    new layout (``sdamp.amp.widen``: added inputs start with zero weights) and return it; an
+    unchanged layout returns ``ckpt`` as it is."""
     if old == new:
         return ckpt
     import torch
@@ -261,7 +260,6 @@ def train(args) -> int:
     torch.set_num_threads(max(1, cfg.runner.torch_threads))
     seed_everything(cfg.runner.seed + rank)
 
-    old_env_overrides = {}
     if args.resume is not None:
         if world > 1 and not (args.resume / "checkpoints").is_dir():
             raise UsageError(f"--resume {args.resume}: a policy folder resumes single-process only; "
@@ -297,7 +295,7 @@ def train(args) -> int:
             (run_dir / "env_bundle_info.json").write_text(json.dumps(env.bundle_info(), indent=1))
     runner = AmpRunner(env, to_rsl_rl_dict(cfg), amp_interface, log_dir=run_dir, device=device)
     if ckpt is not None:
-        ckpt = _widen_if_needed(ckpt, old_env_overrides, cfg.env, rank)
+        ckpt = _widen_if_needed(ckpt, old_layout, new_layout, rank)
         runner.load(ckpt)
         if "ppo.learning_rate" in args.parsed_overrides:  # a --set rate wins over the checkpoint's
             runner.alg.learning_rate = float(cfg.ppo.learning_rate)

@@ -136,6 +136,17 @@ def torque_sq(x: RewardInputs, cfg) -> np.ndarray:
     return np.mean(np.sum(x.torque**2, axis=2), axis=1)
 
 
+def commanded(commands: np.ndarray) -> np.ndarray:
+    """(N,) bool: told to move (|v_cmd_xy| > 0.1 m/s or |wz_cmd| > 0.1 rad/s)."""
+    return (np.linalg.norm(commands[:, :2], axis=1) > 0.1) | (np.abs(commands[:, 2]) > 0.1)
+
+
+def _need(x: RewardInputs, term: str, *fields: str) -> None:
+    for f in fields:
+        if getattr(x, f) is None:
+            raise ValueError(f"{term}: RewardInputs.{f} not given")
+
+
 def feet_air_time(x: RewardInputs, cfg) -> np.ndarray:
     """Sum over the feet touching down at this step of min(air time, cap), s; only while upright
     and commanded to move (|v_cmd_xy| > 0.1 m/s or |wz_cmd| > 0.1 rad/s), else 0. Every step
@@ -143,25 +154,9 @@ def feet_air_time(x: RewardInputs, cfg) -> np.ndarray:
     optimum (policies/g1_unified/training_log.md, segment 6). No offset (unlike legged_gym's
     air_time - 0.5): from a robot that stands, the first steps are short, and an offset would make
     them cost."""
-    if x.touchdown_air_time is None:
-        raise ValueError("feet_air_time: RewardInputs.touchdown_air_time not given")
+    _need(x, "feet_air_time", "touchdown_air_time")
     t = np.minimum(x.touchdown_air_time, cfg.feet_air_time_cap_s)
-    return np.sum(t, axis=1) * _commanded(x) * ~x.fallen
-
-
-def commanded(commands: np.ndarray) -> np.ndarray:
-    """(N,) bool: told to move (|v_cmd_xy| > 0.1 m/s or |wz_cmd| > 0.1 rad/s)."""
-    return (np.linalg.norm(commands[:, :2], axis=1) > 0.1) | (np.abs(commands[:, 2]) > 0.1)
-
-
-def _commanded(x: RewardInputs) -> np.ndarray:
-    return commanded(x.commands)
-
-
-def _need(x: RewardInputs, term: str, *fields: str) -> None:
-    for f in fields:
-        if getattr(x, f) is None:
-            raise ValueError(f"{term}: RewardInputs.{f} not given")
+    return np.sum(t, axis=1) * commanded(x.commands) * ~x.fallen
 
 
 def stance_mask(commands: np.ndarray, gait_phase: np.ndarray, stance_fraction: float) -> np.ndarray:
@@ -205,7 +200,7 @@ def feet_swing_height(x: RewardInputs, cfg) -> np.ndarray:
     and commanded to move (cost): lift a swinging foot, do not shuffle it."""
     _need(x, "feet_swing_height", "contact", "foot_clearance")
     err = (x.foot_clearance - cfg.feet_swing_height_m) ** 2 * (x.contact < 0.5)
-    return np.sum(err, axis=1) * _commanded(x) * ~x.fallen
+    return np.sum(err, axis=1) * commanded(x.commands) * ~x.fallen
 
 
 def fallen(x: RewardInputs, cfg) -> np.ndarray:
