@@ -169,3 +169,70 @@ def test_discriminators_train_only_every_kth_iteration():
         sizes.append(r.alg.replay["loco"].size + r.alg.replay["rec"].size)
     assert trained == [(1.0, True), (0.0, False), (0.0, False), (1.0, True), (0.0, False), (0.0, False)]
     assert sizes == sorted(sizes) and sizes[2] > sizes[1] > sizes[0]  # the replay takes skipped rollouts too
+
+
+
+def _split_runner(critic_lr=3e-3, **alg):
+    cfg = toy_train_cfg()
+    cfg["algorithm"].update(critic_learning_rate=critic_lr, **alg)
+    torch.manual_seed(0)
+    env = ToyEnv(16, max_episode_length=5, seed=0)
+    return AmpRunner(env, cfg, toy_interface(env))
+
+
+def test_value_clip_keeps_rsl_rl_default_and_reaches_ppo():
+    cfg = toy_train_cfg()
+    assert cfg["algorithm"]["use_clipped_value_loss"] is True
+    assert cfg["algorithm"]["critic_learning_rate"] is None
+    cfg["algorithm"]["use_clipped_value_loss"] = False
+    env = ToyEnv(16, max_episode_length=5, seed=0)
+    assert AmpRunner(env, cfg, toy_interface(env)).alg.use_clipped_value_loss is False
+
+
+def test_critic_learning_rate_is_fixed_while_the_kl_schedule_moves_the_actor():
+    # desired_kl tiny: every minibatch's KL exceeds 2x it, so the schedule divides the actor's rate.
+    r = _split_runner(critic_lr=3e-3, learning_rate=1e-3, desired_kl=1e-9)
+    opt = r.alg.optimizer
+    assert {id(p) for g in opt.actor.param_groups for p in g["params"]} == {id(p) for p in r.alg.actor.parameters()}
+    assert {id(p) for g in opt.critic.param_groups for p in g["params"]} == {id(p) for p in r.alg.critic.parameters()}
+    critic_before = [p.detach().clone() for p in r.alg.critic.parameters()]
+    _rollout(r)
+    r.alg.update()
+    updates = r.alg.num_learning_epochs * r.alg.num_mini_batches
+    # The first minibatch sees the unchanged policy (KL exactly 0: no change), every later one divides.
+    assert r.alg.learning_rate == pytest.approx(max(1e-5, 1e-3 / 1.5 ** (updates - 1)))
+    assert opt.param_groups[0]["lr"] == r.alg.learning_rate
+    assert opt.critic.param_groups[0]["lr"] == 3e-3
+    assert any(not torch.equal(a, b) for a, b in zip(critic_before, r.alg.critic.parameters()))
+
+
+def test_split_optimizer_state_round_trips_and_loads_a_single_adam_state():
+    r = _split_runner()
+    _rollout(r)
+    r.alg.update()
+    sd = r.alg.optimizer.state_dict()
+    assert sd["param_groups"][0]["lr"] == r.alg.learning_rate   # what slim checkpoints read
+    r2 = _split_runner(critic_lr=1e-4)
+    r2.alg.optimizer.load_state_dict(sd)
+    for a, b in ((r.alg.optimizer.actor, r2.alg.optimizer.actor), (r.alg.optimizer.critic, r2.alg.optimizer.critic)):
+        for pa, pb in zip(a.param_groups[0]["params"], b.param_groups[0]["params"]):
+            assert torch.equal(a.state[pa]["exp_avg"], b.state[pb]["exp_avg"])
+    assert r2.alg.optimizer.critic.param_groups[0]["lr"] == 1e-4    # the configured rate wins
+    # rsl-rl's single Adam over (actor, critic): the actor's moments carry over, in order.
+    single = toy_train_cfg()
+    torch.manual_seed(0)
+    env = ToyEnv(16, max_episode_length=5, seed=0)
+    r3 = AmpRunner(env, single, toy_interface(env))
+    _rollout(r3)
+    r3.alg.update()
+    r4 = _split_runner()
+    r4.alg.optimizer.load_state_dict(r3.alg.optimizer.state_dict())
+    actor_params3 = list(r3.alg.actor.parameters())
+    for p3, p4 in zip(actor_params3, r4.alg.optimizer.actor.param_groups[0]["params"]):
+        assert torch.equal(r3.alg.optimizer.state[p3]["exp_avg"], r4.alg.optimizer.actor.state[p4]["exp_avg"])
+    assert len(r4.alg.optimizer.critic.state) == 0
+
+
+def test_critic_learning_rate_must_be_positive():
+    with pytest.raises(ValueError, match="ppo.critic_learning_rate"):
+        _split_runner(critic_lr=0.0)

@@ -27,6 +27,7 @@ from rsl_rl.env import VecEnv
 from rsl_rl.storage import RolloutStorage
 from rsl_rl.utils import resolve_class, resolve_obs_groups
 
+from sdamp.amp.critic_optim import ActorCriticOptimizer
 from sdamp.amp.discriminator import Discriminator
 from sdamp.amp.gate import route_rec, v_hat as compute_v_hat
 from sdamp.amp.interface import AmpInterface
@@ -61,9 +62,14 @@ class AmpPPO(PPO):
         amp_cfg: dict,
         amp_interface: AmpInterface,
         num_steps_per_env: int,
+        critic_learning_rate: float | None = None,
         **ppo_kwargs,
     ) -> None:
         super().__init__(actor, critic, storage, **ppo_kwargs)
+        if critic_learning_rate is not None:
+            # The critic on its own fixed rate (sdamp.amp.critic_optim explains why).
+            self.optimizer = ActorCriticOptimizer(self.actor.parameters(), self.critic.parameters(),
+                                                  self.learning_rate, float(critic_learning_rate))
         self.amp = amp_interface
         self.amp_cfg = dict(amp_cfg)
         self.lambda_amp = float(amp_cfg["lambda_amp"])

@@ -41,6 +41,15 @@ class PpoCfg:
     max_grad_norm: float = 1.0
     schedule: str = "adaptive"
     desired_kl: float = 0.01
+    use_clipped_value_loss: bool = True
+    """rsl-rl's value clip: each value prediction may move at most ``clip_param`` (in return units)
+    from the rollout's value before its gradient vanishes. Returns here are ~400 (rewards are not
+    multiplied by dt), so the band is narrow; it does not freeze the critic (states inside the
+    band still move the shared network: tests/python/test_amp_ppo.py), so rsl-rl's default stays."""
+    critic_learning_rate: float | None = None
+    """None: rsl-rl's single Adam, whose KL-adaptive rate also drives the critic. A number: the
+    critic gets its own Adam at this fixed rate (``sdamp.amp.critic_optim``: why, and how
+    checkpoints without the split load)."""
 
 
 @dataclass
