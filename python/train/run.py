@@ -248,7 +248,7 @@ def train(args) -> int:
 
     import torch
 
-    from sdamp.amp.glue import build_env, export_run, seed_everything
+    from sdamp.amp.glue import build_env, export_run, seed_everything, set_action_std
     from sdamp.amp.runner import AmpRunner, latest_checkpoint
     from sdamp.config.train_cfg import to_dict, to_rsl_rl_dict
 
@@ -301,6 +301,8 @@ def train(args) -> int:
             runner.alg.learning_rate = float(cfg.ppo.learning_rate)
             for group in runner.alg.optimizer.param_groups:
                 group["lr"] = runner.alg.learning_rate
+        if "policy.init_noise_std" in args.parsed_overrides:  # a --set action std replaces the checkpoint's
+            set_action_std(runner.alg.actor, float(cfg.policy.init_noise_std))
         if rank == 0:
             print(f"resumed {ckpt} at iteration {runner.current_learning_iteration}", flush=True)
 

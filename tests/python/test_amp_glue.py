@@ -53,3 +53,19 @@ def test_motion_sample_fn_is_driven_by_the_torch_generator():
     b = fn("c", 5, torch.Generator().manual_seed(3))
     c = fn("c", 5, torch.Generator().manual_seed(4))
     assert torch.equal(a[0], b[0]) and not torch.equal(a[0], c[0]) and torch.equal(a[1], a[0] + 1)
+
+
+@pytest.mark.parametrize("std_type", ["scalar", "log"])
+def test_set_action_std_sets_every_dimension_in_either_parameterisation(std_type):
+    from tensordict import TensorDict
+    from rsl_rl.models import MLPModel
+    from sdamp.amp.glue import set_action_std
+
+    obs = TensorDict({"policy": torch.zeros(2, 5)}, batch_size=[2])
+    actor = MLPModel(obs, {"actor": ["policy"]}, "actor", 3, hidden_dims=[8],
+                     distribution_cfg={"class_name": "GaussianDistribution", "init_std": 0.5, "std_type": std_type})
+    set_action_std(actor, 0.3)
+    actor(obs, stochastic_output=True)
+    assert torch.allclose(actor.output_std, torch.full((2, 3), 0.3))
+    with pytest.raises(ValueError, match="policy.init_noise_std"):
+        set_action_std(actor, 0.0)

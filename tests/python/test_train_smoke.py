@@ -123,11 +123,14 @@ def test_a_shipped_policy_folder_resumes_into_a_new_run_with_its_recipe_and_hist
 
     new = tmp_path / "b"
     out, _ = _run("--resume", str(folder), "--out", str(new), "--max-iterations", "5", "--no-export",
-                  "--set", "amp.disc.gp_weight=20", "--set", "ppo.schedule=fixed", "--set", "ppo.learning_rate=0.002")
+                  "--set", "amp.disc.gp_weight=20", "--set", "ppo.schedule=fixed", "--set", "ppo.learning_rate=0.002",
+                  "--set", "policy.init_noise_std=0.3")
     assert out.returncode == 0, out.stderr[-3000:]
     assert "slim checkpoint" in out.stdout and "it 5/5 |" in out.stdout
     assert [r["iteration"] for r in _progress(new)] == [1, 2, 3, 4, 5]
     assert [r["learning_rate"] for r in _progress(new)][3:] == [0.002, 0.002]  # a --set rate wins over the checkpoint's
+    stds = [r["action_std"] for r in _progress(new)]   # so does a --set action std (a learned parameter)
+    assert abs(stds[2] - 0.3) > 0.1 and abs(stds[3] - 0.3) < 0.02, stds
     cfg = json.loads((new / "train_cfg.json").read_text())
     assert cfg["env"] == {"terminations.long_down_s": 2.5} and cfg["amp"]["disc"]["gp_weight"] == 20
     assert json.loads((new / "env_cfg.json").read_text())["terminations"]["long_down_s"] == 2.5

@@ -105,6 +105,21 @@ def build_env(cfg, rank: int = 0, device: str = "cpu"):
     return env, make_amp_interface(env, library, cfg.amp, device), env_cfg
 
 
+def set_action_std(actor, std: float) -> None:
+    """Set every action dimension's exploration std of an rsl-rl actor to ``std`` (its Gaussian's
+    ``std_param``, or ``log_std_param`` when the std is learned in log space). For a resume that
+    changes ``policy.init_noise_std``: the std is a learned parameter, so the checkpoint's would
+    otherwise win over the config."""
+    if not std > 0.0:
+        raise ValueError(f"policy.init_noise_std must be > 0, got {std}")
+    dist = actor.distribution
+    with torch.no_grad():
+        if getattr(dist, "std_type", "scalar") == "log":
+            dist.log_std_param.fill_(float(np.log(std)))
+        else:
+            dist.std_param.fill_(std)
+
+
 def actor_from_checkpoint(loaded: dict, train_cfg) -> torch.nn.Module:
     """The rsl-rl ``MLPModel`` actor of a checkpoint dict, on CPU, in eval mode."""
     from rsl_rl.models import MLPModel
