@@ -29,6 +29,7 @@ import dataclasses
 import difflib
 import math
 import os
+import re
 import sys
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -701,6 +702,24 @@ def generate(urdf_path: Path, visual_mesh_dir: Path | None = None) -> dict[str, 
     return {robot_name: to_text(robot, HEADER), scene_name: to_text(scene_xml(robot_name), HEADER)}
 
 
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def same_up_to_rounding(a: str, b: str, rel: float = 1e-9, abs_tol: float = 1e-15) -> bool:
+    """True when ``a`` and ``b`` differ only in numbers that agree to ``rel`` (relative) or
+    ``abs_tol``. The principal axes and moments of the link inertias come from numpy's
+    eigendecomposition, whose last bits depend on the CPU's LAPACK code path (one VM's output
+    differed from another's in the 16th-17th significant digit); everything else must match
+    exactly."""
+    if _NUMBER.sub("#", a) != _NUMBER.sub("#", b):
+        return False
+    for x, y in zip(_NUMBER.findall(a), _NUMBER.findall(b)):
+        fx, fy = float(x), float(y)
+        if abs(fx - fy) > max(abs_tol, rel * max(abs(fx), abs(fy))):
+            return False
+    return True
+
+
 def check(files: dict[str, str], out_dir: Path) -> list[str]:
     """Names and diff summaries of files in ``out_dir`` that differ from ``files``."""
     problems = []
@@ -710,7 +729,7 @@ def check(files: dict[str, str], out_dir: Path) -> list[str]:
             problems.append(f"{path}: missing")
             continue
         old = path.read_text()
-        if old != text:
+        if old != text and not same_up_to_rounding(old, text):
             diff = list(difflib.unified_diff(old.splitlines(), text.splitlines(), str(path), "generated",
                                              n=0, lineterm=""))
             body = diff[2:]

@@ -367,17 +367,16 @@ def test_fixture_is_deterministic_in_its_seed(fixture_dir, tmp_path):
     assert a["selftest"] == b["selftest"] and a["onnx"]["sha256"] == b["onnx"]["sha256"]
 
 
-@pytest.mark.parametrize("name", ["g1_unified", "g1_clock_wip"])
-def test_committed_policies_load_and_pass_their_selftest_in_python_and_cpp(name):
-    """The committed bundles (docs/bundle.md) load in both loaders, and onnxruntime and the C++
-    runner reproduce their selftest actions; the clock lineage carries the gait clock's period."""
+def test_committed_policy_loads_and_passes_its_selftest_in_python_and_cpp():
+    """The shipped bundle (docs/bundle.md) loads in both loaders, onnxruntime and the C++ runner
+    reproduce its selftest actions, and it carries the gait clock (on since iteration 4867)."""
+    name = "g1_unified"
     folder = ROOT / "policies" / name
     if not (folder / "bundle.json").is_file():
         pytest.skip(f"no {name}/bundle.json")
     doc = load_bundle(folder)  # runs the selftest in onnxruntime
     runner = sdamp_cpp.PolicyRunner(str(folder))  # the C++ selftest runs in the constructor
     terms = [t["name"] for t in doc["observation"]["terms"]]
-    if name == "g1_clock_wip":
-        assert terms[-1] == "gait_phase" and doc["observation"]["terms"][-1]["period_s"] == 0.8
-        assert doc["observation"]["dim"] == 392
+    assert terms[-1] == "gait_phase" and doc["observation"]["terms"][-1]["period_s"] == 0.8
+    assert doc["observation"]["dim"] == 392
     assert runner is not None

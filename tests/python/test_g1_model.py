@@ -367,3 +367,14 @@ def test_visual_variant_adds_meshes_without_changing_the_physics(tmp_path):
     np.testing.assert_array_equal(vis.body_inertia, prim.body_inertia)
     np.testing.assert_array_equal(vis.key_qpos, prim.key_qpos)
     assert vis.ngeom - len(meshes) == prim.ngeom
+
+
+def test_check_tolerates_only_last_digit_differences_in_numbers():
+    """The committed MJCF is compared with the generator's output exactly, except that numbers
+    may differ in their last bits (LAPACK's eigendecomposition differs across CPUs)."""
+    a = '<inertial mass="1.35" diaginertia="0.0011621179514989645 0.001534216928073759" quat="1 0 0 0" />'
+    ulp = '<inertial mass="1.35" diaginertia="0.001162117951498965 0.0015342169280737595" quat="1 0 0 0" />'
+    assert make_g1_mjcf.same_up_to_rounding(a, ulp)
+    assert not make_g1_mjcf.same_up_to_rounding(a, a.replace("1.35", "1.3500001"))    # 7e-8 relative
+    assert not make_g1_mjcf.same_up_to_rounding(a, a.replace("quat", "axisangle"))
+    assert not make_g1_mjcf.same_up_to_rounding(a, a.replace('quat="1 0 0 0"', 'quat="1 0 0"'))

@@ -182,7 +182,7 @@ def test_run_py_resume_of_a_policy_folder_needs_out(tmp_path):
     assert out.returncode == 2 and "--out NEW_RUN_DIR" in out.stderr, out.stderr
 
 
-COMMITTED_POLICIES = [SHIPPED, ROOT / "policies" / "g1_clock_wip"]
+COMMITTED_POLICIES = [SHIPPED]
 
 
 @pytest.mark.parametrize("folder", COMMITTED_POLICIES, ids=lambda p: p.name)
@@ -250,13 +250,20 @@ def test_probe_gait_names_bad_arguments(tmp_path):
 
 
 @pytest.mark.skipif(not (SHIPPED / "checkpoint.pt").is_file(), reason="no shipped policy checkpoint")
-def test_probe_gait_sees_the_shipped_policy_stand_still():
-    """The shipped policy stands at a zero command (policies/g1_unified/eval: 100 % double support)."""
+def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
+    """The shipped policy (iteration 9941) walks at 0.5 m/s by its evaluation (policies/g1_unified/eval:
+    mean vx 0.32 m/s, double support 0.34): the probe sees it travel forward with alternating
+    steps and no fall, and step at a zero command too (it marches in place)."""
     out = subprocess.run([sys.executable, str(PROBE), str(SHIPPED), "--checkpoint", str(SHIPPED / "checkpoint.pt"),
-                          "--vx", "0.0", "--robots", "4", "--seconds", "3"], capture_output=True, text=True, timeout=120, cwd=ROOT)
+                          "--vx", "0.0", "0.5", "--robots", "4", "--seconds", "4"], capture_output=True, text=True,
+                         timeout=120, cwd=ROOT)
     assert out.returncode == 0, out.stderr[-2000:]
-    line = [ln for ln in out.stdout.splitlines() if ln.startswith("vx cmd +0.00")][0]
     import re
 
-    num = lambda name: float(re.search(rf"{name} ([-+0-9.]+)", line).group(1))  # noqa: E731
-    assert abs(num("vx")) < 0.05 and num("double support") >= 0.95 and num("fallen") == 0.0
+    def nums(prefix):
+        line = [ln for ln in out.stdout.splitlines() if ln.startswith(prefix)][0]
+        return lambda name: float(re.search(rf"{name} ([-+0-9.]+)", line).group(1))
+    walk, still = nums("vx cmd +0.50"), nums("vx cmd +0.00")
+    assert walk("vx") > 0.15 and walk("double support") < 0.6 and walk("fallen") == 0.0
+    assert min(walk("airborne L"), walk("R")) > 0.1   # "airborne L <share> R <share>"
+    assert abs(still("vx")) < walk("vx") / 2 and still("fallen") == 0.0

@@ -6,7 +6,7 @@ schedule held that rate at 1e-5 to 5e-5, so the critic, which has no KL to respe
 actor's floor. Measured at iteration 9000 (64 robots x 64 steps): returns 308-338 with a spread
 (std) of 228-245 across states, value error (rms) 33-36. ``PpoCfg.critic_learning_rate`` gives
 the critic its own Adam at a fixed rate while the actor keeps rsl-rl's schedule; what it changes
-is measured in policies/g1_clock_wip/training_log.md (segment 12).
+is measured in policies/g1_unified/training_log.md (segment 12).
 
 ``ActorCriticOptimizer`` looks like the one optimizer rsl-rl expects: ``param_groups`` are the
 actor's (what the schedule writes), ``zero_grad``/``step`` act on both, and ``state_dict`` is the

@@ -103,7 +103,7 @@ class ObservationCfg:
     """Append the ``gait_phase`` term (sin, cos of 2 pi t / gait_period_s, t = time since the
     policy started) to the policy and critic frames, after ``terms``. Off in the defaults (the
     paper's 384-d observation, which the ``full`` preset keeps); the clock lineage
-    (policies/g1_clock_wip) turns it on (decision in docs/env.md: a clock gives the stepping prior
+    (policies/g1_unified from iteration 4867) turns it on (decision in docs/env.md: a clock gives the stepping prior
     that 15 M steps without one never found)."""
     gait_period_s: float = 0.8
     """One gait cycle (left and right step), s; the right leg runs half a cycle after the left."""
