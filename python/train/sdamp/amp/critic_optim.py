@@ -55,9 +55,9 @@ class ActorCriticOptimizer:
         if critic is None:
             # rsl-rl's single Adam over chain(actor, critic): keep the actor's part.
             group = dict(sd["param_groups"][0])
-            ids = group["params"][:n_actor]
-            group["params"] = ids
-            sd = {"state": {i: s for i, s in sd["state"].items() if i in set(ids)}, "param_groups": [group]}
+            ids = set(group["params"][:n_actor])
+            group["params"] = group["params"][:n_actor]
+            sd = {"state": {i: s for i, s in sd["state"].items() if i in ids}, "param_groups": [group]}
         self.actor.load_state_dict(sd)
         if critic is not None:
             critic_lr = self.critic.param_groups[0]["lr"]
