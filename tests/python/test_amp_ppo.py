@@ -171,22 +171,24 @@ def test_discriminators_train_only_every_kth_iteration():
     assert sizes == sorted(sizes) and sizes[2] > sizes[1] > sizes[0]  # the replay takes skipped rollouts too
 
 
-
-def _split_runner(critic_lr=3e-3, **alg):
+def _ppo_runner(**alg):
+    """A toy runner with PPO (``algorithm``) fields overridden."""
     cfg = toy_train_cfg()
-    cfg["algorithm"].update(critic_learning_rate=critic_lr, **alg)
+    cfg["algorithm"].update(alg)
     torch.manual_seed(0)
     env = ToyEnv(16, max_episode_length=5, seed=0)
     return AmpRunner(env, cfg, toy_interface(env))
+
+
+def _split_runner(critic_lr=3e-3, **alg):
+    return _ppo_runner(critic_learning_rate=critic_lr, **alg)
 
 
 def test_value_clip_keeps_rsl_rl_default_and_reaches_ppo():
     cfg = toy_train_cfg()
     assert cfg["algorithm"]["use_clipped_value_loss"] is True
     assert cfg["algorithm"]["critic_learning_rate"] is None
-    cfg["algorithm"]["use_clipped_value_loss"] = False
-    env = ToyEnv(16, max_episode_length=5, seed=0)
-    assert AmpRunner(env, cfg, toy_interface(env)).alg.use_clipped_value_loss is False
+    assert _ppo_runner(use_clipped_value_loss=False).alg.use_clipped_value_loss is False
 
 
 def test_critic_learning_rate_is_fixed_while_the_kl_schedule_moves_the_actor():
@@ -219,10 +221,7 @@ def test_split_optimizer_state_round_trips_and_loads_a_single_adam_state():
             assert torch.equal(a.state[pa]["exp_avg"], b.state[pb]["exp_avg"])
     assert r2.alg.optimizer.critic.param_groups[0]["lr"] == 1e-4    # the configured rate wins
     # rsl-rl's single Adam over (actor, critic): the actor's moments carry over, in order.
-    single = toy_train_cfg()
-    torch.manual_seed(0)
-    env = ToyEnv(16, max_episode_length=5, seed=0)
-    r3 = AmpRunner(env, single, toy_interface(env))
+    r3 = _ppo_runner()
     _rollout(r3)
     r3.alg.update()
     r4 = _split_runner()

@@ -370,10 +370,9 @@ def test_fixture_is_deterministic_in_its_seed(fixture_dir, tmp_path):
 def test_committed_policy_loads_and_passes_its_selftest_in_python_and_cpp():
     """The shipped bundle (docs/bundle.md) loads in both loaders, onnxruntime and the C++ runner
     reproduce its selftest actions, and it carries the gait clock (on since iteration 4867)."""
-    name = "g1_unified"
-    folder = ROOT / "policies" / name
+    folder = ROOT / "policies" / "g1_unified"
     if not (folder / "bundle.json").is_file():
-        pytest.skip(f"no {name}/bundle.json")
+        pytest.skip(f"no {folder}/bundle.json")
     doc = load_bundle(folder)  # runs the selftest in onnxruntime
     runner = sdamp_cpp.PolicyRunner(str(folder))  # the C++ selftest runs in the constructor
     terms = [t["name"] for t in doc["observation"]["terms"]]
