@@ -22,7 +22,6 @@ Exit status 2 on a bad argument or a missing run dir or checkpoint.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -32,29 +31,15 @@ sys.path.insert(0, str(ROOT / "python" / "train"))
 
 def probe(run_dir: Path, ckpt: Path, commands: list[float], robots: int, seconds: float) -> list[dict]:
     import numpy as np
-    import torch
-    from tensordict import TensorDict
 
-    from sdamp.amp.glue import actor_from_checkpoint, apply_env_overrides
-    from sdamp.config.env_cfg import EnvCfg
-    from sdamp.config.train_cfg import from_dict
     from sdamp.envs.g1_env import G1Env
     from sdamp.envs.rewards import stance_mask
+    from sdamp.eval.probe import act, load_actor, probe_env_cfg
 
-    tc = from_dict(json.loads((run_dir / "train_cfg.json").read_text()))
-    actor = actor_from_checkpoint(torch.load(ckpt, weights_only=False, map_location="cpu"), tc)
+    tc, actor = load_actor(run_dir, ckpt)
     out = []
     for vx in commands:
-        cfg = apply_env_overrides(EnvCfg(), tc.env)
-        cfg.sim.num_envs, cfg.sim.num_threads = robots, 1
-        cfg.observations.add_noise = False
-        r = cfg.resets
-        r.standing_fraction, r.rsi_locomotion_fraction, r.rsi_recovery_fraction, r.fallen_cache_fraction = 1.0, 0.0, 0.0, 0.0
-        cfg.fall_curriculum.enabled = False
-        cfg.terminations.long_down_s = None
-        cfg.commands.resample_interval_s = (2 * seconds, 2 * seconds)
-        cfg.commands.curriculum.enabled = False
-        cfg.domain_rand.pushes = False
+        cfg = probe_env_cfg(tc, robots, seconds)
         env = G1Env(cfg)
         ids = np.arange(robots)
         env.commands_mgr.commands[:] = [vx, 0.0, 0.0]
@@ -63,9 +48,7 @@ def probe(run_dir: Path, ckpt: Path, commands: list[float], robots: int, seconds
         steps, skip = int(round(seconds / env.step_dt)), int(round(2.0 / env.step_dt))
         vxs, air, fallen, shift = [], [], [], []
         for t in range(steps):
-            with torch.no_grad():
-                a = actor(TensorDict({"policy": obs["policy"]}, batch_size=[robots]))
-            obs, *_ = env.step(a)
+            obs, *_ = env.step(act(actor, obs))
             if t < skip:
                 continue
             m = env._measure(ids)

@@ -115,6 +115,29 @@ def test_reference_state_init_uses_clip_frames():
     env.close()
 
 
+def test_recovery_window_starts_only_near_a_get_up():
+    """resets.rsi_recovery_window_s = 1: every recovery start is a fallen frame of the recovery clip
+    from which the clip stands within 1 s (71 of its 8196 frames)."""
+    from sdamp.motions.dataset import RECOVERY_CLIP
+    from sdamp.motions.library import MotionLibrary
+
+    lib = MotionLibrary()
+    cfg = small_cfg(16, standing=0.0)
+    cfg.resets.rsi_recovery_fraction, cfg.resets.rsi_recovery_window_s = 1.0, 1.0
+    env = G1Env(cfg, motion_library=lib)
+    fallen, to_stand = env.recovery_clip_to_stand()
+    window = set(np.flatnonzero(fallen & (to_stand <= 1.0)).tolist())
+    assert 0 < len(window) < 0.05 * lib[RECOVERY_CLIP].num_frames
+    joints = lib[RECOVERY_CLIP].qpos[:, 7:]
+    for i in range(16):
+        k = np.flatnonzero(np.all(joints == env.state[i, env.layout.state_qpos][7:], axis=1))
+        assert len(k) and window.intersection(k.tolist()), f"robot {i}: start is not a frame within 1 s of a get-up"
+    env.close()
+    cfg.resets.rsi_recovery_window_s = -1.0
+    with pytest.raises(Exception, match="resets.rsi_recovery_window_s"):
+        cfg.validate()
+
+
 def test_feet_air_time_bookkeeping_on_a_standing_robot():
     """Both feet on the ground: no air time accrues and the stepping reward pays nothing; a foot
     lifted (bookkeeping forced to 0.3 s in the air) pays min(0.3 + dt, 0.5) when it lands."""

@@ -336,6 +336,35 @@ def test_sample_states_respects_speed_range(tmp_path):
         lib.sample_states("a", 1, np.random.default_rng(1), speed_range=(2.0, 3.0))
 
 
+def test_sample_states_draws_only_the_given_frames(tmp_path):
+    write_csv(tmp_path / "a.csv", Synthetic.rows())
+    lib = MotionLibrary(tmp_path, clips=("a",))
+    s = lib.sample_states("a", 200, np.random.default_rng(1), frames=np.array([3, 7]))
+    assert set(s.frame.tolist()) == {3, 7}
+    np.testing.assert_array_equal(s.qpos, lib["a"].qpos[s.frame])
+    with pytest.raises(ValueError, match="no frame among the 1 given"):
+        lib.sample_states("a", 1, np.random.default_rng(1), frames=np.array([10**6]))
+
+
+def test_seconds_to_stand_hand_derived():
+    """Heights 0.2 0.2 0.7 0.7 0.7 0.2 0.7 0.7(tilted 30 deg) 0.7 at 1 Hz, standing = >= 0.65 m and
+    <= 25 deg held 2 s (or to the clip's end). Standing for good: frames 2 and 3 (a run of 3 and
+    2), frame 8 (stands to the end); not 4 (a run of 1), not 6 (next is tilted), not 7 (tilted).
+    So: 2 1 0 0 4 3 2 1 0."""
+    from sdamp.motions.library import seconds_to_stand
+
+    h = np.array([0.2, 0.2, 0.7, 0.7, 0.7, 0.2, 0.7, 0.7, 0.7])
+    qpos = np.zeros((h.size, 7))
+    qpos[:, 2], qpos[:, 3] = h, 1.0
+    a = np.radians(30.0)
+    qpos[7, 3:7] = [np.cos(a / 2), np.sin(a / 2), 0.0, 0.0]
+    out = seconds_to_stand(qpos, 1.0, 0.65, 25.0, 2.0)
+    np.testing.assert_array_equal(out, [2, 1, 0, 0, 4, 3, 2, 1, 0])
+    qpos[8, 2] = 0.2   # the clip never stands again after frame 3
+    assert np.isinf(seconds_to_stand(qpos, 1.0, 0.65, 25.0, 2.0)[4:]).all()
+    np.testing.assert_array_equal(seconds_to_stand(qpos, 2.0, 0.65, 25.0, 1.0)[:4], [1.0, 0.5, 0.0, 0.0])
+
+
 def test_projected_gravity_matches_mujoco_and_torch(model):
     import torch
 

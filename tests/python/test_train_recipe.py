@@ -267,3 +267,31 @@ def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
     assert walk("vx") > 0.15 and walk("double support") < 0.6 and walk("fallen") == 0.0
     assert min(walk("airborne L"), walk("R")) > 0.1   # "airborne L <share> R <share>"
     assert abs(still("vx")) < walk("vx") / 2 and still("fallen") == 0.0
+
+
+GETUP = ROOT / "tools" / "probe_getup.py"
+
+
+def test_probe_getup_names_bad_arguments(tmp_path):
+    out = subprocess.run([sys.executable, str(GETUP), str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "train_cfg.json not found" in out.stderr, out.stderr
+    out = subprocess.run([sys.executable, str(GETUP), str(SHIPPED), "--robots", "0"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "--robots" in out.stderr, out.stderr
+
+
+@pytest.mark.skipif(not (SHIPPED / "checkpoint.pt").is_file(), reason="no shipped policy checkpoint")
+def test_probe_getup_bins_the_recovery_clip_and_reports_shares():
+    """The recovery clip's 4057 fallen frames (of 8196 at 50 Hz) by how long the clip takes to
+    stand from them: 5 within 0.5 s, 71 within 1 s, 435 within 2 s, 1406 within 4 s, all 4057 at
+    some point (counted with seconds_to_stand on the shared clip); every share is in [0, 1]."""
+    import re
+
+    out = subprocess.run([sys.executable, str(GETUP), str(SHIPPED), "--checkpoint", str(SHIPPED / "checkpoint.pt"),
+                          "--robots", "2", "--seconds", "2"], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = [ln for ln in out.stdout.splitlines() if "stood" in ln]
+    frames = [int(re.search(r"\((\d+) (?:frames|states)\)", ln).group(1)) for ln in rows]
+    assert frames[:5] == [5, 71 - 5, 435 - 71, 1406 - 435, 4057 - 1406], out.stdout
+    for ln in rows:
+        for name in ("stood", "host", "up at end"):
+            assert 0.0 <= float(re.search(rf"{name} ([0-9.]+)", ln).group(1)) <= 1.0, ln

@@ -236,6 +236,13 @@ class ResetCfg:
     rsi_recovery_fraction: float = 0.15
     fallen_cache_fraction: float = 0.25
     rsi_run_above_mps: float = 1.2
+    rsi_recovery_window_s: float | None = None
+    """Recovery-clip starts only from its fallen frames (the rewards' definition) from which the
+    clip itself stands within this many seconds (``sdamp.motions.library.seconds_to_stand``, with
+    the evaluation's standing test); None: every frame. Decision: the recovery clip is 163 s of
+    running, falling, lying and getting up, and only about 5 % of its frames lie within 2 s of a
+    get-up, so uniform starts rarely show the policy the end of a get-up, which it must learn
+    first (tools/probe_getup.py; policies/g1_unified/training_log.md, segment 15)."""
     fallen_cache_path: str = str(sdamp.MOTIONS_DATA_DIR / "fallen_states.npz")
     fallen_cache_generate_count: int = 64
     """States generated on demand when the cache file is missing."""
@@ -385,6 +392,8 @@ class EnvCfg:
             _check_fraction(f"resets.{f}", v)
         if abs(sum(fr.values()) - 1.0) > 1e-9:
             raise ConfigError(f"resets: fractions {fr} sum to {sum(fr.values())}, not 1")
+        if rs.rsi_recovery_window_s is not None:
+            _check_positive("resets.rsi_recovery_window_s", rs.rsi_recovery_window_s)
         if rs.fallen_cache_generate_count < 1:
             raise ConfigError("resets.fallen_cache_generate_count: must be >= 1")
 

@@ -22,8 +22,10 @@ from sdamp.envs.fall_curriculum import UPRIGHT_KINDS, FallCurriculum
 from sdamp.envs.kinematics import BatchedFK
 from sdamp.envs.observations import LowState, ObservationBuilder, clock_phase
 from sdamp.envs.rewards import RewardInputs, RewardManager, is_fallen
+from sdamp.eval.metrics import CriteriaCfg
 from sdamp.envs.sim import BatchedPhysics, load_training_model, make_robot_models, randomize_params
 from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
+from sdamp.motions.library import seconds_to_stand
 from sdamp.motions.features import GRAVITY_Z_INDEX, KEY_BODIES, amp_features
 from sdamp.motions.quat import projected_gravity, quat_mul, quat_rotate_inverse
 from sdamp.robot import g1
@@ -122,6 +124,7 @@ class G1Env(VecEnv):
         self._imu_site_quat = None if np.allclose(site_quat, [1.0, 0.0, 0.0, 0.0]) else site_quat
         self._motion_library = motion_library
         self._fallen_cache = None
+        self._recovery_frames_cache = None
         all_ids = np.arange(n)
         self._reset(all_ids)
         self._observe(all_ids, first=True)
@@ -191,6 +194,27 @@ class G1Env(VecEnv):
             self._motion_library = MotionLibrary(rc.motion_dir, cache=rc.motion_cache_path)
         return self._motion_library
 
+    def recovery_clip_to_stand(self) -> tuple[np.ndarray, np.ndarray]:
+        """(fallen (M,) bool by the rewards' definition, seconds to stand (M,)) of each frame of
+        the recovery clip; standing is the evaluation's test (``CriteriaCfg``)."""
+        c, rw, cr = self._library()[RECOVERY_CLIP], self.cfg.rewards, CriteriaCfg()
+        quat = c.qpos[:, 3:7] / np.linalg.norm(c.qpos[:, 3:7], axis=1, keepdims=True)
+        fallen = is_fallen(projected_gravity(quat), c.qpos[:, 2], rw.fallen_gate_threshold, rw.fallen_height_m)
+        return fallen, seconds_to_stand(c.qpos, c.rate_hz, cr.stand_height_m, cr.stand_tilt_deg, cr.stand_hold_s)
+
+    def _recovery_frames(self) -> np.ndarray | None:
+        """Frames of the recovery clip that reference-state starts draw from (None: all)."""
+        window = self.cfg.resets.rsi_recovery_window_s
+        if window is None:
+            return None
+        if self._recovery_frames_cache is None:
+            fallen, to_stand = self.recovery_clip_to_stand()
+            frames = np.flatnonzero(fallen & (to_stand <= window))
+            if not frames.size:
+                raise ValueError(f"resets.rsi_recovery_window_s: {window} s leaves no fallen frame of {RECOVERY_CLIP}")
+            self._recovery_frames_cache = frames
+        return self._recovery_frames_cache
+
     def _initial_states(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """qpos (n, nq), qvel (n, nv) for robots ``ids`` (their new commands already drawn)."""
         rc, rng, lay = self.cfg.resets, self.rng, self.layout
@@ -213,7 +237,8 @@ class G1Env(VecEnv):
             for c, name in enumerate((WALK_CLIP, RUN_CLIP, RECOVERY_CLIP)):
                 rows = sel[which == c]
                 if len(rows):
-                    b = self._library().sample_states(name, len(rows), rng)
+                    frames = self._recovery_frames() if name == RECOVERY_CLIP else None
+                    b = self._library().sample_states(name, len(rows), rng, frames=frames)
                     qpos[rows], qvel[rows] = b.qpos, b.qvel
                     qpos[rows, 2] += rc.clip_height_offset_m
         sel = np.flatnonzero(kind == 3)

@@ -1,0 +1,51 @@
+"""Quick checkpoint probes in the training env (tools/probe_gait.py, tools/probe_getup.py).
+
+A probe runs a training checkpoint's actor (mean action) in its run's env recipe without
+exporting a bundle: the monitor between checkpoints. tools/evaluate.py on an exported bundle is
+the evaluation of record.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+
+def load_actor(run_dir: Path, ckpt: Path):
+    """(train config, actor) of checkpoint ``ckpt`` of run ``run_dir`` (its train_cfg.json)."""
+    import torch
+
+    from sdamp.amp.glue import actor_from_checkpoint
+    from sdamp.config.train_cfg import from_dict
+
+    tc = from_dict(json.loads((run_dir / "train_cfg.json").read_text()))
+    return tc, actor_from_checkpoint(torch.load(ckpt, weights_only=False, map_location="cpu"), tc)
+
+
+def probe_env_cfg(tc, robots: int, seconds: float):
+    """The run's env recipe (its env overrides, domain randomization kept) for a probe: ``robots``
+    robots on one physics thread, every reset standing, no fall or command curriculum, no
+    long-down limit, commands held for longer than ``seconds``, no pushes, no observation noise."""
+    from sdamp.amp.glue import apply_env_overrides
+    from sdamp.config.env_cfg import EnvCfg
+
+    cfg = apply_env_overrides(EnvCfg(), tc.env)
+    cfg.sim.num_envs, cfg.sim.num_threads = robots, 1
+    cfg.observations.add_noise = False
+    r = cfg.resets
+    r.standing_fraction, r.rsi_locomotion_fraction, r.rsi_recovery_fraction, r.fallen_cache_fraction = 1.0, 0.0, 0.0, 0.0
+    cfg.fall_curriculum.enabled = False
+    cfg.terminations.long_down_s = None
+    cfg.commands.resample_interval_s = (2 * seconds, 2 * seconds)
+    cfg.commands.curriculum.enabled = False
+    cfg.domain_rand.pushes = False
+    return cfg
+
+
+def act(actor, obs):
+    """The actor's mean action for an env observation TensorDict."""
+    import torch
+    from tensordict import TensorDict
+
+    with torch.no_grad():
+        return actor(TensorDict({"policy": obs["policy"]}, batch_size=[obs["policy"].shape[0]]))
