@@ -54,6 +54,11 @@ def test_posture_and_recovery_terms():
                 fallen=np.array([True, False]), joint_pos=np.full((2, 29), 0.1))
     np.testing.assert_allclose(rw.upright(x, cfg), [0.5, 1.0])
     np.testing.assert_allclose(rw.recovery_upright(x, cfg), [0.5, 0.0])
+    np.testing.assert_allclose(rw.recovery_upright_lifted(x, cfg), [0.5 * 0.25, 0.0])
+    sitting = _inputs(1, gravity_b=np.array([[0.0, 0.0, -1.0]]), base_height=np.array([0.152]),
+                      head_height=np.array([0.5]), fallen=np.array([True]))
+    assert rw.recovery_upright(sitting, cfg)[0] == pytest.approx(1.0)           # sitting upright: full pay
+    assert rw.recovery_upright_lifted(sitting, cfg)[0] == pytest.approx(0.2)    # 0.152 / 0.76 of it
     np.testing.assert_allclose(rw.recovery_height(x, cfg), [0.5 * (0.25 + 0.25), 0.0])
     np.testing.assert_allclose(rw.base_height(x, cfg), [0.0, 1.0])
     np.testing.assert_allclose(rw.default_pose(x, cfg), [0.0, 29 * 0.01])

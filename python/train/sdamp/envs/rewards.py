@@ -5,7 +5,8 @@
 Group of each term (``REWARD_GROUPS``): R_cmd = track_lin_vel_xy, track_ang_vel_z (counted only
 while upright) feet_air_time, gait_contact, gait_force and feet_swing_height (stepping when commanded to move,
 the last three following the gait clock; off by default); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
-(upright only) and, while fallen, recovery_height (pelvis and head height) and recovery_upright;
+(upright only) and, while fallen, recovery_height (pelvis and head height), recovery_upright and
+recovery_upright_lifted (uprightness times pelvis height; off by default);
 C_energy = energy (|tau * qdot|), torque_sq; C_fall = fallen (every fallen step) and fall_event
 (the step a robot falls). Functions return the raw quantity (costs are positive); the sign and
 size come from the weights in ``RewardCfg.weights``. Values are per policy step, NOT multiplied by
@@ -126,6 +127,16 @@ def recovery_upright(x: RewardInputs, cfg) -> np.ndarray:
     return 0.5 * (1.0 - x.gravity_b[:, 2]) * x.fallen
 
 
+def recovery_upright_lifted(x: RewardInputs, cfg) -> np.ndarray:
+    """While fallen: uprightness (1 - g_z) / 2 times the pelvis height as a fraction of standing,
+    clipped to [0, 1]. ``recovery_upright`` pays its most to a robot sitting upright on the floor,
+    a local optimum every lineage found (docs/training.md, run B; tools/probe_getup.py at
+    iteration 10100: robots end sitting, pelvis 0.15 m, |g_z + 1| < 0.2). This one pays sitting
+    upright a fifth of that, and uprightness in proportion to how far up the pelvis is."""
+    up = 0.5 * (1.0 - x.gravity_b[:, 2])
+    return up * np.clip(x.base_height / x.base_height_target, 0.0, 1.0) * x.fallen
+
+
 def energy(x: RewardInputs, cfg) -> np.ndarray:
     """Mechanical power sum |tau * qdot| averaged over the substeps, W (cost)."""
     return np.mean(np.sum(np.abs(x.torque * x.joint_vel_sub), axis=2), axis=1)
@@ -223,6 +234,7 @@ REWARD_TERMS: dict[str, Callable[[RewardInputs, object], np.ndarray]] = {
     "default_pose": default_pose,
     "recovery_height": recovery_height,
     "recovery_upright": recovery_upright,
+    "recovery_upright_lifted": recovery_upright_lifted,
     "energy": energy,
     "torque_sq": torque_sq,
     "fallen": fallen,
@@ -238,7 +250,7 @@ REWARD_GROUPS: dict[str, str] = {
     "track_lin_vel_xy": "R_cmd", "track_ang_vel_z": "R_cmd",
     "action_rate": "R_smooth", "joint_acc": "R_smooth",
     "upright": "R_posture", "base_height": "R_posture", "default_pose": "R_posture",
-    "recovery_height": "R_posture", "recovery_upright": "R_posture",
+    "recovery_height": "R_posture", "recovery_upright": "R_posture", "recovery_upright_lifted": "R_posture",
     "energy": "C_energy", "torque_sq": "C_energy",
     "fallen": "C_fall", "fall_event": "C_fall",
     "feet_air_time": "R_cmd", "gait_contact": "R_cmd", "gait_force": "R_cmd",
