@@ -18,8 +18,12 @@ def fallen_cache(tmp_path_factory):
 
 def test_standing_reset_has_gravity_down():
     env = G1Env(small_cfg(8))
-    g = env._measure(np.arange(8))["gravity_b"]
+    m = env._measure(np.arange(8))
+    g = m["gravity_b"]
     np.testing.assert_allclose(g[:, 2], -1.0, atol=1e-9)
+    # the torso (head link) stands upright on an upright pelvis, tilted at most by the reset's
+    # joint noise on the three waist joints (+-0.05 rad each)
+    assert np.all(m["torso_up_z"] >= np.cos(3 * 0.05)) and np.all(m["torso_up_z"] <= 1.0)
     np.testing.assert_allclose(env.gate_signal.numpy(), 0.0, atol=1e-6)
     obs = env.get_observations()["policy"].numpy()
     np.testing.assert_allclose(obs[:, 3:6], np.tile([0, 0, -1.0], (8, 1)), atol=1e-6)
@@ -35,6 +39,8 @@ def test_fallen_reset_is_lying_and_cache_is_generated(fallen_cache):
     prone = g[:, 0] > 0.5  # chest down: the body x axis points at the floor
     assert np.all(np.abs(g[prone, 2]) < 0.5) and np.all(g[:, 2] > -0.4)
     assert np.all(env.fallen)
+    # lying: the torso is nearer horizontal than vertical (|z . z| < cos 45 deg)
+    assert np.all(np.abs(env._measure(np.arange(8))["torso_up_z"]) < np.sqrt(0.5))
     env.close()
 
 

@@ -59,6 +59,12 @@ def test_posture_and_recovery_terms():
                       head_height=np.array([0.5]), fallen=np.array([True]))
     assert rw.recovery_upright(sitting, cfg)[0] == pytest.approx(1.0)           # sitting upright: full pay
     assert rw.recovery_upright_lifted(sitting, cfg)[0] == pytest.approx(0.2)    # 0.152 / 0.76 of it
+    with pytest.raises(ValueError, match="torso_up_z"):
+        rw.recovery_torso_up(sitting, cfg)
+    # the torso 76 deg from vertical (z . z = 0.24), head at 0.3 m: (1.24 / 2) * (0.3 / 1.2); upright torso, head 0.6 m: 1 * 0.5
+    torso = _inputs(gravity_b=np.tile([0.0, 0.0, -0.82], (2, 1)), base_height=np.array([0.15, 0.3]),
+                    head_height=np.array([0.3, 0.6]), fallen=np.array([True, True]), torso_up_z=np.array([0.24, 1.0]))
+    np.testing.assert_allclose(rw.recovery_torso_up(torso, cfg), [0.62 * 0.25, 0.5])
     np.testing.assert_allclose(rw.recovery_height(x, cfg), [0.5 * (0.25 + 0.25), 0.0])
     np.testing.assert_allclose(rw.base_height(x, cfg), [0.0, 1.0])
     np.testing.assert_allclose(rw.default_pose(x, cfg), [0.0, 29 * 0.01])

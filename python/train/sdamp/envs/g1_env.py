@@ -82,7 +82,7 @@ class G1Env(VecEnv):
         geoms = [gi for gi in range(model.ngeom) if model.geom_bodyid[gi] == head]
         self._head_point_b = model.geom_pos[geoms[0]].copy() if geoms else np.zeros(3)
         stand = lay.stand_qpos[None]
-        _, head_h, feet_z = self._kin(stand)
+        _, head_h, feet_z, _ = self._kin(stand)
         self.feet_height_stand = feet_z[0]
         """World height of the foot bodies (FEET_BODIES) in the standing pose, m."""
         self.body_weight = float(model.body_mass.sum() * -model.opt.gravity[2])
@@ -129,25 +129,27 @@ class G1Env(VecEnv):
         self._reset(all_ids)
         self._observe(all_ids, first=True)
 
-    def _kin(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _kin(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Key bodies relative to the pelvis in the pelvis frame (n, K, 3) m, the height of the
-        head point (centre of the head capsule) (n,) m and the world height of the two foot bodies
-        (n, 2) m, of qpos rows (n, nq)."""
+        head point (centre of the head capsule) (n,) m, the world height of the two foot bodies
+        (n, 2) m, and the world z component of the head link's z axis (n,) (the head link is fixed
+        to the torso: 1 with the torso upright, 0 lying), of qpos rows (n, nq)."""
         pos, rot = self._fk(qpos)
         r_pel, p_pel = rot[:, 0], pos[:, 0]
         key_b = np.einsum("nji,nkj->nki", r_pel, pos[:, 1:1 + len(KEY_BODIES)] - p_pel[:, None])
         head_w = pos[:, -1] + np.einsum("nij,j->ni", rot[:, -1], self._head_point_b)
-        return key_b, head_w[:, 2], pos[:, 1:1 + len(g1.FEET_BODIES), 2]
+        return key_b, head_w[:, 2], pos[:, 1:1 + len(g1.FEET_BODIES), 2], rot[:, -1, 2, 2]
 
     def _measure(self, ids: np.ndarray) -> dict:
         """Noise-free quantities of the current state of robots ``ids`` (all batched)."""
         st = self.state[ids]
         qpos = st[:, self.layout.state_qpos]
         qvel = st[:, self.layout.state_qvel]
-        key_b, head_h, feet_z = self._kin(qpos)
+        key_b, head_h, feet_z, torso_up_z = self._kin(qpos)
         quat = qpos[:, 3:7] / np.linalg.norm(qpos[:, 3:7], axis=1, keepdims=True)
         return {
             "qpos": qpos, "qvel": qvel, "quat": quat, "key_b": key_b, "head_height": head_h, "feet_z": feet_z,
+            "torso_up_z": torso_up_z,
             "base_height": qpos[:, 2].copy(),
             "gravity_b": projected_gravity(quat),
             "lin_vel_b": quat_rotate_inverse(quat, qvel[:, 0:3]),
@@ -393,7 +395,7 @@ class G1Env(VecEnv):
             touchdown_air_time=touchdown_air_time,
             gait_phase=self.gait_phase(ahead=1),  # the state after this step (the counter moves below)
             contact=self._contact, foot_clearance=m["feet_z"] - self.feet_height_stand,
-            foot_force=foot_force, body_weight=self.body_weight,
+            foot_force=foot_force, body_weight=self.body_weight, torso_up_z=m["torso_up_z"],
         )
         reward, parts = self.reward_mgr.compute(rin)
 

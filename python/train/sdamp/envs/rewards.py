@@ -6,7 +6,8 @@ Group of each term (``REWARD_GROUPS``): R_cmd = track_lin_vel_xy, track_ang_vel_
 while upright) feet_air_time, gait_contact, gait_force and feet_swing_height (stepping when commanded to move,
 the last three following the gait clock; off by default); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
 (upright only) and, while fallen, recovery_height (pelvis and head height), recovery_upright and
-recovery_upright_lifted (uprightness times pelvis height; off by default);
+recovery_upright_lifted (uprightness times pelvis height) and recovery_torso_up (the torso's
+uprightness times head height), the last two off by default;
 C_energy = energy (|tau * qdot|), torque_sq; C_fall = fallen (every fallen step) and fall_event
 (the step a robot falls). Functions return the raw quantity (costs are positive); the sign and
 size come from the weights in ``RewardCfg.weights``. Values are per policy step, NOT multiplied by
@@ -46,6 +47,7 @@ class RewardInputs:
         foot_clearance: (N, 2) height of each foot body origin above its height when standing, m.
         foot_force: (N, 2) each foot's touch sensor (normal force, N) at the last substep.
         body_weight: the nominal robot's weight m g, N.
+        torso_up_z: (N,) world z component of the torso's z axis (1 upright, 0 lying).
     """
 
     commands: np.ndarray
@@ -72,6 +74,7 @@ class RewardInputs:
     foot_clearance: np.ndarray | None = None
     foot_force: np.ndarray | None = None
     body_weight: float = 0.0
+    torso_up_z: np.ndarray | None = None
 
 
 def is_fallen(gravity_b: np.ndarray, base_height: np.ndarray, gate_threshold: float, min_height_m: float) -> np.ndarray:
@@ -135,6 +138,18 @@ def recovery_upright_lifted(x: RewardInputs, cfg) -> np.ndarray:
     upright a fifth of that, and uprightness in proportion to how far up the pelvis is."""
     up = 0.5 * (1.0 - x.gravity_b[:, 2])
     return up * np.clip(x.base_height / x.base_height_target, 0.0, 1.0) * x.fallen
+
+
+def recovery_torso_up(x: RewardInputs, cfg) -> np.ndarray:
+    """While fallen: the torso's uprightness (1 + z_torso . z_world) / 2 times the head height as a
+    fraction of standing, clipped to [0, 1]. Both read the torso, not the pelvis: at iteration
+    10300 (tools/probe_getup.py) robots lay with the torso 76 deg from vertical and the waist at
+    its pitch, roll and yaw limits, which props the pelvis up to 35 deg, so the pelvis-based
+    ``recovery_upright`` and ``recovery_upright_lifted`` paid a pose that is lying. Sitting up for
+    real (torso upright, head at about half its standing height) pays half; that lying pose 0.15."""
+    _need(x, "recovery_torso_up", "torso_up_z")
+    up = 0.5 * (1.0 + x.torso_up_z)
+    return up * np.clip(x.head_height / x.head_height_target, 0.0, 1.0) * x.fallen
 
 
 def energy(x: RewardInputs, cfg) -> np.ndarray:
@@ -235,6 +250,7 @@ REWARD_TERMS: dict[str, Callable[[RewardInputs, object], np.ndarray]] = {
     "recovery_height": recovery_height,
     "recovery_upright": recovery_upright,
     "recovery_upright_lifted": recovery_upright_lifted,
+    "recovery_torso_up": recovery_torso_up,
     "energy": energy,
     "torque_sq": torque_sq,
     "fallen": fallen,
@@ -251,6 +267,7 @@ REWARD_GROUPS: dict[str, str] = {
     "action_rate": "R_smooth", "joint_acc": "R_smooth",
     "upright": "R_posture", "base_height": "R_posture", "default_pose": "R_posture",
     "recovery_height": "R_posture", "recovery_upright": "R_posture", "recovery_upright_lifted": "R_posture",
+    "recovery_torso_up": "R_posture",
     "energy": "C_energy", "torque_sq": "C_energy",
     "fallen": "C_fall", "fall_event": "C_fall",
     "feet_air_time": "R_cmd", "gait_contact": "R_cmd", "gait_force": "R_cmd",
