@@ -105,23 +105,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=10.0, help="horizon of each start (the evaluation's: 10 s)")
     p.add_argument("--seed", type=int, default=0, help="picks the start frames")
     args = p.parse_args(argv)
-    if not (args.run_dir / "train_cfg.json").is_file():
-        p.error(f"RUN_DIR: {args.run_dir / 'train_cfg.json'} not found (is {args.run_dir} a run directory?)")
-    if args.robots < 1:
-        p.error(f"--robots: {args.robots} must be >= 1")
     if not args.seconds >= 2.0:
         p.error(f"--seconds: {args.seconds} must be >= 2 (standing is counted once held for 2 s)")
-    from sdamp.amp.runner import latest_checkpoint
+    from sdamp.eval.probe import checked_run_and_checkpoint
 
-    try:
-        ckpt = args.checkpoint or latest_checkpoint(args.run_dir)
-    except FileNotFoundError as e:
-        p.error(f"RUN_DIR: {e}")
-    if not ckpt.is_file():
-        p.error(f"--checkpoint: {ckpt} not found")
-    import torch
-
-    torch.set_num_threads(1)
+    ckpt = checked_run_and_checkpoint(p, args)
     print(f"{ckpt} | {args.robots} robots per start, {args.seconds} s at a zero command, no pushes, no noise, mean action")
     for r in probe(args.run_dir, ckpt, args.robots, args.seconds, args.seed):
         med = f"{r['median_time_s']:.2f} s" if r["median_time_s"] is not None else "-"

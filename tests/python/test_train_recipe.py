@@ -242,17 +242,19 @@ def test_a_bad_env_override_is_refused_before_the_run_dir_is_touched(tmp_path):
 PROBE = ROOT / "tools" / "probe_gait.py"
 
 
-def test_probe_gait_names_bad_arguments(tmp_path):
-    out = subprocess.run([sys.executable, str(PROBE), str(tmp_path)], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and "train_cfg.json not found" in out.stderr, out.stderr
-    out = subprocess.run([sys.executable, str(PROBE), str(SHIPPED), "--seconds", "1"], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and "--seconds" in out.stderr, out.stderr
+@pytest.mark.parametrize("tool", ["probe_gait.py", "probe_getup.py"])
+@pytest.mark.parametrize("bad, named", [([], "train_cfg.json not found"), (["--seconds", "1"], "--seconds"),
+                                        (["--robots", "0"], "--robots"), (["--checkpoint", "no/such.pt"], "--checkpoint")])
+def test_probes_name_bad_arguments(tmp_path, tool, bad, named):
+    run = str(tmp_path) if not bad else str(SHIPPED)
+    out = subprocess.run([sys.executable, str(ROOT / "tools" / tool), run, *bad], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and named in out.stderr, out.stderr
 
 
 @pytest.mark.skipif(not (SHIPPED / "checkpoint.pt").is_file(), reason="no shipped policy checkpoint")
 def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
-    """The shipped policy (iteration 9941) walks at 0.5 m/s by its evaluation (policies/g1_unified/eval:
-    mean vx 0.32 m/s, double support 0.34): the probe sees it travel forward with alternating
+    """The shipped policy (iteration 10668) walks at 0.5 m/s by its evaluation (policies/g1_unified/eval:
+    mean vx 0.51 m/s, double support 0.27): the probe sees it travel forward with alternating
     steps and no fall, and step at a zero command too (it marches in place)."""
     out = subprocess.run([sys.executable, str(PROBE), str(SHIPPED), "--checkpoint", str(SHIPPED / "checkpoint.pt"),
                           "--vx", "0.0", "0.5", "--robots", "4", "--seconds", "4"], capture_output=True, text=True,
@@ -270,13 +272,6 @@ def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
 
 
 GETUP = ROOT / "tools" / "probe_getup.py"
-
-
-def test_probe_getup_names_bad_arguments(tmp_path):
-    out = subprocess.run([sys.executable, str(GETUP), str(tmp_path)], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and "train_cfg.json not found" in out.stderr, out.stderr
-    out = subprocess.run([sys.executable, str(GETUP), str(SHIPPED), "--robots", "0"], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and "--robots" in out.stderr, out.stderr
 
 
 @pytest.mark.skipif(not (SHIPPED / "checkpoint.pt").is_file(), reason="no shipped policy checkpoint")

@@ -22,11 +22,11 @@ from sdamp.envs.fall_curriculum import UPRIGHT_KINDS, FallCurriculum
 from sdamp.envs.kinematics import BatchedFK
 from sdamp.envs.observations import LowState, ObservationBuilder, clock_phase
 from sdamp.envs.rewards import RewardInputs, RewardManager, is_fallen
-from sdamp.eval.metrics import CriteriaCfg
 from sdamp.envs.sim import BatchedPhysics, load_training_model, make_robot_models, randomize_params
+from sdamp.eval.metrics import CriteriaCfg
 from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
-from sdamp.motions.library import seconds_to_stand
 from sdamp.motions.features import GRAVITY_Z_INDEX, KEY_BODIES, amp_features
+from sdamp.motions.library import seconds_to_stand
 from sdamp.motions.quat import projected_gravity, quat_mul, quat_rotate_inverse
 from sdamp.robot import g1
 

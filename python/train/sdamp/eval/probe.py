@@ -11,6 +11,28 @@ import json
 from pathlib import Path
 
 
+def checked_run_and_checkpoint(parser, args) -> Path:
+    """The checkpoint a probe runs, after the checks both probes share: ``args.run_dir`` holds a
+    train_cfg.json, ``args.robots`` >= 1, ``args.checkpoint`` (default: the run's newest) exists.
+    Each failure is ``parser.error`` (exit 2) naming the argument. Sets torch to one thread."""
+    if not (args.run_dir / "train_cfg.json").is_file():
+        parser.error(f"RUN_DIR: {args.run_dir / 'train_cfg.json'} not found (is {args.run_dir} a run directory?)")
+    if args.robots < 1:
+        parser.error(f"--robots: {args.robots} must be >= 1")
+    from sdamp.amp.runner import latest_checkpoint
+
+    try:
+        ckpt = args.checkpoint or latest_checkpoint(args.run_dir)
+    except FileNotFoundError as e:
+        parser.error(f"RUN_DIR: {e}")
+    if not ckpt.is_file():
+        parser.error(f"--checkpoint: {ckpt} not found")
+    import torch
+
+    torch.set_num_threads(1)
+    return ckpt
+
+
 def load_actor(run_dir: Path, ckpt: Path):
     """(train config, actor) of checkpoint ``ckpt`` of run ``run_dir`` (its train_cfg.json)."""
     import torch
