@@ -5,7 +5,7 @@
 Getting up is learned backwards from the recovery clip's reference-state starts: first from
 frames just before the clip stands again, then from further back. The probe starts robots from
 fallen frames of the recovery clip (fallen by the env's definition), binned by how long the clip
-itself still takes to stand from that frame (``sdamp.motions.library.seconds_to_stand``), and from the
+itself still takes to stand from that frame (``sdamp.eval.metrics.seconds_to_stand``), and from the
 fallen cache (states the env drops the robot into, lying still). Each start runs RUN_DIR's env
 recipe with the actor's mean action at a zero command for ``--seconds``, no pushes, no noise,
 no long-down limit. Per start bin it prints:

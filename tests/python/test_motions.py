@@ -351,18 +351,24 @@ def test_seconds_to_stand_hand_derived():
     <= 25 deg held 2 s (or to the clip's end). Standing for good: frames 2 and 3 (a run of 3 and
     2), frame 8 (stands to the end); not 4 (a run of 1), not 6 (next is tilted), not 7 (tilted).
     So: 2 1 0 0 4 3 2 1 0."""
-    from sdamp.motions.library import seconds_to_stand
+    from dataclasses import replace
+
+    from sdamp.eval.metrics import CriteriaCfg, seconds_to_stand, tilt_rad
+
+    def to_stand(qpos, rate_hz, hold_s):
+        cfg = replace(CriteriaCfg(), stand_height_m=0.65, stand_tilt_deg=25.0, stand_hold_s=hold_s)
+        return seconds_to_stand(qpos[:, 2], tilt_rad(qpos[:, 3:7]), rate_hz, cfg)
 
     h = np.array([0.2, 0.2, 0.7, 0.7, 0.7, 0.2, 0.7, 0.7, 0.7])
     qpos = np.zeros((h.size, 7))
     qpos[:, 2], qpos[:, 3] = h, 1.0
     a = np.radians(30.0)
     qpos[7, 3:7] = [np.cos(a / 2), np.sin(a / 2), 0.0, 0.0]
-    out = seconds_to_stand(qpos, 1.0, 0.65, 25.0, 2.0)
+    out = to_stand(qpos, 1.0, 2.0)
     np.testing.assert_array_equal(out, [2, 1, 0, 0, 4, 3, 2, 1, 0])
     qpos[8, 2] = 0.2   # the clip never stands again after frame 3
-    assert np.isinf(seconds_to_stand(qpos, 1.0, 0.65, 25.0, 2.0)[4:]).all()
-    np.testing.assert_array_equal(seconds_to_stand(qpos, 2.0, 0.65, 25.0, 1.0)[:4], [1.0, 0.5, 0.0, 0.0])
+    assert np.isinf(to_stand(qpos, 1.0, 2.0)[4:]).all()
+    np.testing.assert_array_equal(to_stand(qpos, 2.0, 1.0)[:4], [1.0, 0.5, 0.0, 0.0])
 
 
 def test_projected_gravity_matches_mujoco_and_torch(model):

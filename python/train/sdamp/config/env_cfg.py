@@ -238,7 +238,7 @@ class ResetCfg:
     rsi_run_above_mps: float = 1.2
     rsi_recovery_window_s: float | None = None
     """Recovery-clip starts only from its fallen frames (the rewards' definition) from which the
-    clip itself stands within this many seconds (``sdamp.motions.library.seconds_to_stand``, with
+    clip itself stands within this many seconds (``sdamp.eval.metrics.seconds_to_stand``, with
     the evaluation's standing test); None: every frame. Decision: the recovery clip is 163 s of
     running, falling, lying and getting up, and only about 5 % of its frames lie within 2 s of a
     get-up, so uniform starts rarely show the policy the end of a get-up, which it must learn

@@ -23,10 +23,9 @@ from sdamp.envs.kinematics import BatchedFK
 from sdamp.envs.observations import LowState, ObservationBuilder, clock_phase
 from sdamp.envs.rewards import RewardInputs, RewardManager, is_fallen
 from sdamp.envs.sim import BatchedPhysics, load_training_model, make_robot_models, randomize_params
-from sdamp.eval.metrics import CriteriaCfg
+from sdamp.eval.metrics import seconds_to_stand, tilt_rad
 from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
 from sdamp.motions.features import GRAVITY_Z_INDEX, KEY_BODIES, amp_features
-from sdamp.motions.library import seconds_to_stand
 from sdamp.motions.quat import projected_gravity, quat_mul, quat_rotate_inverse
 from sdamp.robot import g1
 
@@ -198,11 +197,11 @@ class G1Env(VecEnv):
 
     def recovery_clip_to_stand(self) -> tuple[np.ndarray, np.ndarray]:
         """(fallen (M,) bool by the rewards' definition, seconds to stand (M,)) of each frame of
-        the recovery clip; standing is the evaluation's test (``CriteriaCfg``)."""
-        c, rw, cr = self._library()[RECOVERY_CLIP], self.cfg.rewards, CriteriaCfg()
+        the recovery clip; standing is the evaluation's test (``sdamp.eval.metrics.seconds_to_stand``)."""
+        c, rw = self._library()[RECOVERY_CLIP], self.cfg.rewards
         quat = c.qpos[:, 3:7] / np.linalg.norm(c.qpos[:, 3:7], axis=1, keepdims=True)
         fallen = is_fallen(projected_gravity(quat), c.qpos[:, 2], rw.fallen_gate_threshold, rw.fallen_height_m)
-        return fallen, seconds_to_stand(c.qpos, c.rate_hz, cr.stand_height_m, cr.stand_tilt_deg, cr.stand_hold_s)
+        return fallen, seconds_to_stand(c.qpos[:, 2], tilt_rad(quat), c.rate_hz)
 
     def _recovery_frames(self) -> np.ndarray | None:
         """Frames of the recovery clip that reference-state starts draw from (None: all)."""

@@ -132,10 +132,10 @@ def recovery_upright(x: RewardInputs, cfg) -> np.ndarray:
 
 def recovery_upright_lifted(x: RewardInputs, cfg) -> np.ndarray:
     """While fallen: uprightness (1 - g_z) / 2 times the pelvis height as a fraction of standing,
-    clipped to [0, 1]. ``recovery_upright`` pays its most to a robot sitting upright on the floor,
-    a local optimum every lineage found (docs/training.md, run B; tools/probe_getup.py at
-    iteration 10100: robots end sitting, pelvis 0.15 m, |g_z + 1| < 0.2). This one pays sitting
-    upright a fifth of that, and uprightness in proportion to how far up the pelvis is."""
+    clipped to [0, 1]. ``recovery_upright`` pays its most to a robot whose pelvis is upright on the
+    floor, a local optimum every lineage found (docs/training.md, run B sat up; tools/probe_getup.py
+    at iteration 10100: robots rest with the pelvis 0.15 m high, |g_z + 1| < 0.2). This one pays
+    that a fifth, and uprightness in proportion to how far up the pelvis is."""
     up = 0.5 * (1.0 - x.gravity_b[:, 2])
     return up * np.clip(x.base_height / x.base_height_target, 0.0, 1.0) * x.fallen
 

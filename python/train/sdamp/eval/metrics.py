@@ -126,6 +126,34 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
 
 
+def standing(height_m: np.ndarray, tilt: np.ndarray, cfg: CriteriaCfg = CriteriaCfg()) -> np.ndarray:
+    """True where the robot stands: pelvis height >= stand_height_m and tilt <= stand_tilt_deg.
+    Shapes: (T,), (T,) rad -> (T,) bool."""
+    return (np.asarray(height_m) >= cfg.stand_height_m) & (np.asarray(tilt) <= math.radians(cfg.stand_tilt_deg))
+
+
+def seconds_to_stand(height_m: np.ndarray, tilt: np.ndarray, rate_hz: float,
+                     cfg: CriteriaCfg = CriteriaCfg()) -> np.ndarray:
+    """For each frame of a clip, how long the clip itself takes from that frame to stand, s.
+
+    A frame stands for good when it and the frames after it are ``standing`` for
+    stand_hold_s x rate_hz frames (or to the clip's end). That is one frame less than
+    ``time_to_stand``'s hold, whose samples span stand_hold_s: 20 ms at 50 Hz, kept so that the
+    window counts of resets.rsi_recovery_window_s stay as measured. Returns, per frame, the time to
+    the first frame at or after it that stands for good: 0 where the frame does, inf where the clip
+    never does again. Shapes: (M,) m, (M,) rad -> (M,) s.
+    """
+    ok = standing(height_m, tilt, cfg)
+    m = ok.size
+    hold = int(np.ceil(cfg.stand_hold_s * rate_hz - 1e-9))
+    good = np.zeros(m, dtype=bool)
+    for a, b in _runs(ok):
+        good[a:b if b == m else max(a, b - hold + 1)] = True
+    idx = np.append(np.flatnonzero(good), -1)  # -1: no good frame after this one
+    nxt = idx[np.searchsorted(idx[:-1], np.arange(m))]
+    return np.where(nxt >= 0, (nxt - np.arange(m)) / rate_hz, np.inf)
+
+
 def time_to_stand(t_s: np.ndarray, height_m: np.ndarray, tilt: np.ndarray,
                   cfg: CriteriaCfg = CriteriaCfg(), start_s: float | None = None) -> float | None:
     """Time from ``start_s`` until the robot stands for good, s, or None (not a success).
@@ -143,8 +171,7 @@ def time_to_stand(t_s: np.ndarray, height_m: np.ndarray, tilt: np.ndarray,
     t_s = np.asarray(t_s, dtype=np.float64)
     if start_s is None:
         start_s = float(t_s[0])
-    ok = (np.asarray(height_m) >= cfg.stand_height_m) & (np.asarray(tilt) <= math.radians(cfg.stand_tilt_deg))
-    ok &= t_s >= start_s - 1e-9
+    ok = standing(height_m, tilt, cfg) & (t_s >= start_s - 1e-9)
     eps = 1e-9
     for a, b in _runs(ok):
         t_a = t_s[a]

@@ -26,34 +26,6 @@ CACHE_SCHEMA_VERSION = 1
 """Bumped whenever features, resampling or the cache layout change (it is part of the cache key)."""
 
 
-def seconds_to_stand(qpos: np.ndarray, rate_hz: float, stand_height_m: float, stand_tilt_deg: float,
-                     hold_s: float) -> np.ndarray:
-    """For each frame of a clip, how long the clip itself takes from that frame to stand, s.
-
-    A frame stands when its pelvis is at least ``stand_height_m`` high and tilted at most
-    ``stand_tilt_deg`` from vertical, and it stands for good when that holds for ``hold_s`` from it
-    (or to the clip's end): the evaluation's standing test (``sdamp.eval.metrics.time_to_stand``).
-    Returns, per frame, the time to the first frame at or after it that stands for good: 0 where
-    the frame does, inf where the clip never does again. Shapes: qpos (M, 7+) -> (M,).
-    """
-    quat = qpos[:, 3:7] / np.linalg.norm(qpos[:, 3:7], axis=1, keepdims=True)
-    tilt = np.arccos(np.clip(-projected_gravity(quat)[:, 2], -1.0, 1.0))
-    ok = (qpos[:, 2] >= stand_height_m) & (tilt <= np.radians(stand_tilt_deg))
-    m = ok.size
-    hold = int(np.ceil(hold_s * rate_hz - 1e-9))
-    run = np.zeros(m + 1, dtype=np.int64)  # run[i]: consecutive standing frames from frame i
-    for i in range(m - 1, -1, -1):
-        run[i] = run[i + 1] + 1 if ok[i] else 0
-    good = ok & ((run[:m] >= hold) | (np.arange(m) + run[:m] == m))
-    out = np.full(m, np.inf)
-    nxt = np.inf
-    for i in range(m - 1, -1, -1):
-        if good[i]:
-            nxt = i
-        out[i] = (nxt - i) / rate_hz
-    return out
-
-
 def default_data_dir() -> Path:
     """``$SDAMP_MOTIONS_DATA`` if set, else ``sdamp.MOTIONS_DATA_DIR`` (motions/data/)."""
     env = os.environ.get("SDAMP_MOTIONS_DATA")
