@@ -256,7 +256,8 @@ class AmpRunner(OnPolicyRunner):
         env_terms = " ".join(
             f"{k[len('env/Env/'):].removeprefix('rew_')}={v:.3g}" for k, v in r.items()
             if k.startswith("env/Env/rew_") or k.startswith("env/Env/track_err")
-            or k in ("env/Env/fallen_frac", "env/Env/falls_per_s_upright_starts", "env/Env/fall_curriculum_level")
+            or k in ("env/Env/fallen_frac", "env/Env/falls_per_s_upright_starts", "env/Env/fall_curriculum_level",
+                     "env/Env/fallen_starts_stood", "env/Env/assist_level", "env/Env/assist_pulled_frac")
         ) or " ".join(f"{k[4:]}={v:.3g}" for k, v in r.items() if k.startswith("env/"))
         return (
             f"it {r['iteration']}/{total_it} | {r['steps_per_s']:.0f} steps/s | task {r['task_reward']:+.4f}"

@@ -227,6 +227,42 @@ class FallCurriculumCfg:
 
 
 @dataclass
+class GetUpAssistCfg:
+    """Get-up assistance (``sdamp.envs.assist``), training only and off by default: an upward
+    force at the torso of a robot that is getting up, HoST's vertical pull (Huang et al. 2025,
+    "Learning Humanoid Standing-up Control across Diverse Postures") adapted to this env.
+
+    The force is ``level x force_body_weight`` times the nominal body weight, applied at the
+    torso's centre of mass, world +z, only while the robot (a) fell or started fallen within the
+    last ``since_fallen_s`` seconds, (b) holds its torso within ``torso_tilt_max_deg`` of
+    vertical (it must sit up by itself: a lying robot is never lifted) and (c) has its pelvis
+    below ``release_height_frac`` of the standing height. The level starts at ``initial_level``
+    and moves by ``level_step`` every ``update_interval_steps`` policy steps on the EMA (per
+    ended episode) of the share of fallen-start episodes that stood (the evaluation's standing
+    test, ``sdamp.eval.metrics.standing``) for ``stand_hold_s`` at some point: down above
+    ``success_to_lower``, up below ``success_to_raise``. The policy never observes the force;
+    evaluation, probes and deployment never apply it.
+
+    Decision: the reset mix and rewards alone never got the policy up in 10 M steps of segments
+    15-17 (policies/g1_unified/training_log.md): it finished a get-up only from the clip's last
+    half second, so it never saw the value of standing from a sitting pose. The pull lets it
+    reach standing from there and then fades as it stands by itself."""
+
+    enabled: bool = False
+    force_body_weight: float = 0.5
+    initial_level: float = 1.0
+    since_fallen_s: float = 3.0
+    torso_tilt_max_deg: float = 60.0
+    release_height_frac: float = 0.9
+    stand_hold_s: float = 1.0
+    success_to_lower: float = 0.5
+    success_to_raise: float = 0.2
+    level_step: float = 0.05
+    update_interval_steps: int = 240
+    ema_decay: float = 0.98
+
+
+@dataclass
 class ResetCfg:
     """Mix of initial states (fractions sum to 1). Reference-state init draws walk or run frames by
     the new command's speed (run when vx > rsi_run_above_mps) and recovery-clip frames (incl. lying)."""
@@ -296,6 +332,7 @@ class EnvCfg:
     resets: ResetCfg = field(default_factory=ResetCfg)
     domain_rand: DomainRandCfg = field(default_factory=DomainRandCfg)
     fall_curriculum: FallCurriculumCfg = field(default_factory=FallCurriculumCfg)
+    assist: GetUpAssistCfg = field(default_factory=GetUpAssistCfg)
 
     def policy_terms(self) -> tuple[ObsTermCfg, ...]:
         """The policy and critic frame terms: ``observations.terms`` plus ``gait_phase`` when
@@ -410,6 +447,22 @@ class EnvCfg:
         _check_positive("fall_curriculum.level_step", fc.level_step)
         _check_positive("fall_curriculum.update_interval_steps", fc.update_interval_steps)
         _check_fraction("fall_curriculum.ema_decay", fc.ema_decay)
+
+        a = self.assist
+        _check_positive("assist.force_body_weight", a.force_body_weight)
+        _check_fraction("assist.initial_level", a.initial_level)
+        _check_positive("assist.since_fallen_s", a.since_fallen_s)
+        if not 0.0 < a.torso_tilt_max_deg <= 180.0:
+            raise ConfigError(f"assist.torso_tilt_max_deg: {a.torso_tilt_max_deg!r} must be in (0, 180]")
+        _check_positive("assist.release_height_frac", a.release_height_frac)
+        _check_positive("assist.stand_hold_s", a.stand_hold_s)
+        _check_fraction("assist.success_to_lower", a.success_to_lower)
+        _check_fraction("assist.success_to_raise", a.success_to_raise)
+        if a.success_to_raise > a.success_to_lower:
+            raise ConfigError("assist.success_to_raise: must be <= success_to_lower")
+        _check_positive("assist.level_step", a.level_step)
+        _check_positive("assist.update_interval_steps", a.update_interval_steps)
+        _check_fraction("assist.ema_decay", a.ema_decay)
 
         d = self.domain_rand
         for name in ("friction_range", "link_mass_scale_range", "base_mass_add_kg", "base_com_offset_m",

@@ -23,6 +23,8 @@ from sdamp.config.env_cfg import FallCurriculumCfg, ResetCfg
 
 UPRIGHT_KINDS = (0, 1)
 """Reset kinds (``G1Env._initial_states``) that start upright: standing, locomotion-clip frame."""
+FALLEN_KINDS = (2, 3)
+"""Reset kinds that start fallen (mostly): recovery-clip frame, fallen cache."""
 
 
 class FallCurriculum:

@@ -17,13 +17,14 @@ from tensordict import TensorDict
 from sdamp.amp.gate import gate_signal as _gate_signal
 from sdamp.config.env_cfg import EnvCfg
 from sdamp.envs import resets as R
+from sdamp.envs.assist import GetUpAssist
 from sdamp.envs.commands import CommandManager
-from sdamp.envs.fall_curriculum import UPRIGHT_KINDS, FallCurriculum
+from sdamp.envs.fall_curriculum import FALLEN_KINDS, UPRIGHT_KINDS, FallCurriculum
 from sdamp.envs.kinematics import BatchedFK
 from sdamp.envs.observations import LowState, ObservationBuilder, clock_phase
 from sdamp.envs.rewards import RewardInputs, RewardManager, is_fallen
 from sdamp.envs.sim import BatchedPhysics, load_training_model, make_robot_models, randomize_params
-from sdamp.eval.metrics import seconds_to_stand, tilt_rad
+from sdamp.eval.metrics import CriteriaCfg, seconds_to_stand, standing, tilt_rad
 from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
 from sdamp.motions.features import GRAVITY_Z_INDEX, KEY_BODIES, amp_features
 from sdamp.motions.quat import projected_gravity, quat_mul, quat_rotate_inverse
@@ -96,6 +97,16 @@ class G1Env(VecEnv):
         self.start_kind = np.zeros(n, dtype=np.int64)
         """Reset kind of each robot's episode: 0 standing, 1 locomotion clip, 2 recovery clip, 3 fallen cache."""
         self.reward_mgr = RewardManager(cfg.rewards)
+        self.assist = GetUpAssist(cfg.assist, self.body_weight)
+        self._torso_id = model.body(g1.TORSO_BODY).id
+        self._xfrc = np.zeros((n, model.nbody, 6)) if cfg.assist.enabled else None
+        self.since_fallen_s = np.full(n, 1e3)
+        """Time (s) since each robot was last fallen (0 while fallen; large for a robot not fallen yet)."""
+        self.stand_time_s = np.zeros(n)
+        """Time (s) each robot has stood without a break (the evaluation's ``standing`` test)."""
+        self.stood = np.zeros(n, dtype=bool)
+        """Whether each robot has stood for ``assist.stand_hold_s`` in this episode."""
+        self._stand_criteria = CriteriaCfg()
 
         self.state = np.zeros((n, lay.nstate))
         self._ctrl = np.zeros((n, self.decimation, model.nu))
@@ -127,6 +138,7 @@ class G1Env(VecEnv):
         all_ids = np.arange(n)
         self._reset(all_ids)
         self._observe(all_ids, first=True)
+        self.since_fallen_s[:] = np.where(self.fallen, 0.0, 1e3)
 
     def _kin(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Key bodies relative to the pelvis in the pelvis frame (n, K, 3) m, the height of the
@@ -277,6 +289,8 @@ class G1Env(VecEnv):
         self.push_vel[ids] = 0.0
         self.push_age_s[ids] = 1e3
         self.fallen_time_s[ids] = 0.0
+        self.stand_time_s[ids] = 0.0
+        self.stood[ids] = False
         self.feet_air_time[ids] = 0.0
         self._contact[ids] = 0.0
         ep = self.episode_length_buf.cpu().numpy().copy()
@@ -306,11 +320,13 @@ class G1Env(VecEnv):
             self._priv = np.zeros((self.num_envs, priv.shape[1]))
             self._amp = np.zeros((self.num_envs, amp.shape[1]))
             self._gravity_z = np.zeros(self.num_envs)
+            self._torso_up_z = np.zeros(self.num_envs)
         self._pol_frame[ids] = pol
         self._cri_frame[ids] = cri
         self._priv[ids] = priv
         self._amp[ids] = amp
         self._gravity_z[ids] = m["gravity_b"][:, 2]
+        self._torso_up_z[ids] = m["torso_up_z"]
         self.fallen[ids] = fallen
         if first:
             self._push_history(ids)
@@ -362,9 +378,10 @@ class G1Env(VecEnv):
         self._ctrl[:, :, lay.actuator_ids] = np.where(delayed[..., None], self.q_des[:, None, :], q_new[:, None, :])
         self.q_des[:] = q_new
         self._apply_pushes()
+        assist_fz = self._assist_force()
 
         start = self.state
-        self.physics.step(start, self._ctrl, self._out_state, self._out_sensor)
+        self.physics.step(start, self._ctrl, self._out_state, self._out_sensor, xfrc=self._xfrc)
         self.state = np.ascontiguousarray(self._out_state[:, -1])
         foot_force = self._out_sensor[:, -1, lay.touch_adr]
         self._contact = (foot_force > 1.0).astype(np.float64)
@@ -406,6 +423,10 @@ class G1Env(VecEnv):
         bad |= np.linalg.norm(m["qvel"][:, 0:3], axis=1) > tc.max_base_lin_vel_mps
         reward = np.where(bad, 0.0, reward)
         self.fallen_time_s = np.where(fallen, self.fallen_time_s + self.step_dt, 0.0)
+        self.since_fallen_s = np.where(fallen, 0.0, self.since_fallen_s + self.step_dt)
+        up = standing(m["base_height"], tilt_rad(m["quat"]), self._stand_criteria)
+        self.stand_time_s = np.where(up, self.stand_time_s + self.step_dt, 0.0)
+        self.stood |= self.stand_time_s >= self.cfg.assist.stand_hold_s - 1e-9
         ep = self.episode_length_buf.cpu().numpy() + 1
         self.episode_length_buf = torch.as_tensor(ep, device=self.device)
         time_out = ep >= self.max_episode_length
@@ -422,21 +443,34 @@ class G1Env(VecEnv):
 
         done_ids = np.flatnonzero(done)
         ended_len_s = ep[done_ids] * self.step_dt
+        fallen_start = done_ids[np.isin(self.start_kind[done_ids], FALLEN_KINDS)]
+        self.assist.step(self.stood[fallen_start])
         self._observe(all_ids, m=m, fallen=fallen)  # also sets self.fallen
         amp_terminal = self._amp.copy()
         if len(done_ids):
             self._reset(done_ids)
             self._observe(done_ids)
+            self.since_fallen_s[done_ids] = np.where(self.fallen[done_ids], 0.0, 1e3)
         self._push_history(done_ids)
 
         extras = {
             "time_outs": torch.from_numpy(time_out).to(self.device),
             "amp_terminal": torch.from_numpy(amp_terminal.astype(np.float32)).to(self.device),
             "amp_terminal_ids": torch.from_numpy(done_ids).to(self.device),
-            "log": self._log(parts, fallen, rin.commands, m, ended_len_s),
+            "log": self._log(parts, fallen, rin.commands, m, ended_len_s, assist_fz),
         }
         return (self.get_observations(), torch.from_numpy(reward.astype(np.float32)).to(self.device),
                 torch.from_numpy(done).to(self.device), extras)
+
+    def _assist_force(self) -> np.ndarray:
+        """Set the torso's upward pull of this step in ``self._xfrc`` (``sdamp.envs.assist``) from
+        the state at its start; returns the (N,) force, N (zeros when the assist is off)."""
+        if self._xfrc is None:
+            return np.zeros(self.num_envs)
+        base_h = self.state[:, self.layout.state_qpos.start + 2]
+        fz = self.assist.force_z(self.since_fallen_s, self._torso_up_z, base_h, self.base_height_target)
+        self._xfrc[:, self._torso_id, 2] = fz
+        return fz
 
     def _apply_pushes(self) -> None:
         dr = self.cfg.domain_rand
@@ -457,7 +491,8 @@ class G1Env(VecEnv):
         self.push_age_s[ids] = 0.0
         self.push_time_left_s[ids] = rng.uniform(*dr.push_interval_s, size=k)
 
-    def _log(self, parts: dict, fallen: np.ndarray, cmd: np.ndarray, m: dict, ended_len_s: np.ndarray) -> dict:
+    def _log(self, parts: dict, fallen: np.ndarray, cmd: np.ndarray, m: dict, ended_len_s: np.ndarray,
+             assist_fz: np.ndarray) -> dict:
         """Scalars for rsl-rl's logger (keys with '/' are written as they are)."""
         log = {f"Env/rew_{k}": float(v.mean()) for k, v in parts.items()}
         log["Env/fallen_frac"] = float(fallen.mean())
@@ -482,6 +517,11 @@ class G1Env(VecEnv):
         if not np.isnan(fc.fall_rate_ema):
             log["Env/falls_per_s_upright_starts"] = fc.fall_rate_ema
         log["Env/fast_command_frac"] = float(fast.mean())
+        if not np.isnan(self.assist.success_ema):
+            log["Env/fallen_starts_stood"] = self.assist.success_ema
+        if self.cfg.assist.enabled:
+            log["Env/assist_level"] = self.assist.level
+            log["Env/assist_pulled_frac"] = float((assist_fz > 0.0).mean())
         return log
 
     def obs_term_specs(self) -> list[dict]:
@@ -514,13 +554,16 @@ class G1Env(VecEnv):
         }
 
     def state_dict(self) -> dict:
-        """Env state worth keeping across a resume: the command and fall curricula."""
-        return {"commands": self.commands_mgr.state_dict(), "fall_curriculum": self.fall_curriculum.state_dict()}
+        """Env state worth keeping across a resume: the command and fall curricula, the get-up assist."""
+        return {"commands": self.commands_mgr.state_dict(), "fall_curriculum": self.fall_curriculum.state_dict(),
+                "assist": self.assist.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
         self.commands_mgr.load_state_dict(state["commands"])
         if "fall_curriculum" in state:  # checkpoints from before the fall curriculum start at its initial level
             self.fall_curriculum.load_state_dict(state["fall_curriculum"])
+        if "assist" in state:  # checkpoints from before the assist: its measurement restarts
+            self.assist.load_state_dict(state["assist"])
 
     @property
     def gravity_z_index(self) -> int:

@@ -29,6 +29,8 @@ from sdamp.robot import g1
 FREE_JOINT = "floating_base_joint"
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 CTRL = mujoco.mjtState.mjSTATE_CTRL.value
+CTRL_XFRC = CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED.value
+"""Control spec with body wrenches: per substep ctrl (nu) then xfrc_applied (nbody x [force, torque], world frame)."""
 
 
 class ModelLayoutError(ValueError):
@@ -220,7 +222,8 @@ class BatchedPhysics:
         self.nstate = mujoco.mj_stateSize(m0, FULLPHYSICS)
         self.nsensordata = m0.nsensordata
 
-    def step(self, state: np.ndarray, ctrl: np.ndarray, out_state: np.ndarray, out_sensor: np.ndarray) -> None:
+    def step(self, state: np.ndarray, ctrl: np.ndarray, out_state: np.ndarray, out_sensor: np.ndarray,
+             xfrc: np.ndarray | None = None) -> None:
         """Roll every robot forward ``ctrl.shape[1]`` physics steps.
 
         Args:
@@ -229,12 +232,19 @@ class BatchedPhysics:
             out_state: (N, nstep, nstate) written: the state after each substep.
             out_sensor: (N, nstep, nsensordata) written: sensors of the state BEFORE each substep
                 (MuJoCo computes sensors in mj_forward, before integration).
+            xfrc: None, or (N, nbody, 6) wrenches (force, torque; world frame, at each body's centre
+                of mass: MuJoCo's ``xfrc_applied``) held through every substep.
         The solver warm start is zero at the first substep of every call (so a robot's trajectory
         does not depend on which thread or batch slot ran it before): deterministic.
         """
+        spec = CTRL
+        if xfrc is not None:
+            n, nstep = ctrl.shape[:2]
+            ctrl = np.concatenate([ctrl, np.broadcast_to(xfrc.reshape(n, 1, -1), (n, nstep, xfrc[0].size))], axis=2)
+            spec = CTRL_XFRC
         self._pool.rollout(
             self._model_list, self._datas, state, ctrl,
-            control_spec=CTRL, skip_checks=True, nstep=ctrl.shape[1],
+            control_spec=spec, skip_checks=True, nstep=ctrl.shape[1],
             initial_warmstart=self._warmstart, state=out_state, sensordata=out_sensor,
             chunk_size=max(1, self.num_envs // (max(self.nthread, 1) * 4)),
         )

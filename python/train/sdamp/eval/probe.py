@@ -47,7 +47,7 @@ def load_actor(run_dir: Path, ckpt: Path):
 def probe_env_cfg(tc, robots: int, seconds: float):
     """The run's env recipe (its env overrides, domain randomization kept) for a probe: ``robots``
     robots on one physics thread, every reset standing, no fall or command curriculum, no
-    long-down limit, commands held for longer than ``seconds``, no pushes, no observation noise."""
+    get-up assist, no long-down limit, commands held for longer than ``seconds``, no pushes, no observation noise."""
     from sdamp.amp.glue import apply_env_overrides
     from sdamp.config.env_cfg import EnvCfg
 
@@ -57,6 +57,7 @@ def probe_env_cfg(tc, robots: int, seconds: float):
     r = cfg.resets
     r.standing_fraction, r.rsi_locomotion_fraction, r.rsi_recovery_fraction, r.fallen_cache_fraction = 1.0, 0.0, 0.0, 0.0
     cfg.fall_curriculum.enabled = False
+    cfg.assist.enabled = False
     cfg.terminations.long_down_s = None
     cfg.commands.resample_interval_s = (2 * seconds, 2 * seconds)
     cfg.commands.curriculum.enabled = False
