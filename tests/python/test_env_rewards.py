@@ -70,6 +70,18 @@ def test_posture_and_recovery_terms():
     np.testing.assert_allclose(rw.default_pose(x, cfg), [0.0, 29 * 0.01])
 
 
+def test_body_motion_costs_count_only_upright():
+    cfg = RewardCfg()
+    s30 = math.sin(math.radians(30.0))
+    x = _inputs(base_lin_vel_b=np.array([[0.3, 0.2, 1.2], [0.0, 0.0, 1.2]]),
+                base_ang_vel_b=np.array([[2.0, -1.0, 5.0], [2.0, 0.0, 0.0]]),
+                gravity_b=np.array([[s30, 0.0, -math.cos(math.radians(30.0))], [1.0, 0.0, 0.0]]),
+                fallen=np.array([False, True]))
+    np.testing.assert_allclose(rw.lin_vel_z(x, cfg), [1.44, 0.0])       # a 1.2 m/s pop-up
+    np.testing.assert_allclose(rw.ang_vel_xy(x, cfg), [5.0, 0.0])       # yaw rate not counted
+    np.testing.assert_allclose(rw.orientation(x, cfg), [0.25, 0.0])     # sin^2(30 deg)
+
+
 def test_fall_costs_and_fallen_definition():
     cfg = RewardCfg()
     g = np.array([[0.0, 0.0, -1.0], [0.0, 0.0, -0.4], [0.0, 0.0, -0.3999], [0.0, 0.0, -1.0]])

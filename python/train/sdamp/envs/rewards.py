@@ -7,7 +7,9 @@ while upright) feet_air_time, gait_contact, gait_force and feet_swing_height (st
 the last three following the gait clock; off by default); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
 (upright only) and, while fallen, recovery_height (pelvis and head height), recovery_upright and
 recovery_upright_lifted (uprightness times pelvis height) and recovery_torso_up (the torso's
-uprightness times head height), the last two off by default;
+uprightness times head height), the last two off by default, and orientation (|g_xy|^2, a cost,
+upright only, off by default); R_smooth also lin_vel_z and ang_vel_xy (pelvis vertical speed and
+roll/pitch rates, costs, upright only, off by default);
 C_energy = energy (|tau * qdot|), torque_sq; C_fall = fallen (every fallen step) and fall_event
 (the step a robot falls). Functions return the raw quantity (costs are positive); the sign and
 size come from the weights in ``RewardCfg.weights``. Values are per policy step, NOT multiplied by
@@ -152,6 +154,27 @@ def recovery_torso_up(x: RewardInputs, cfg) -> np.ndarray:
     return up * np.clip(x.head_height / x.head_height_target, 0.0, 1.0) * x.fallen
 
 
+def lin_vel_z(x: RewardInputs, cfg) -> np.ndarray:
+    """v_z^2 of the pelvis in its own frame, (m/s)^2, while upright (cost; legged_gym's term).
+    Upright only: a robot getting up must move up. At iteration 10800 robots rising from the
+    recovery clip's last frames shot up to 0.84-0.87 m (standing: 0.76 m) in 0.4 s, about
+    1.2 m/s upwards, and fell within a second (training_log.md, session 6)."""
+    return x.base_lin_vel_b[:, 2] ** 2 * ~x.fallen
+
+
+def ang_vel_xy(x: RewardInputs, cfg) -> np.ndarray:
+    """|w_xy|^2 of the pelvis (roll and pitch rates, pelvis frame), (rad/s)^2, while upright
+    (cost; legged_gym's term): no rocking, no toppling."""
+    return np.sum(x.base_ang_vel_b[:, :2] ** 2, axis=1) * ~x.fallen
+
+
+def orientation(x: RewardInputs, cfg) -> np.ndarray:
+    """|g_xy|^2 (projected gravity in the pelvis frame), sin^2 of the tilt, while upright (cost;
+    legged_gym's term). ``upright`` pays (1 - g_z) / 2, which changes by only 0.07 between 0 and
+    30 deg of tilt; this costs 0.25 at 30 deg."""
+    return np.sum(x.gravity_b[:, :2] ** 2, axis=1) * ~x.fallen
+
+
 def energy(x: RewardInputs, cfg) -> np.ndarray:
     """Mechanical power sum |tau * qdot| averaged over the substeps, W (cost)."""
     return np.mean(np.sum(np.abs(x.torque * x.joint_vel_sub), axis=2), axis=1)
@@ -251,6 +274,9 @@ REWARD_TERMS: dict[str, Callable[[RewardInputs, object], np.ndarray]] = {
     "recovery_upright": recovery_upright,
     "recovery_upright_lifted": recovery_upright_lifted,
     "recovery_torso_up": recovery_torso_up,
+    "lin_vel_z": lin_vel_z,
+    "ang_vel_xy": ang_vel_xy,
+    "orientation": orientation,
     "energy": energy,
     "torque_sq": torque_sq,
     "fallen": fallen,
@@ -267,7 +293,8 @@ REWARD_GROUPS: dict[str, str] = {
     "action_rate": "R_smooth", "joint_acc": "R_smooth",
     "upright": "R_posture", "base_height": "R_posture", "default_pose": "R_posture",
     "recovery_height": "R_posture", "recovery_upright": "R_posture", "recovery_upright_lifted": "R_posture",
-    "recovery_torso_up": "R_posture",
+    "recovery_torso_up": "R_posture", "orientation": "R_posture",
+    "lin_vel_z": "R_smooth", "ang_vel_xy": "R_smooth",
     "energy": "C_energy", "torque_sq": "C_energy",
     "fallen": "C_fall", "fall_event": "C_fall",
     "feet_air_time": "R_cmd", "gait_contact": "R_cmd", "gait_force": "R_cmd",
