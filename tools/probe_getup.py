@@ -56,7 +56,7 @@ def probe(run_dir: Path, ckpt: Path, robots: int, seconds: float, seed: int) -> 
         pick = rng.choice(frames, size=robots)
         names.append(f"clip {lo:g}-{hi:g} s before standing ({frames.size} frames)")
         q = clip.qpos[pick].copy()
-        q[:, 2] += cfg.resets.clip_height_offset_m
+        q[:, 2] += cfg.resets.clip_height_offset_m + env.clip_floor_lift(RECOVERY_CLIP)[pick]  # as the env's starts
         qpos.append(q)
         qvel.append(clip.qvel[pick])
     cache = env._fallen_states()

@@ -108,7 +108,8 @@ def test_reference_state_init_uses_clip_frames():
             k = np.flatnonzero(np.all(j == qpos[i, 7:], axis=1))
             if len(k):
                 found[c] += 1
-                np.testing.assert_allclose(qpos[i, 2], lib[c].qpos[k[0], 2] + cfg.resets.clip_height_offset_m)
+                np.testing.assert_allclose(qpos[i, 2], lib[c].qpos[k[0], 2] + cfg.resets.clip_height_offset_m
+                                           + env.clip_floor_lift(c)[k[0]])
                 run = env.commands_mgr.commands[i, 0] > cfg.resets.rsi_run_above_mps
                 assert c == RECOVERY_CLIP or (c == RUN_CLIP) == run
                 break
@@ -118,6 +119,45 @@ def test_reference_state_init_uses_clip_frames():
     for _ in range(10):
         obs, _, done, _ = env.step(torch.zeros(24, 29))
     assert torch.isfinite(obs["policy"]).all() and not done.any()
+    env.close()
+
+
+def test_clip_floor_lift_puts_every_frame_on_the_floor_not_in_it():
+    """After the lift no collision geom is inside the floor (deepest floor contact >= 0), a frame
+    that was clear is not moved, and a lifted frame just touches it (1 mm lower it is 1 mm in)."""
+    import mujoco
+
+    from sdamp.motions.dataset import RECOVERY_CLIP
+    from sdamp.motions.library import MotionLibrary
+
+    lib = MotionLibrary()
+    env = G1Env(small_cfg(1), motion_library=lib)
+    lift = env.clip_floor_lift(RECOVERY_CLIP)
+    c, model = lib[RECOVERY_CLIP], env.model
+    assert lift.shape == (c.num_frames,) and (lift >= 0).all()
+    assert (lift > 0.005).mean() > 0.25  # the clip as retargeted: about half its frames in the floor
+    data = mujoco.MjData(model)
+    floor = model.geom_bodyid == 0
+
+    def deepest(q):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        con = data.contact[:data.ncon]
+        on = floor[con.geom1] | floor[con.geom2]
+        return float(con.dist[on].min()) if on.any() else np.inf
+
+    for f in np.random.default_rng(0).choice(c.num_frames, size=40, replace=False):
+        before = deepest(c.qpos[f])
+        q = c.qpos[f].copy()
+        q[2] += lift[f]
+        after = deepest(q)
+        assert after >= -1e-6, (f, after)
+        if before >= 0:
+            assert lift[f] == 0.0
+        else:  # just touching: 1 mm lower it is 1 mm in
+            q[2] -= 0.001
+            assert deepest(q) == pytest.approx(-0.001, abs=1e-6), (f, before)
     env.close()
 
 

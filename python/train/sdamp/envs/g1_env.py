@@ -9,6 +9,7 @@ key bodies -> rewards -> terminations -> resets of ended robots -> observations.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import torch
 from rsl_rl.env import VecEnv
@@ -135,6 +136,7 @@ class G1Env(VecEnv):
         self._motion_library = motion_library
         self._fallen_cache = None
         self._recovery_frames_cache = None
+        self._floor_lift_cache: dict[str, np.ndarray] = {}
         all_ids = np.arange(n)
         self._reset(all_ids)
         self._observe(all_ids, first=True)
@@ -215,6 +217,29 @@ class G1Env(VecEnv):
         fallen = is_fallen(projected_gravity(quat), c.qpos[:, 2], rw.fallen_gate_threshold, rw.fallen_height_m)
         return fallen, seconds_to_stand(c.qpos[:, 2], tilt_rad(quat), c.rate_hz)
 
+    def clip_floor_lift(self, name: str) -> np.ndarray:
+        """(M,) m: how far each frame of clip ``name`` must be raised so that no collision geom of
+        the training model is inside the floor (0 where none is); cached per clip. Reference-state
+        starts add it to ``resets.clip_height_offset_m``. Why: the retargeted recovery clip puts the
+        robot up to 96 mm into the floor (measured at 28-69 % of its fallen frames, by bin of the
+        time to stand, with the 2 cm offset), and MuJoCo pushes such a start out with a kick
+        (training_log.md, session 6)."""
+        if name not in self._floor_lift_cache:
+            c, model = self._library()[name], self.model
+            data = mujoco.MjData(model)
+            floor = model.geom_bodyid == 0
+            lift = np.zeros(c.num_frames)
+            for f in range(c.num_frames):
+                data.qpos[:] = c.qpos[f]
+                mujoco.mj_kinematics(model, data)
+                mujoco.mj_collision(model, data)
+                con = data.contact[:data.ncon]
+                on_floor = floor[con.geom1] | floor[con.geom2]
+                if on_floor.any():
+                    lift[f] = max(0.0, -float(con.dist[on_floor].min()))
+            self._floor_lift_cache[name] = lift
+        return self._floor_lift_cache[name]
+
     def _recovery_frames(self) -> np.ndarray | None:
         """Frames of the recovery clip that reference-state starts draw from (None: all)."""
         window = self.cfg.resets.rsi_recovery_window_s
@@ -253,7 +278,7 @@ class G1Env(VecEnv):
                     frames = self._recovery_frames() if name == RECOVERY_CLIP else None
                     b = self._library().sample_states(name, len(rows), rng, frames=frames)
                     qpos[rows], qvel[rows] = b.qpos, b.qvel
-                    qpos[rows, 2] += rc.clip_height_offset_m
+                    qpos[rows, 2] += rc.clip_height_offset_m + self.clip_floor_lift(name)[b.frame]
         sel = np.flatnonzero(kind == 3)
         if len(sel):
             cache = self._fallen_states()
