@@ -50,7 +50,8 @@ def probe(run_dir: Path, ckpt: Path, robots: int, seconds: float, seed: int) -> 
     fallen, to_stand = env.recovery_clip_to_stand()
     names, qpos, qvel = [], [], []
     for lo, hi in CLIP_BINS_S:
-        frames = np.flatnonzero(fallen & (to_stand > lo) & (to_stand <= hi) & np.isfinite(to_stand))
+        frames = np.flatnonzero(fallen & (to_stand > lo) & (to_stand <= hi) & np.isfinite(to_stand)
+                                & env.clip_start_ok(RECOVERY_CLIP))  # as the env's starts
         if not frames.size:
             raise SystemExit(f"error: the recovery clip has no fallen frame {lo}-{hi} s before it stands")
         pick = rng.choice(frames, size=robots)

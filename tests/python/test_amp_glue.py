@@ -69,3 +69,27 @@ def test_set_action_std_sets_every_dimension_in_either_parameterisation(std_type
     assert torch.allclose(actor.output_std, torch.full((2, 3), 0.3))
     with pytest.raises(ValueError, match="policy.init_noise_std"):
         set_action_std(actor, 0.0)
+
+
+def test_expert_features_are_the_clips_lifted_out_of_the_floor_as_starts_are(env_and_iface):
+    # The discriminators must judge robots and clips at the same height: the env raises every
+    # reference-state start by clip_floor_lift, so the expert features are raised the same way.
+    from sdamp.amp.glue import lifted_expert_features
+    from sdamp.motions.features import FEATURE_LAYOUT, lift_features
+
+    env, iface = env_and_iface
+    lib = env._library()
+    clips = (iface.expert.rec_clip, iface.expert.walk_clip, iface.expert.run_clip)
+    lifted = lifted_expert_features(env, lib, clips)
+    h = FEATURE_LAYOUT["base_height"].start
+    for c in clips:
+        lift = env.clip_floor_lift(c)
+        np.testing.assert_allclose(lifted[c][:, h], lib[c].features[:, h] + lift, atol=1e-6)
+        assert np.array_equal(lifted[c], lift_features(lib[c].features, lift, lib.rate_hz).astype(np.float32))
+    # What the sampler hands the recovery discriminator is made of those rows only.
+    s, s_next, _ = iface.expert.rec(100, torch.Generator().manual_seed(1))
+    rows = torch.from_numpy(lifted[iface.expert.rec_clip])
+    for a, b in zip(s, s_next):
+        t = (rows == a).all(1).nonzero().squeeze(1)
+        assert t.numel() >= 1 and torch.equal(b, rows[t[0] + 1])
+    assert env.clip_floor_lift(iface.expert.rec_clip).max() > 0.05  # the recovery clip is lifted by cm

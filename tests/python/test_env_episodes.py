@@ -184,6 +184,45 @@ def test_recovery_window_starts_only_near_a_get_up():
         cfg.validate()
 
 
+def test_self_penetrating_clip_frames_are_never_starts():
+    """resets.rsi_max_self_penetration_m = 5 mm: no recovery start has two robot geoms more than
+    5 mm into each other, though the clip has such frames within 2 s of a get-up; the measured
+    overlap is MuJoCo's own deepest robot-robot contact of that frame."""
+    import mujoco
+
+    from sdamp.motions.dataset import RECOVERY_CLIP
+    from sdamp.motions.library import MotionLibrary
+
+    lib = MotionLibrary()
+    cfg = small_cfg(32, standing=0.0)
+    cfg.resets.rsi_recovery_fraction, cfg.resets.rsi_recovery_window_s = 1.0, 2.0
+    cfg.resets.rsi_max_self_penetration_m = 0.005
+    env = G1Env(cfg, motion_library=lib)
+    pen = env.clip_self_penetration(RECOVERY_CLIP)
+    fallen, to_stand = env.recovery_clip_to_stand()
+    window = fallen & (to_stand <= 2.0)
+    assert (pen[window] > 0.005).sum() >= 10  # the clip as retargeted overlaps in ~1 in 5 of them
+    allowed = set(np.flatnonzero(window & (pen <= 0.005)).tolist())
+    assert set(env._start_frames(RECOVERY_CLIP).tolist()) == allowed
+    joints = lib[RECOVERY_CLIP].qpos[:, 7:]
+    for i in range(32):
+        k = np.flatnonzero(np.all(joints == env.state[i, env.layout.state_qpos][7:], axis=1))
+        assert allowed.intersection(k.tolist()), f"robot {i}: start is not an allowed frame"
+    # The overlap of the worst frame, by MuJoCo's collision pass on the bare clip pose.
+    model, data = env.model, mujoco.MjData(env.model)
+    f = int(np.argmax(pen))
+    data.qpos[:] = lib[RECOVERY_CLIP].qpos[f]
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_collision(model, data)
+    con = data.contact[:data.ncon]
+    robot = (model.geom_bodyid[con.geom1] != 0) & (model.geom_bodyid[con.geom2] != 0)
+    assert pen[f] == pytest.approx(-con.dist[robot].min(), abs=1e-12) and pen[f] > 0.02
+    env.close()
+    cfg.resets.rsi_max_self_penetration_m = 0.0
+    with pytest.raises(Exception, match="resets.rsi_max_self_penetration_m"):
+        cfg.validate()
+
+
 def test_feet_air_time_bookkeeping_on_a_standing_robot():
     """Both feet on the ground: no air time accrues and the stepping reward pays nothing; a foot
     lifted (bookkeeping forced to 0.3 s in the air) pays min(0.3 + dt, 0.5) when it lands."""

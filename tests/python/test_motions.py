@@ -26,7 +26,7 @@ import sdamp
 from sdamp.motions import (CLIP_NAMES, CLIP_SHA256, FEATURE_DIM, FEATURE_LAYOUT, GRAVITY_Z_INDEX, KEY_BODIES,
                            MotionFormatError, MotionLibrary, amp_features, default_data_dir, finite_difference_qvel,
                            gate_signal, key_body_ids, key_body_pos_b, key_body_pos_b_from_data,
-                           key_body_pos_b_from_xpos, load_csv, load_model, model_info, projected_gravity, resample)
+                           key_body_pos_b_from_xpos, lift_features, load_csv, load_model, model_info, projected_gravity, resample)
 from sdamp.motions.dataset import DATASET_JOINT_NAMES, SOURCE_FPS
 from sdamp.motions.model import MODEL_PATH
 from sdamp.robot import g1
@@ -435,6 +435,34 @@ def test_clip_features_equal_features_of_an_mjdata_set_to_the_frame(tmp_path, mo
             np.testing.assert_allclose(c.features[i, L["base_ang_vel_b"]], vel[:3], atol=1e-10)
             g = data.xmat[base].reshape(3, 3).T @ [0.0, 0.0, -1.0]
             np.testing.assert_allclose(c.features[i, L["projected_gravity"]], g, atol=1e-12)
+
+
+def test_lifted_features_equal_features_of_the_raised_clip(tmp_path, model):
+    write_csv(tmp_path / "s.csv", Synthetic.rows())
+    c = MotionLibrary(tmp_path, clips=("s",))["s"]
+    L, m = FEATURE_LAYOUT, c.num_frames
+    lift = 0.03 * (1 + np.sin(np.arange(m) * 0.7))  # a lift that changes every frame
+    # Parity with amp_features of the raised poses, whose world z velocity gains the lift's rate.
+    qpos, qvel = c.qpos.copy(), c.qvel.copy()
+    qpos[:, 2] += lift
+    qvel[:, 2] += np.gradient(lift, 1.0 / c.rate_hz)
+    want = amp_features(qpos, qvel, key_body_pos_b(model, qpos))
+    np.testing.assert_allclose(lift_features(c.features, lift, c.rate_hz), want, atol=1e-12, rtol=0)
+    # Hand-derived: a constant 5 cm lift moves base_height only.
+    out = lift_features(c.features, np.full(m, 0.05), c.rate_hz)
+    np.testing.assert_allclose(out[:, L["base_height"]], c.features[:, L["base_height"]] + 0.05, atol=1e-15)
+    keep = np.ones(FEATURE_DIM, bool)
+    keep[L["base_height"]] = False
+    assert np.array_equal(out[:, keep], c.features[:, keep])
+    # An upright frame (g_b = 0 0 -1) on a lift rising 1 cm per 1/50 s gains vz_b = 0.5 m/s.
+    f = np.zeros((3, FEATURE_DIM))
+    f[:, L["projected_gravity"]] = [0.0, 0.0, -1.0]
+    out = lift_features(f, np.array([0.0, 0.01, 0.02]), 50.0)
+    np.testing.assert_allclose(out[:, L["base_lin_vel_b"]], [[0, 0, 0.5]] * 3, atol=1e-12)
+    with pytest.raises(ValueError, match="lift_m"):
+        lift_features(c.features, lift[:-1], c.rate_hz)
+    with pytest.raises(ValueError, match="features"):
+        lift_features(c.features[:, :5], lift, c.rate_hz)
 
 
 @needs_real

@@ -14,15 +14,20 @@ from sdamp.amp.expert import ExpertSampler, SampleFn
 from sdamp.amp.interface import AmpInterface
 
 
-def motion_sample_fn(library) -> SampleFn:
+def motion_sample_fn(library, features: dict | None = None) -> SampleFn:
     """Adapter: ``MotionLibrary.sample_transitions`` (numpy Generator, numpy arrays) -> torch.
 
     The numpy generator of each call is seeded from the caller's torch generator, so all of the
-    algorithm's sampling state is one torch generator (saved in checkpoints).
+    algorithm's sampling state is one torch generator (saved in checkpoints). ``features``
+    (clip name -> (M, F) per-frame features) replaces the library's features of those clips at
+    the drawn frames (``make_amp_interface`` passes the floor-lifted ones).
     """
     def sample(clip: str, n: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
         seed = int(torch.randint(0, 2**62, (1,), generator=generator, device=generator.device).item())
         batch = library.sample_transitions(clip, n, np.random.default_rng(seed))
+        if features is not None and clip in features:
+            f = features[clip]
+            return torch.from_numpy(f[batch.frame]), torch.from_numpy(f[batch.frame + 1])
         return torch.from_numpy(batch.state), torch.from_numpy(batch.next_state)
     return sample
 
@@ -31,7 +36,8 @@ def make_amp_interface(env, library, amp_cfg, device: str = "cpu") -> AmpInterfa
     """``AmpInterface`` of a ``sdamp.envs.G1Env`` and a ``sdamp.motions.MotionLibrary``."""
     from sdamp.motions.features import FEATURE_DIM, GRAVITY_Z_INDEX
 
-    for clip in (amp_cfg.rec_clip, amp_cfg.walk_clip, amp_cfg.run_clip):
+    clips = (amp_cfg.rec_clip, amp_cfg.walk_clip, amp_cfg.run_clip)
+    for clip in clips:
         if clip not in library.clip_names:
             raise ValueError(f"amp clip {clip!r} not in the motion library (has {list(library.clip_names)})")
     if library.feature_dim != FEATURE_DIM:
@@ -42,10 +48,21 @@ def make_amp_interface(env, library, amp_cfg, device: str = "cpu") -> AmpInterfa
         gravity_z_index=GRAVITY_Z_INDEX,
         forward_command=lambda: _forward_command(env),
         terminal_features=_terminal_features,
-        expert=ExpertSampler(motion_sample_fn(library), amp_cfg.rec_clip, amp_cfg.walk_clip, amp_cfg.run_clip, device),
+        expert=ExpertSampler(motion_sample_fn(library, lifted_expert_features(env, library, clips)),
+                             amp_cfg.rec_clip, amp_cfg.walk_clip, amp_cfg.run_clip, device),
         step_dt=float(env.step_dt),
         task_reward_dt_scaled=bool(getattr(env, "task_reward_dt_scaled", False)),
     )
+
+
+def lifted_expert_features(env, library, clips) -> dict[str, np.ndarray]:
+    """Clip name -> (M, F) float32 features of the clip as the env starts robots from it: raised
+    by ``env.clip_floor_lift`` frame by frame (``sdamp.motions.features.lift_features``). The
+    2 cm start clearance (``resets.clip_height_offset_m``) is not added: it is a drop, not a pose."""
+    from sdamp.motions.features import lift_features
+
+    return {c: lift_features(library[c].features, env.clip_floor_lift(c), library.rate_hz).astype(np.float32)
+            for c in dict.fromkeys(clips)}
 
 
 def _forward_command(env) -> torch.Tensor:

@@ -279,6 +279,11 @@ class ResetCfg:
     running, falling, lying and getting up, and only about 5 % of its frames lie within 2 s of a
     get-up, so uniform starts rarely show the policy the end of a get-up, which it must learn
     first (tools/probe_getup.py; policies/g1_unified/training_log.md, segment 15)."""
+    rsi_max_self_penetration_m: float | None = 0.005
+    """Clip frames in which two of the robot's own collision geoms overlap by more than this are
+    never starts (None: every frame may be). Why: the retargeted recovery clip has 11-35 % of its
+    fallen frames 0.5-4 s before a get-up with limbs up to 68 mm inside each other; MuJoCo pushes
+    them apart at the first step, a kick the policy never meets again (training_log.md, session 7)."""
     fallen_cache_path: str = str(sdamp.MOTIONS_DATA_DIR / "fallen_states.npz")
     fallen_cache_generate_count: int = 64
     """States generated on demand when the cache file is missing."""
@@ -431,6 +436,8 @@ class EnvCfg:
             raise ConfigError(f"resets: fractions {fr} sum to {sum(fr.values())}, not 1")
         if rs.rsi_recovery_window_s is not None:
             _check_positive("resets.rsi_recovery_window_s", rs.rsi_recovery_window_s)
+        if rs.rsi_max_self_penetration_m is not None:
+            _check_positive("resets.rsi_max_self_penetration_m", rs.rsi_max_self_penetration_m)
         if rs.fallen_cache_generate_count < 1:
             raise ConfigError("resets.fallen_cache_generate_count: must be >= 1")
 

@@ -135,8 +135,8 @@ class G1Env(VecEnv):
         self._imu_site_quat = None if np.allclose(site_quat, [1.0, 0.0, 0.0, 0.0]) else site_quat
         self._motion_library = motion_library
         self._fallen_cache = None
-        self._recovery_frames_cache = None
-        self._floor_lift_cache: dict[str, np.ndarray] = {}
+        self._start_frames_cache: dict[str, np.ndarray | None] = {}
+        self._clip_contact_cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         all_ids = np.arange(n)
         self._reset(all_ids)
         self._observe(all_ids, first=True)
@@ -220,15 +220,24 @@ class G1Env(VecEnv):
     def clip_floor_lift(self, name: str) -> np.ndarray:
         """(M,) m: how far each frame of clip ``name`` must be raised so that no collision geom of
         the training model is inside the floor (0 where none is); cached per clip. Reference-state
-        starts add it to ``resets.clip_height_offset_m``. Why: the retargeted recovery clip puts the
-        robot up to 96 mm into the floor (measured at 28-69 % of its fallen frames, by bin of the
-        time to stand, with the 2 cm offset), and MuJoCo pushes such a start out with a kick
-        (training_log.md, session 6)."""
-        if name not in self._floor_lift_cache:
+        starts add it to ``resets.clip_height_offset_m``, and the expert features of the
+        discriminators are raised by it too (``sdamp.amp.glue.lifted_expert_features``). Why: the
+        retargeted recovery clip puts the robot up to 116 mm into the floor (78 % of its fallen
+        frames more than 5 mm), and MuJoCo pushes such a start out with a kick (training_log.md,
+        session 6)."""
+        return self._clip_contacts(name)[0]
+
+    def clip_self_penetration(self, name: str) -> np.ndarray:
+        """(M,) m: the deepest overlap of two of the robot's own collision geoms in each frame of
+        clip ``name`` (0 where none overlap); cached per clip. It does not depend on the lift."""
+        return self._clip_contacts(name)[1]
+
+    def _clip_contacts(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        if name not in self._clip_contact_cache:
             c, model = self._library()[name], self.model
             data = mujoco.MjData(model)
             floor = model.geom_bodyid == 0
-            lift = np.zeros(c.num_frames)
+            lift, pen = np.zeros(c.num_frames), np.zeros(c.num_frames)
             for f in range(c.num_frames):
                 data.qpos[:] = c.qpos[f]
                 mujoco.mj_kinematics(model, data)
@@ -237,21 +246,35 @@ class G1Env(VecEnv):
                 on_floor = floor[con.geom1] | floor[con.geom2]
                 if on_floor.any():
                     lift[f] = max(0.0, -float(con.dist[on_floor].min()))
-            self._floor_lift_cache[name] = lift
-        return self._floor_lift_cache[name]
+                if (~on_floor).any():
+                    pen[f] = max(0.0, -float(con.dist[~on_floor].min()))
+            self._clip_contact_cache[name] = (lift, pen)
+        return self._clip_contact_cache[name]
 
-    def _recovery_frames(self) -> np.ndarray | None:
-        """Frames of the recovery clip that reference-state starts draw from (None: all)."""
-        window = self.cfg.resets.rsi_recovery_window_s
-        if window is None:
-            return None
-        if self._recovery_frames_cache is None:
-            fallen, to_stand = self.recovery_clip_to_stand()
-            frames = np.flatnonzero(fallen & (to_stand <= window))
-            if not frames.size:
-                raise ValueError(f"resets.rsi_recovery_window_s: {window} s leaves no fallen frame of {RECOVERY_CLIP}")
-            self._recovery_frames_cache = frames
-        return self._recovery_frames_cache
+    def clip_start_ok(self, name: str) -> np.ndarray:
+        """(M,) bool: frames of clip ``name`` that pass ``resets.rsi_max_self_penetration_m``."""
+        limit = self.cfg.resets.rsi_max_self_penetration_m
+        if limit is None:
+            return np.ones(self._library()[name].num_frames, dtype=bool)
+        return self.clip_self_penetration(name) <= limit
+
+    def _start_frames(self, name: str) -> np.ndarray | None:
+        """Frames of clip ``name`` that reference-state starts draw from (None: all). Every clip:
+        ``clip_start_ok``; the recovery clip also only its fallen frames within
+        ``resets.rsi_recovery_window_s`` of the clip standing."""
+        if name not in self._start_frames_cache:
+            rc = self.cfg.resets
+            ok = None if rc.rsi_max_self_penetration_m is None else self.clip_start_ok(name)
+            if name == RECOVERY_CLIP and rc.rsi_recovery_window_s is not None:
+                fallen, to_stand = self.recovery_clip_to_stand()
+                ok = (fallen & (to_stand <= rc.rsi_recovery_window_s)) & (True if ok is None else ok)
+            frames = None if ok is None else np.flatnonzero(ok)
+            if frames is not None and not frames.size:
+                raise ValueError(f"resets.rsi_recovery_window_s {rc.rsi_recovery_window_s} s and "
+                                 f"resets.rsi_max_self_penetration_m {rc.rsi_max_self_penetration_m} m "
+                                 f"leave no start frame of {name}")
+            self._start_frames_cache[name] = frames
+        return self._start_frames_cache[name]
 
     def _initial_states(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """qpos (n, nq), qvel (n, nv) for robots ``ids`` (their new commands already drawn)."""
@@ -275,8 +298,7 @@ class G1Env(VecEnv):
             for c, name in enumerate((WALK_CLIP, RUN_CLIP, RECOVERY_CLIP)):
                 rows = sel[which == c]
                 if len(rows):
-                    frames = self._recovery_frames() if name == RECOVERY_CLIP else None
-                    b = self._library().sample_states(name, len(rows), rng, frames=frames)
+                    b = self._library().sample_states(name, len(rows), rng, frames=self._start_frames(name))
                     qpos[rows], qvel[rows] = b.qpos, b.qvel
                     qpos[rows, 2] += rc.clip_height_offset_m + self.clip_floor_lift(name)[b.frame]
         sel = np.flatnonzero(kind == 3)

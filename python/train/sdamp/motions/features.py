@@ -36,7 +36,7 @@ from sdamp.robot import g1
 
 __all__ = [
     "KEY_BODIES", "FEATURE_LAYOUT", "FEATURE_DIM", "FEATURE_NAMES", "GRAVITY_Z_INDEX", "GATE_THRESHOLD",
-    "amp_features", "feature_names", "gate_signal", "projected_gravity", "key_body_ids", "key_body_pos_b",
+    "amp_features", "feature_names", "gate_signal", "lift_features", "projected_gravity", "key_body_ids", "key_body_pos_b",
     "key_body_pos_b_from_data",
     "key_body_pos_b_from_xpos",
 ]
@@ -117,6 +117,35 @@ def amp_features(qpos, qvel, key_body_pos_b):
     import torch
 
     return torch.cat(parts, dim=-1)
+
+
+def lift_features(features: np.ndarray, lift_m: np.ndarray, rate_hz: float) -> np.ndarray:
+    """Features of a clip whose pelvis is raised by ``lift_m[t]`` at frame t, as ``amp_features``
+    of the raised poses would give them: base_height + lift, and base_lin_vel_b + R^T (0, 0, l')
+    = base_lin_vel_b - l' g_b, where l' is the lift's rate by central differences (one-sided at
+    the ends, as ``sdamp.motions.resample`` differences the poses) and g_b the projected gravity.
+    Everything else is pelvis-relative and does not move.
+
+    Why: reference-state starts raise the clips out of the floor (``G1Env.clip_floor_lift``, up
+    to 116 mm on the recovery clip), so the robots the discriminators judge are raised too; the
+    expert features must be raised the same way, or D_rec separates the two on base_height alone.
+
+    Shapes: features (M, FEATURE_DIM), lift_m (M,) -> (M, FEATURE_DIM), a new array.
+    """
+    features = np.asarray(features, dtype=np.float64)
+    lift_m = np.asarray(lift_m, dtype=np.float64)
+    if features.ndim != 2 or features.shape[1] != FEATURE_DIM:
+        raise ValueError(f"features: expected (M, {FEATURE_DIM}), got {features.shape}")
+    if lift_m.shape != (features.shape[0],):
+        raise ValueError(f"lift_m: expected ({features.shape[0]},) for {features.shape[0]} frames, got {lift_m.shape}")
+    if not rate_hz > 0:
+        raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+    out = features.copy()
+    out[:, FEATURE_LAYOUT["base_height"]] += lift_m[:, None]
+    if lift_m.size > 1:
+        rate = np.gradient(lift_m, 1.0 / rate_hz)
+        out[:, FEATURE_LAYOUT["base_lin_vel_b"]] -= rate[:, None] * features[:, FEATURE_LAYOUT["projected_gravity"]]
+    return out
 
 
 def gate_signal(features):
