@@ -278,7 +278,10 @@ GETUP = ROOT / "tools" / "probe_getup.py"
 def test_probe_getup_bins_the_recovery_clip_and_reports_shares():
     """The recovery clip's 4057 fallen frames (of 8196 at 50 Hz) by how long the clip takes to
     stand from them: 5 within 0.5 s, 71 within 1 s, 435 within 2 s, 1406 within 4 s, all 4057 at
-    some point (counted with seconds_to_stand on the shared clip); every share is in [0, 1]."""
+    some point (counted with seconds_to_stand on the shared clip), less those whose own geoms
+    overlap by more than the default 5 mm (resets.rsi_max_self_penetration_m), which the probe
+    skips as the env's starts do: 0, 7, 70, 326 and 728 of the five bins (counted with
+    G1Env.clip_self_penetration); every share is in [0, 1]."""
     import re
 
     out = subprocess.run([sys.executable, str(GETUP), str(SHIPPED), "--checkpoint", str(SHIPPED / "checkpoint.pt"),
@@ -286,7 +289,7 @@ def test_probe_getup_bins_the_recovery_clip_and_reports_shares():
     assert out.returncode == 0, out.stderr[-2000:]
     rows = [ln for ln in out.stdout.splitlines() if "stood" in ln]
     frames = [int(re.search(r"\((\d+) (?:frames|states)\)", ln).group(1)) for ln in rows]
-    assert frames[:5] == [5, 71 - 5, 435 - 71, 1406 - 435, 4057 - 1406], out.stdout
+    assert frames[:5] == [5, 71 - 5 - 7, 435 - 71 - 70, 1406 - 435 - 326, 4057 - 1406 - 728], out.stdout
     for ln in rows:
         for name in ("stood", "host", "up at end"):
             assert 0.0 <= float(re.search(rf"{name} ([0-9.]+)", ln).group(1)) <= 1.0, ln
