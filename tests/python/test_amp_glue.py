@@ -93,3 +93,40 @@ def test_expert_features_are_the_clips_lifted_out_of_the_floor_as_starts_are(env
         t = (rows == a).all(1).nonzero().squeeze(1)
         assert t.numel() >= 1 and torch.equal(b, rows[t[0] + 1])
     assert env.clip_floor_lift(iface.expert.rec_clip).max() > 0.05  # the recovery clip is lifted by cm
+
+
+def test_expert_transitions_skip_self_overlapping_frames_when_asked(env_and_iface):
+    # amp.expert_max_self_penetration_m: the discriminators see only transitions whose two frames
+    # keep the robot's own geoms within the limit. Oracle: the frames come from the env's
+    # per-frame overlap (G1Env.clip_self_penetration), and the drawn rows are those frames' rows.
+    from sdamp.amp.glue import expert_transition_frames, lifted_expert_features, make_amp_interface
+    from sdamp.config.train_cfg import AmpCfg
+
+    env, iface = env_and_iface
+    lib = env._library()
+    clips = (iface.expert.rec_clip, iface.expert.walk_clip, iface.expert.run_clip)
+    assert expert_transition_frames(env, lib, clips, None) is None
+    limit = 0.005
+    frames = expert_transition_frames(env, lib, clips, limit)
+    walk = iface.expert.walk_clip
+    pen = env.clip_self_penetration(walk)
+    t = frames[walk]
+    assert (pen[t] <= limit).all() and (pen[t + 1] <= limit).all()
+    # Every allowed transition is kept: the complement has an overlapping frame.
+    rest = np.setdiff1d(np.arange(lib[walk].num_frames - 1), t)
+    assert ((pen[rest] > limit) | (pen[rest + 1] > limit)).all()
+    assert 0.5 < t.size / (lib[walk].num_frames - 1) < 0.8  # 30 % of the walk clip's frames overlap
+    # What the sampler hands D_loco at v_hat 0 (walk only) is made of those transitions only.
+    cfg = AmpCfg(expert_max_self_penetration_m=limit)
+    filtered = make_amp_interface(env, lib, cfg)
+    rows = torch.from_numpy(lifted_expert_features(env, lib, clips)[walk])
+    s, s_next, _ = filtered.expert.loco(torch.zeros(300), torch.Generator().manual_seed(3))
+    allowed = set(t.tolist())
+    for a, b in zip(s, s_next):
+        hit = (rows == a).all(1).nonzero().squeeze(1).tolist()
+        assert any(f in allowed and torch.equal(b, rows[f + 1]) for f in hit)
+    for bad in (0.0, -1.0, "5mm", True):
+        with pytest.raises(ValueError, match="amp.expert_max_self_penetration_m"):
+            make_amp_interface(env, lib, AmpCfg(expert_max_self_penetration_m=bad))
+    with pytest.raises(ValueError, match="leaves clip"):  # a limit no frame meets
+        expert_transition_frames(env, lib, clips, -1.0)

@@ -14,22 +14,50 @@ from sdamp.amp.expert import ExpertSampler, SampleFn
 from sdamp.amp.interface import AmpInterface
 
 
-def motion_sample_fn(library, features: dict | None = None) -> SampleFn:
+def motion_sample_fn(library, features: dict | None = None, frames: dict | None = None) -> SampleFn:
     """Adapter: ``MotionLibrary.sample_transitions`` (numpy Generator, numpy arrays) -> torch.
 
     The numpy generator of each call is seeded from the caller's torch generator, so all of the
     algorithm's sampling state is one torch generator (saved in checkpoints). ``features``
     (clip name -> (M, F) per-frame features) replaces the library's features of those clips at
-    the drawn frames (``make_amp_interface`` passes the floor-lifted ones).
+    the drawn frames (``make_amp_interface`` passes the floor-lifted ones). ``frames`` (clip name
+    -> int array of frames t) draws the transitions (t, t+1) of those clips uniformly among those
+    t only (``expert_transition_frames``).
     """
     def sample(clip: str, n: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
         seed = int(torch.randint(0, 2**62, (1,), generator=generator, device=generator.device).item())
-        batch = library.sample_transitions(clip, n, np.random.default_rng(seed))
+        rng = np.random.default_rng(seed)
+        if frames is not None and clip in frames:
+            t = frames[clip][rng.integers(0, len(frames[clip]), size=n)]
+            f = features[clip] if features is not None and clip in features else library[clip].features
+            return torch.from_numpy(f[t]), torch.from_numpy(f[t + 1])
+        batch = library.sample_transitions(clip, n, rng)
         if features is not None and clip in features:
             f = features[clip]
             return torch.from_numpy(f[batch.frame]), torch.from_numpy(f[batch.frame + 1])
         return torch.from_numpy(batch.state), torch.from_numpy(batch.next_state)
     return sample
+
+
+def expert_transition_frames(env, library, clips, max_self_penetration_m: float | None) -> dict[str, np.ndarray] | None:
+    """Clip name -> (K,) int64 frames t whose transition (t, t+1) the discriminators are shown:
+    in both frames no two of the robot's own collision geoms overlap by more than
+    ``max_self_penetration_m`` (``G1Env.clip_self_penetration``). None (the limit is None): every
+    transition. Why: 30 % of the walk clip's frames put the hands inside the hips (docs/env.md),
+    a pose no simulated robot can reach, so D_loco could tell expert from policy by it alone.
+    A clip with no such transition is a ValueError naming the clip and the limit."""
+    if max_self_penetration_m is None:
+        return None
+    out = {}
+    for c in dict.fromkeys(clips):
+        ok = env.clip_self_penetration(c) <= max_self_penetration_m
+        t = np.flatnonzero(ok[:-1] & ok[1:])
+        if t.size == 0:
+            raise ValueError(f"amp.expert_max_self_penetration_m {max_self_penetration_m} m leaves clip {c!r} "
+                             f"no transition (its frames overlap by {env.clip_self_penetration(c).min():.4f} m "
+                             "or more)")
+        out[c] = t.astype(np.int64)
+    return out
 
 
 def make_amp_interface(env, library, amp_cfg, device: str = "cpu") -> AmpInterface:
@@ -42,13 +70,17 @@ def make_amp_interface(env, library, amp_cfg, device: str = "cpu") -> AmpInterfa
             raise ValueError(f"amp clip {clip!r} not in the motion library (has {list(library.clip_names)})")
     if library.feature_dim != FEATURE_DIM:
         raise ValueError(f"motion library feature_dim {library.feature_dim} != {FEATURE_DIM}")
+    limit = getattr(amp_cfg, "expert_max_self_penetration_m", None)
+    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0):
+        raise ValueError(f"amp.expert_max_self_penetration_m: {limit!r} must be a positive number of metres or None")
+    frames = expert_transition_frames(env, library, clips, limit)
     return AmpInterface(
         obs_group="amp",
         feature_dim=FEATURE_DIM,
         gravity_z_index=GRAVITY_Z_INDEX,
         forward_command=lambda: _forward_command(env),
         terminal_features=_terminal_features,
-        expert=ExpertSampler(motion_sample_fn(library, lifted_expert_features(env, library, clips)),
+        expert=ExpertSampler(motion_sample_fn(library, lifted_expert_features(env, library, clips), frames),
                              amp_cfg.rec_clip, amp_cfg.walk_clip, amp_cfg.run_clip, device),
         step_dt=float(env.step_dt),
         task_reward_dt_scaled=bool(getattr(env, "task_reward_dt_scaled", False)),

@@ -246,7 +246,8 @@ class GetUpAssistCfg:
     Decision: the reset mix and rewards alone never got the policy up in 10 M steps of segments
     15-17 (policies/g1_unified/training_log.md): it finished a get-up only from the clip's last
     half second, so it never saw the value of standing from a sitting pose. The pull lets it
-    reach standing from there and then fades as it stands by itself."""
+    reach standing from there and then fades as it stands by itself. ``torso_tilt_max_deg`` 180
+    lifts lying robots too (segment 23 on): with 60 the policy still never stood from lying."""
 
     enabled: bool = False
     force_body_weight: float = 0.5

@@ -86,6 +86,11 @@ class AmpCfg:
     discriminators: str = "gated"
     """``gated`` (the paper) or ``global``: one discriminator on all three clips, the ablation
     baseline (``sdamp.amp.amp_ppo.DISC_MODES``)."""
+    expert_max_self_penetration_m: float | None = None
+    """Show the discriminators only expert transitions whose two frames overlap the robot's own
+    collision geoms by at most this many metres (``sdamp.amp.glue.expert_transition_frames``:
+    why); None: every transition, as the paper does. Segment 23 on: 0.005, the start filter's
+    ``env.resets.rsi_max_self_penetration_m``."""
     rec_clip: str = RECOVERY_CLIP
     walk_clip: str = WALK_CLIP
     run_clip: str = RUN_CLIP
