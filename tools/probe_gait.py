@@ -1,12 +1,14 @@
 """Probe a training checkpoint's deterministic gait in the training env, without exporting it.
 
-    python tools/probe_gait.py RUN_DIR [--checkpoint PATH] [--vx 0.0 0.5 1.0] [--robots 16] [--seconds 8]
+    python tools/probe_gait.py RUN_DIR [--checkpoint PATH] [--vx 0.0 0.5 1.0] [--wz 1.0 -1.0]
+                                   [--robots 16] [--seconds 8]
 
-For each forward command: RUN_DIR's env recipe (train_cfg.json, with its env overrides and domain
+For each forward command (vx, 0, 0) and each turning command (0, 0, wz) given with ``--wz``: RUN_DIR's env recipe (train_cfg.json, with its env overrides and domain
 randomization), every robot starting standing, no pushes, no observation noise, the command held
 fixed, the actor's mean action. Over the time after the first 2 s it prints, per command:
 
 - ``vx``: mean forward pelvis speed of the upright robots (m/s);
+- ``wz``: mean pelvis yaw rate of the upright robots (rad/s, body frame, counter-clockwise > 0);
 - ``airborne L/R``: share of upright robot-time each foot is off the ground (touch <= 1 N);
 - ``double support``: share of upright robot-time with both feet down;
 - ``load shift``: with the gait clock, mean (load on the foot the clock wants down - load on the
@@ -29,7 +31,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python" / "train"))
 
 
-def probe(run_dir: Path, ckpt: Path, commands: list[float], robots: int, seconds: float) -> list[dict]:
+def probe(run_dir: Path, ckpt: Path, commands: list[tuple[float, float]], robots: int, seconds: float) -> list[dict]:
+    """One row per (vx, wz) command of ``commands`` (m/s, rad/s; vy is 0): the measures of the
+    module docstring."""
     import numpy as np
 
     from sdamp.envs.g1_env import G1Env
@@ -38,32 +42,34 @@ def probe(run_dir: Path, ckpt: Path, commands: list[float], robots: int, seconds
 
     tc, actor = load_actor(run_dir, ckpt)
     out = []
-    for vx in commands:
+    for vx, wz in commands:
         cfg = probe_env_cfg(tc, robots, seconds)
         env = G1Env(cfg)
         ids = np.arange(robots)
-        env.commands_mgr.commands[:] = [vx, 0.0, 0.0]
+        env.commands_mgr.commands[:] = [vx, 0.0, wz]
         env._observe(ids, first=True)
         obs = env.get_observations()
         steps, skip = int(round(seconds / env.step_dt)), int(round(2.0 / env.step_dt))
-        vxs, air, fallen, shift = [], [], [], []
+        vxs, wzs, air, fallen, shift = [], [], [], [], []
         for t in range(steps):
             obs, *_ = env.step(act(actor, obs))
             if t < skip:
                 continue
             m = env._measure(ids)
             vxs.append(m["lin_vel_b"][:, 0])
+            wzs.append(m["ang_vel_b"][:, 2])
             air.append(1.0 - env._contact)
             fallen.append(env.fallen.copy())
-            if cfg.observations.gait_clock and vx != 0.0:
+            if cfg.observations.gait_clock and (vx != 0.0 or wz != 0.0):
                 stance = stance_mask(env.commands_mgr.commands.astype(np.float64), env.gait_phase(),
                                      cfg.rewards.gait_stance_fraction)
                 force = env._out_sensor[:, -1, env.layout.touch_adr]
                 shift.append(np.where(stance[:, 0], force[:, 0] - force[:, 1], force[:, 1] - force[:, 0]) / env.body_weight)
         env.close()
-        vxs, air, fallen = np.array(vxs), np.array(air), np.array(fallen)
+        vxs, wzs, air, fallen = np.array(vxs), np.array(wzs), np.array(air), np.array(fallen)
         up = ~fallen
-        row = {"vx_cmd": vx, "vx": float(vxs[up].mean()) if up.any() else float("nan"),
+        row = {"vx_cmd": vx, "wz_cmd": wz, "vx": float(vxs[up].mean()) if up.any() else float("nan"),
+               "wz": float(wzs[up].mean()) if up.any() else float("nan"),
                "airborne_left": float(air[..., 0][up].mean()) if up.any() else float("nan"),
                "airborne_right": float(air[..., 1][up].mean()) if up.any() else float("nan"),
                "double_support": float((air.sum(-1) == 0)[up].mean()) if up.any() else float("nan"),
@@ -79,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     p.add_argument("--checkpoint", type=Path, default=None, help="default: the run's newest checkpoint")
     p.add_argument("--vx", type=float, nargs="+", default=[0.0, 0.5, 1.0], help="forward commands, m/s")
+    p.add_argument("--wz", type=float, nargs="+", default=[], help="turning commands (vx 0), rad/s")
     p.add_argument("--robots", type=int, default=16)
     p.add_argument("--seconds", type=float, default=8.0)
     args = p.parse_args(argv)
@@ -88,9 +95,10 @@ def main(argv: list[str] | None = None) -> int:
 
     ckpt = checked_run_and_checkpoint(p, args)
     print(f"{ckpt} | {args.robots} robots standing, {args.seconds} s, no pushes, no noise, mean action")
-    for r in probe(args.run_dir, ckpt, args.vx, args.robots, args.seconds):
+    commands = [(vx, 0.0) for vx in args.vx] + [(0.0, wz) for wz in args.wz]
+    for r in probe(args.run_dir, ckpt, commands, args.robots, args.seconds):
         shift = f" | load shift {r['load_shift']:.3f}" if "load_shift" in r else ""
-        print(f"vx cmd {r['vx_cmd']:+.2f}: vx {r['vx']:+.3f} m/s | airborne L {r['airborne_left']:.3f} "
+        print(f"vx cmd {r['vx_cmd']:+.2f} wz cmd {r['wz_cmd']:+.2f}: vx {r['vx']:+.3f} m/s wz {r['wz']:+.3f} rad/s | airborne L {r['airborne_left']:.3f} "
               f"R {r['airborne_right']:.3f} | double support {r['double_support']:.3f}{shift} | fallen {r['fallen']:.3f}")
     return 0
 

@@ -255,9 +255,11 @@ def test_probes_name_bad_arguments(tmp_path, tool, bad, named):
 def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
     """The shipped policy (iteration 11810) walks at 0.5 m/s by its evaluation (policies/g1_unified/eval:
     mean vx 0.58 m/s, double support 0.14): the probe sees it travel forward with alternating
-    steps and no fall, and step at a zero command too (it marches in place)."""
+    steps and no fall, and step at a zero command too (it marches in place). At a turn command of
+    1 rad/s it stays up; it barely turns (probe: mean yaw rate +0.1 rad/s, as at a zero command),
+    so the yaw rate is only bounded here."""
     out = subprocess.run([sys.executable, str(PROBE), str(SHIPPED), "--checkpoint", str(SHIPPED / "checkpoint.pt"),
-                          "--vx", "0.0", "0.5", "--robots", "4", "--seconds", "4"], capture_output=True, text=True,
+                          "--vx", "0.0", "0.5", "--wz", "1.0", "--robots", "4", "--seconds", "4"], capture_output=True, text=True,
                          timeout=120, cwd=ROOT)
     assert out.returncode == 0, out.stderr[-2000:]
     import re
@@ -265,10 +267,11 @@ def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
     def nums(prefix):
         line = [ln for ln in out.stdout.splitlines() if ln.startswith(prefix)][0]
         return lambda name: float(re.search(rf"{name} ([-+0-9.]+)", line).group(1))
-    walk, still = nums("vx cmd +0.50"), nums("vx cmd +0.00")
+    walk, still, turn = nums("vx cmd +0.50 wz cmd +0.00"), nums("vx cmd +0.00 wz cmd +0.00"), nums("vx cmd +0.00 wz cmd +1.00")
     assert walk("vx") > 0.15 and walk("double support") < 0.6 and walk("fallen") == 0.0
     assert min(walk("airborne L"), walk("R")) > 0.1   # "airborne L <share> R <share>"
     assert abs(still("vx")) < walk("vx") / 2 and still("fallen") == 0.0
+    assert turn("fallen") == 0.0 and abs(turn("wz")) < 3.0 and abs(still("wz")) < 3.0   # rad/s, a mean yaw rate
 
 
 GETUP = ROOT / "tools" / "probe_getup.py"
