@@ -55,6 +55,8 @@ def test_tracking_error_of_a_known_speed():
     assert e["err_mps"] == pytest.approx(0.2, abs=1e-12)
     assert e["err_wz_rps"] == pytest.approx(0.2, abs=1e-12)
     assert e["mean_vx_mps"] == pytest.approx(0.8, abs=1e-12)
+    assert e["mean_vy_mps"] == pytest.approx(0.0, abs=1e-12)   # all along body x
+    assert e["mean_wz_rps"] == pytest.approx(0.1, abs=1e-12)   # the 0.1 rad/s it turns, 0.2 short of 0.3
     assert e["samples"] == 225  # t in [1.5, 6.0) at 50 Hz
 
 

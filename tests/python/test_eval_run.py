@@ -74,6 +74,7 @@ def test_metrics_json_has_the_keys_and_exact_floats(bundle, tmp_path):
         w = sc.windows[0]
         e = M.window_tracking_error(t_s, vb, z[f"{sc.name}/base_ang_vel_b"], np.array(w.target), w.t0_s, w.t1_s, 1.5)
     assert t["err_mps"] == e["err_mps"]
+    assert (t["mean_vy_mps"], t["mean_wz_rps"]) == (e["mean_vy_mps"], e["mean_wz_rps"])
     assert t["err_mps"] == m["tracking"][0]["err_mps"]
     for png in ("tracking.png", "time_to_stand.png", "gait.png", "gate_hist.png", "push.png"):
         assert (tmp_path / png).stat().st_size > 1000

@@ -96,7 +96,9 @@ def window_tracking_error(t_s: np.ndarray, vel_b: np.ndarray, ang_vel_b: np.ndar
     """Velocity tracking error of one command window, averaged after the settle time.
 
     err_mps = mean over samples t0 + settle <= t < t1 of || v_b,xy - (vx, vy)_cmd ||;
-    err_wz_rps = mean of | w_b,z - wz_cmd |; mean_vx_mps = mean of v_b,x.
+    err_wz_rps = mean of | w_b,z - wz_cmd |; mean_vx_mps, mean_vy_mps, mean_wz_rps = means of
+    v_b,x, v_b,y and w_b,z (what the robot did on average: the errors also count the gait's own
+    sway, the means show a bias, e.g. a robot that does not turn at a turn command).
 
     Args:
         t_s: times, s. Shape: (T,).
@@ -107,16 +109,19 @@ def window_tracking_error(t_s: np.ndarray, vel_b: np.ndarray, ang_vel_b: np.ndar
         settle_s: excluded start of the window, s.
 
     Returns:
-        {err_mps, err_wz_rps, mean_vx_mps, samples}; the errors are None for an empty window.
+        {err_mps, err_wz_rps, mean_vx_mps, mean_vy_mps, mean_wz_rps, samples}; all but samples
+        are None for an empty window.
     """
     m = (t_s >= t0_s + settle_s - 1e-9) & (t_s < t1_s - 1e-9)
     if not m.any():
-        return {"err_mps": None, "err_wz_rps": None, "mean_vx_mps": None, "samples": 0}
+        return {"err_mps": None, "err_wz_rps": None, "mean_vx_mps": None, "mean_vy_mps": None, "mean_wz_rps": None,
+                "samples": 0}
     target = np.asarray(target, dtype=np.float64)
     e_xy = np.linalg.norm(vel_b[m, :2] - target[:2], axis=1)
     e_wz = np.abs(ang_vel_b[m, 2] - target[2])
     return {"err_mps": float(e_xy.mean()), "err_wz_rps": float(e_wz.mean()),
-            "mean_vx_mps": float(vel_b[m, 0].mean()), "samples": int(m.sum())}
+            "mean_vx_mps": float(vel_b[m, 0].mean()), "mean_vy_mps": float(vel_b[m, 1].mean()),
+            "mean_wz_rps": float(ang_vel_b[m, 2].mean()), "samples": int(m.sum())}
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:

@@ -284,11 +284,12 @@ def write_report(out: Path, metrics: dict, plots: list[Path], compare: dict | No
     if metrics.get("notes"):
         L += ["Notes:", ""] + [f"- {n}" for n in metrics["notes"]] + [""]
     L += ["## Velocity tracking", "", "Error: mean body-frame |v_xy - cmd| after a 1.5 s settle in each command window.", "",
-          "| mode | cmd vx | cmd vy | cmd wz | err (m/s) | yaw err (rad/s) | mean vx (m/s) | survived | fell at (s) |",
-          "|---|---|---|---|---|---|---|---|---|"]
+          "| mode | cmd vx | cmd vy | cmd wz | err (m/s) | yaw err (rad/s) | mean vx (m/s) | mean vy (m/s) | mean wz (rad/s) | survived | fell at (s) |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
     for t in metrics["tracking"]:
         L.append(f"| {t['mode']} | {t['cmd_vx']:+.1f} | {t['cmd_vy']:+.1f} | {t['cmd_wz']:+.1f} | {_fmt(t['err_mps'])} | "
-                 f"{_fmt(t['err_wz_rps'])} | {_fmt(t['mean_vx_mps'])} | {_fmt(t['survived'])} | {_fmt(t.get('fall_time_s'), 2)} |")
+                 f"{_fmt(t['err_wz_rps'])} | {_fmt(t['mean_vx_mps'])} | {_fmt(t.get('mean_vy_mps'))} | "
+                 f"{_fmt(t.get('mean_wz_rps'))} | {_fmt(t['survived'])} | {_fmt(t.get('fall_time_s'), 2)} |")
     L += ["", "## Getting up", "",
           "Success: pelvis >= 0.65 m and tilt <= 25 deg held 2 s, within 10 s. HoST: height ever > 0.7 m, never < 0.5 m after.", "",
           "| start | trials | success | median time (s) | p90 time (s) | HoST success |", "|---|---|---|---|---|---|"]

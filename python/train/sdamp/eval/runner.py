@@ -35,7 +35,8 @@ def trial_metrics(s: Scenario, r: Rollout, cfg: M.CriteriaCfg) -> dict:
         fall = M.first_fall_time(r.t_s, d["fallen"])
         out.update({"cmd_vx": float(w.target[0]), "cmd_vy": float(w.target[1]), "cmd_wz": float(w.target[2]),
                     "mode": w.mode, "err_mps": e["err_mps"], "err_wz_rps": e["err_wz_rps"],
-                    "mean_vx_mps": e["mean_vx_mps"], "survived": fall is None, "fall_time_s": fall})
+                    "mean_vx_mps": e["mean_vx_mps"], "mean_vy_mps": e["mean_vy_mps"], "mean_wz_rps": e["mean_wz_rps"],
+                    "survived": fall is None, "fall_time_s": fall})
         sl = r.slice(w.t0_s + cfg.settle_s, w.t1_s)
         out["gait"] = M.gait_stats(sl.t_s, sl.foot_contact, sl.foot_pos_w) if fall is None else None
     elif s.kind == "recovery":
@@ -65,8 +66,8 @@ def aggregate(scenarios: list[Scenario], rollouts: list[Rollout], cfg: M.Criteri
     """metrics.json's result sections from all trials: tracking, recovery, sequences, push,
     gait, gate, plus ``trials`` (every per-trial record)."""
     trials = [trial_metrics(s, r, cfg) for s, r in zip(scenarios, rollouts)]
-    tracking = [{k: t[k] for k in ("cmd_vx", "cmd_vy", "cmd_wz", "mode", "err_mps", "err_wz_rps", "mean_vx_mps", "survived",
-                                   "fall_time_s")}
+    tracking = [{k: t[k] for k in ("cmd_vx", "cmd_vy", "cmd_wz", "mode", "err_mps", "err_wz_rps", "mean_vx_mps",
+                                   "mean_vy_mps", "mean_wz_rps", "survived", "fall_time_s")}
                 for t in trials if t["kind"] == "tracking"]
     rec_by = defaultdict(list)
     for t in trials:
