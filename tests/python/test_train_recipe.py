@@ -253,11 +253,11 @@ def test_probes_name_bad_arguments(tmp_path, tool, bad, named):
 
 @pytest.mark.skipif(not (SHIPPED / "checkpoint.pt").is_file(), reason="no shipped policy checkpoint")
 def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
-    """The shipped policy (iteration 11810) walks at 0.5 m/s by its evaluation (policies/g1_unified/eval:
-    mean vx 0.58 m/s, double support 0.14): the probe sees it travel forward with alternating
+    """The shipped policy (iteration 13277) walks at 0.5 m/s by its evaluation (policies/g1_unified/eval:
+    mean vx 0.595 m/s, double support 0.12): the probe sees it travel forward with alternating
     steps and no fall, and step at a zero command too (it marches in place). At a turn command of
-    1 rad/s it stays up; it barely turns (probe: mean yaw rate +0.1 rad/s, as at a zero command),
-    so the yaw rate is only bounded here."""
+    1 rad/s it stays up; it turns little (this probe: mean yaw rate +0.39 rad/s, against +0.28 at
+    a zero command, where it drifts round), so the yaw rate is only bounded here."""
     out = subprocess.run([sys.executable, str(PROBE), str(SHIPPED), "--checkpoint", str(SHIPPED / "checkpoint.pt"),
                           "--vx", "0.0", "0.5", "--wz", "1.0", "--robots", "4", "--seconds", "4"], capture_output=True, text=True,
                          timeout=120, cwd=ROOT)
