@@ -3,8 +3,9 @@
     python tools/probe_gait.py RUN_DIR [--checkpoint PATH] [--vx 0.0 0.5 1.0] [--wz 1.0 -1.0]
                                    [--robots 16] [--seconds 8]
 
-For each forward command (vx, 0, 0) and each turning command (0, 0, wz) given with ``--wz``: RUN_DIR's env recipe (train_cfg.json, with its env overrides and domain
-randomization), every robot starting standing, no pushes, no observation noise, the command held
+For each forward command (vx, 0, 0) and each turning command (0, 0, wz) given with ``--wz``:
+RUN_DIR's env recipe (train_cfg.json, with its env overrides and domain randomization), every
+robot starting standing, no pushes, no observation noise, the command held
 fixed, the actor's mean action. Over the time after the first 2 s it prints, per command:
 
 - ``vx``: mean forward pelvis speed of the upright robots (m/s);
