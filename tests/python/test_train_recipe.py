@@ -256,8 +256,8 @@ def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
     """The shipped policy (iteration 13277) walks at 0.5 m/s by its evaluation (policies/g1_unified/eval:
     mean vx 0.595 m/s, double support 0.12): the probe sees it travel forward with alternating
     steps and no fall, and step at a zero command too (it marches in place). At a turn command of
-    1 rad/s it stays up; it turns little (this probe: mean yaw rate +0.39 rad/s, against +0.28 at
-    a zero command, where it drifts round), so the yaw rate is only bounded here."""
+    1 rad/s it stays up and turns further left than at a zero command, where it drifts round
+    (this probe: mean yaw rate +0.39 against +0.28 rad/s; the evaluation: +0.37 against +0.22)."""
     out = subprocess.run([sys.executable, str(PROBE), str(SHIPPED), "--checkpoint", str(SHIPPED / "checkpoint.pt"),
                           "--vx", "0.0", "0.5", "--wz", "1.0", "--robots", "4", "--seconds", "4"], capture_output=True, text=True,
                          timeout=120, cwd=ROOT)
@@ -271,7 +271,7 @@ def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
     assert walk("vx") > 0.15 and walk("double support") < 0.6 and walk("fallen") == 0.0
     assert min(walk("airborne L"), walk("R")) > 0.1   # "airborne L <share> R <share>"
     assert abs(still("vx")) < walk("vx") / 2 and still("fallen") == 0.0
-    assert turn("fallen") == 0.0 and abs(turn("wz")) < 3.0 and abs(still("wz")) < 3.0   # rad/s, a mean yaw rate
+    assert turn("fallen") == 0.0 and still("wz") < turn("wz") < 3.0   # rad/s, mean yaw rates
 
 
 GETUP = ROOT / "tools" / "probe_getup.py"
