@@ -69,14 +69,16 @@ def probe(run_dir: Path, ckpt: Path, commands: list[tuple[float, float]], robots
         env.close()
         vxs, wzs, air, fallen = np.array(vxs), np.array(wzs), np.array(air), np.array(fallen)
         up = ~fallen
-        row = {"vx_cmd": vx, "wz_cmd": wz, "vx": float(vxs[up].mean()) if up.any() else float("nan"),
-               "wz": float(wzs[up].mean()) if up.any() else float("nan"),
-               "airborne_left": float(air[..., 0][up].mean()) if up.any() else float("nan"),
-               "airborne_right": float(air[..., 1][up].mean()) if up.any() else float("nan"),
-               "double_support": float((air.sum(-1) == 0)[up].mean()) if up.any() else float("nan"),
-               "fallen": float(fallen.mean())}
+
+        def upright_mean(x) -> float:
+            """Mean of x (steps, robots) over upright robot-time; NaN when no robot was upright."""
+            return float(np.asarray(x)[up].mean()) if up.any() else float("nan")
+
+        row = {"vx_cmd": vx, "wz_cmd": wz, "vx": upright_mean(vxs), "wz": upright_mean(wzs),
+               "airborne_left": upright_mean(air[..., 0]), "airborne_right": upright_mean(air[..., 1]),
+               "double_support": upright_mean(air.sum(-1) == 0), "fallen": float(fallen.mean())}
         if shift:
-            row["load_shift"] = float(np.array(shift)[up].mean())
+            row["load_shift"] = upright_mean(shift)
         out.append(row)
     return out
 
