@@ -1,11 +1,13 @@
 """Regenerate the env's cache of fallen states (prone, supine, on the side).
 
-    python tools/make_fallen_states.py [--count 512] [--out motions/data/fallen_states.npz] [--seed 0]
+    python tools/make_fallen_states.py [--count 512] [--flat-fraction 0.5] [--out motions/data/fallen_states.npz] [--seed 0]
 
-Drops the robot from uniformly random orientations with a random pose held by the PD, lets it
-settle, keeps the states that are fallen and at rest, and writes an npz keyed by the scene file's
-hash (``sdamp.envs.resets``). The env generates a small cache itself when the file is missing or
-was made from another scene.
+Lays a share of the robots down flat (prone, supine or on a flank, limbs near the default pose)
+and drops the others from uniformly random orientations with a random pose, the PD holding the
+pose; lets them settle, keeps the states that are fallen and at rest, and writes an npz keyed by
+the scene file's hash and the flat share (``sdamp.envs.resets``). The env generates a small cache
+itself when the file is missing, was made from another scene or has another flat share than
+``resets.fallen_cache_flat_fraction``.
 """
 
 from __future__ import annotations
@@ -28,12 +30,17 @@ def main(argv=None) -> int:
     p.add_argument("--count", type=int, default=512, help="number of states (default 512)")
     p.add_argument("--out", default=ResetCfg().fallen_cache_path, help="output npz (default %(default)s)")
     p.add_argument("--scene", default=SimCfg().scene_path, help="scene MJCF (default %(default)s)")
+    p.add_argument("--flat-fraction", type=float, default=ResetCfg().fallen_cache_flat_fraction,
+                   help="share laid down flat (default %(default)s, the env's resets.fallen_cache_flat_fraction)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--settle-s", type=float, default=3.0, help="settling time after the drop, s")
     p.add_argument("--threads", type=int, default=2)
     args = p.parse_args(argv)
     if args.count < 1:
         print(f"make_fallen_states: --count {args.count} must be >= 1", file=sys.stderr)
+        return 2
+    if not 0.0 <= args.flat_fraction <= 1.0:
+        print(f"make_fallen_states: --flat-fraction {args.flat_fraction} must be in [0, 1]", file=sys.stderr)
         return 2
     if args.settle_s <= 0:
         print(f"make_fallen_states: --settle-s {args.settle_s} must be > 0", file=sys.stderr)
@@ -47,11 +54,12 @@ def main(argv=None) -> int:
         print(f"make_fallen_states: {args.scene}: {e}", file=sys.stderr)
         return 2
     states = resets.generate_fallen_states(model, layout, args.count, np.random.default_rng(args.seed),
-                                           settle_s=args.settle_s, nthread=args.threads)
+                                           flat_fraction=args.flat_fraction, settle_s=args.settle_s, nthread=args.threads)
     resets.save_fallen_states(args.out, states, resets.scene_sha256(args.scene))
     h = states["qpos"][:, 2]
-    print(f"make_fallen_states: wrote {args.out}: {args.count} states, prone {states['prone']}, supine {states['supine']}, "
-          f"side {states['side']}, pelvis height {h.min():.3f}..{h.max():.3f} m")
+    print(f"make_fallen_states: wrote {args.out}: {args.count} states ({int(states['flat'].sum())} laid flat), "
+          f"prone {states['prone']}, supine {states['supine']}, side {states['side']}, "
+          f"pelvis height {h.min():.3f}..{h.max():.3f} m")
     return 0
 
 

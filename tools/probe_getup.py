@@ -6,7 +6,8 @@ Getting up is learned backwards from the recovery clip's reference-state starts:
 frames just before the clip stands again, then from further back. The probe starts robots from
 fallen frames of the recovery clip (fallen by the env's definition), binned by how long the clip
 itself still takes to stand from that frame (``sdamp.eval.metrics.seconds_to_stand``), and from the
-fallen cache (states the env drops the robot into, lying still). Each start runs RUN_DIR's env
+fallen cache (states the env drops the robot into, lying still), binned into the randomly dropped
+states and the flat ones lying prone, supine or on a flank. Each start runs RUN_DIR's env
 recipe with the actor's mean action at a zero command for ``--seconds``, no pushes, no noise,
 no long-down limit. Per start bin it prints:
 
@@ -32,6 +33,20 @@ sys.path.insert(0, str(ROOT / "python" / "train"))
 CLIP_BINS_S = ((0.0, 0.5), (0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, float("inf")))
 """Start bins by the clip's own remaining time to stand from the start frame, s: (lo, hi]."""
 
+CACHE_BINS = ("dropped", "flat prone", "flat supine", "flat side")
+"""Start bins of the fallen cache (``cache_bins``)."""
+
+
+def cache_bins(flat, gravity_b):
+    """(label, state indices) per ``CACHE_BINS``: the randomly dropped states, and the flat ones
+    split by how they lie: prone (g_x > 0.5, chest down), supine (g_x < -0.5), side (the rest)."""
+    import numpy as np
+
+    flat = np.asarray(flat, bool)
+    gx = np.asarray(gravity_b)[:, 0]
+    masks = (~flat, flat & (gx > 0.5), flat & (gx < -0.5), flat & (np.abs(gx) <= 0.5))
+    return [(label, np.flatnonzero(m)) for label, m in zip(CACHE_BINS, masks)]
+
 
 def probe(run_dir: Path, ckpt: Path, robots: int, seconds: float, seed: int) -> list[dict]:
     import numpy as np
@@ -41,8 +56,10 @@ def probe(run_dir: Path, ckpt: Path, robots: int, seconds: float, seed: int) -> 
     from sdamp.eval.probe import act, load_actor, probe_env_cfg
     from sdamp.motions.dataset import RECOVERY_CLIP
 
+    from sdamp.motions.quat import projected_gravity
+
     tc, actor = load_actor(run_dir, ckpt)
-    cfg = probe_env_cfg(tc, robots * (len(CLIP_BINS_S) + 1), seconds)
+    cfg = probe_env_cfg(tc, robots * (len(CLIP_BINS_S) + len(CACHE_BINS)), seconds)
     cfg.commands.zero_fraction = 1.0
     env = G1Env(cfg)
     rng = np.random.default_rng(seed)
@@ -61,11 +78,16 @@ def probe(run_dir: Path, ckpt: Path, robots: int, seconds: float, seed: int) -> 
         qpos.append(q)
         qvel.append(clip.qvel[pick])
     cache = env._fallen_states()
-    pick = rng.integers(0, cache["qpos"].shape[0], size=robots)
-    names.append(f"fallen cache ({cache['qpos'].shape[0]} states)")
-    qpos.append(cache["qpos"][pick])
-    qvel.append(cache["qvel"][pick])
+    for label, states in cache_bins(cache["flat"], projected_gravity(cache["qpos"][:, 3:7])):
+        if not states.size:  # e.g. no flat states in a cache with resets.fallen_cache_flat_fraction 0
+            continue
+        pick = rng.choice(states, size=robots)
+        names.append(f"fallen cache, {label} ({states.size} states)")
+        qpos.append(cache["qpos"][pick])
+        qvel.append(cache["qvel"][pick])
     qpos, qvel = np.concatenate(qpos), np.concatenate(qvel)
+    pad = np.arange(env.num_envs) % qpos.shape[0]  # the robots of skipped bins repeat others, unreported
+    qpos, qvel = qpos[pad], qvel[pad]
     qpos[:, 0:2] = 0.0
     lay = env.layout
     env.state[:, lay.state_qpos] = qpos

@@ -8,7 +8,8 @@ import torch
 
 from env_helpers import small_cfg
 from sdamp.envs import G1Env
-from sdamp.envs.resets import load_fallen_states
+from sdamp.envs.resets import LYING_POSES, load_fallen_states, lying_quat
+from sdamp.motions.quat import projected_gravity
 
 
 @pytest.fixture(scope="module")
@@ -41,6 +42,47 @@ def test_fallen_reset_is_lying_and_cache_is_generated(fallen_cache):
     assert np.all(env.fallen)
     # lying: the torso is nearer horizontal than vertical (|z . z| < cos 45 deg)
     assert np.all(np.abs(env._measure(np.arange(8))["torso_up_z"]) < np.sqrt(0.5))
+    env.close()
+
+
+def test_lying_poses_have_the_hand_derived_gravity_and_the_evaluation_convention():
+    from sdamp.eval.startpose import axis_angle
+
+    rng = np.random.default_rng(0)
+    pose = np.repeat(np.arange(len(LYING_POSES)), 5)
+    yaw = rng.uniform(-np.pi, np.pi, pose.size)
+    g = projected_gravity(lying_quat(pose, yaw, 0.0, rng))
+    # chest down: gravity along body +x; back down: -x; left flank down: +y; right flank: -y.
+    # Yaw about world z never changes the projected gravity.
+    want = {"prone": (1, 0, 0), "supine": (-1, 0, 0), "left": (0, 1, 0), "right": (0, -1, 0)}
+    for i, name in enumerate(LYING_POSES):
+        np.testing.assert_allclose(g[pose == i], np.tile(want[name], (5, 1)), atol=1e-12)
+    # at yaw 0 prone and supine are the evaluation's start quaternions (sdamp.eval.startpose)
+    q = lying_quat(np.array([0, 1]), np.zeros(2), 0.0, rng)
+    np.testing.assert_allclose(q[0], axis_angle(0, 1, 0, 0.5 * np.pi), atol=1e-12)
+    np.testing.assert_allclose(q[1], axis_angle(0, 1, 0, -0.5 * np.pi), atol=1e-12)
+    # a tilt noise of 0.2 rad about world x and y moves gravity off the body axis by at most
+    # the combined tilt, sqrt(2) x 0.2 rad
+    g = projected_gravity(lying_quat(pose, yaw, 0.2, rng))
+    assert np.all(np.abs(g).max(axis=1) >= np.cos(np.sqrt(2) * 0.2) - 1e-12)
+
+
+def test_cache_lays_its_flat_share_flat_and_is_stale_with_another_share(fallen_cache):
+    env = G1Env(small_cfg(2, standing=0.0, fallen=1.0, fallen_cache_path=fallen_cache))
+    env._fallen_states()
+    nq, nv = env.model.nq, env.model.nv
+    cache = load_fallen_states(fallen_cache, env.scene_digest, nq, nv, flat_fraction=0.5)
+    assert cache is not None
+    flat = cache["flat"]
+    assert flat.sum() == 4 and flat.size == 8  # round(0.5 x 8) of resets.fallen_cache_generate_count
+    g = projected_gravity(cache["qpos"][:, 3:7])
+    # laid flat (tilt noise 0.2 rad) and settled: gravity within 30 deg of the body's x or y axis
+    # (chest, back or a flank on the floor); of 256 such states of tools/make_fallen_states.py the
+    # farthest was 15 deg off (|g_x| or |g_y| >= 0.964)
+    assert np.all(np.abs(g[flat, :2]).max(axis=1) > np.cos(np.radians(30))), g[flat]
+    assert load_fallen_states(fallen_cache, env.scene_digest, nq, nv, flat_fraction=0.0) is None
+    assert load_fallen_states(fallen_cache, env.scene_digest, nq, nv, flat_fraction=1.0) is None
+    assert load_fallen_states(fallen_cache, env.scene_digest, nq, nv) is not None
     env.close()
 
 

@@ -284,7 +284,9 @@ def test_probe_getup_bins_the_recovery_clip_and_reports_shares():
     some point (counted with seconds_to_stand on the shared clip), less those whose own geoms
     overlap by more than the default 5 mm (resets.rsi_max_self_penetration_m), which the probe
     skips as the env's starts do: 0, 7, 70, 326 and 728 of the five bins (counted with
-    G1Env.clip_self_penetration); every share is in [0, 1]."""
+    G1Env.clip_self_penetration); the fallen cache's rows split it into its randomly dropped states
+    and the flat ones by how they lie, half and half (resets.fallen_cache_flat_fraction 0.5 of an
+    even count); every share is in [0, 1]."""
     import re
 
     out = subprocess.run([sys.executable, str(GETUP), str(SHIPPED), "--checkpoint", str(SHIPPED / "checkpoint.pt"),
@@ -293,6 +295,9 @@ def test_probe_getup_bins_the_recovery_clip_and_reports_shares():
     rows = [ln for ln in out.stdout.splitlines() if "stood" in ln]
     frames = [int(re.search(r"\((\d+) (?:frames|states)\)", ln).group(1)) for ln in rows]
     assert frames[:5] == [5, 71 - 5 - 7, 435 - 71 - 70, 1406 - 435 - 326, 4057 - 1406 - 728], out.stdout
+    cache = [re.search(r"fallen cache, ([a-z ]+) \(", ln).group(1) for ln in rows[5:]]
+    assert cache[0] == "dropped" and set(cache[1:]) <= {"flat prone", "flat supine", "flat side"}, out.stdout
+    assert frames[5] == sum(frames[6:]) > 0, out.stdout
     for ln in rows:
         for name in ("stood", "host", "up at end"):
             assert 0.0 <= float(re.search(rf"{name} ([0-9.]+)", ln).group(1)) <= 1.0, ln

@@ -287,7 +287,12 @@ class ResetCfg:
     them apart at the first step, a kick the policy never meets again (training_log.md, session 7)."""
     fallen_cache_path: str = str(sdamp.MOTIONS_DATA_DIR / "fallen_states.npz")
     fallen_cache_generate_count: int = 64
-    """States generated on demand when the cache file is missing."""
+    """States generated on demand when the cache file is missing or stale."""
+    fallen_cache_flat_fraction: float = 0.5
+    """Share of the cache laid down flat (prone, supine, on a flank, limbs near the default pose)
+    instead of dropped from a random orientation (``sdamp.envs.resets.generate_fallen_states``);
+    a cache file with another share is stale. Decision: with random drops only (the lineage to
+    iteration 13609) the policy never got up from lying flat on its chest."""
     joint_pos_noise_rad: float = 0.05
     clip_height_offset_m: float = 0.02
     motion_dir: str | None = None
@@ -441,6 +446,7 @@ class EnvCfg:
             _check_positive("resets.rsi_max_self_penetration_m", rs.rsi_max_self_penetration_m)
         if rs.fallen_cache_generate_count < 1:
             raise ConfigError("resets.fallen_cache_generate_count: must be >= 1")
+        _check_fraction("resets.fallen_cache_flat_fraction", rs.fallen_cache_flat_fraction)
 
         fc = self.fall_curriculum
         _check_fraction("fall_curriculum.initial_level", fc.initial_level)

@@ -192,12 +192,14 @@ class G1Env(VecEnv):
     def _fallen_states(self) -> dict:
         if self._fallen_cache is None:
             rc = self.cfg.resets
-            states = R.load_fallen_states(rc.fallen_cache_path, self.scene_digest, self.model.nq, self.model.nv)
+            states = R.load_fallen_states(rc.fallen_cache_path, self.scene_digest, self.model.nq, self.model.nv,
+                                          rc.fallen_cache_flat_fraction)
             if states is None:
                 gen = R.generate_fallen_states(self.model, self.layout, rc.fallen_cache_generate_count,
-                                               np.random.default_rng(self.cfg.sim.seed + 1), nthread=self.cfg.sim.num_threads)
+                                               np.random.default_rng(self.cfg.sim.seed + 1),
+                                               flat_fraction=rc.fallen_cache_flat_fraction, nthread=self.cfg.sim.num_threads)
                 R.save_fallen_states(rc.fallen_cache_path, gen, self.scene_digest)
-                states = {"qpos": gen["qpos"], "qvel": gen["qvel"]}
+                states = {"qpos": gen["qpos"], "qvel": gen["qvel"], "flat": gen["flat"]}
             self._fallen_cache = states
         return self._fallen_cache
 
