@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from sdamp.config.env_cfg import RewardCfg
+from sdamp.config.env_cfg import ConfigError, EnvCfg, RewardCfg
 from sdamp.envs import rewards as rw
 
 
@@ -31,6 +31,17 @@ def test_tracking_is_an_exponential_kernel_counted_only_upright():
                 fallen=np.array([False, True]))
     np.testing.assert_allclose(rw.track_lin_vel_xy(x, cfg), [math.exp(-0.25 / 0.25), 0.0])
     np.testing.assert_allclose(rw.track_ang_vel_z(x, cfg), [math.exp(-0.25 / 0.25), 0.0])
+
+
+def test_relative_tracking_sigma_widens_only_fast_commands():
+    cfg = RewardCfg(tracking_sigma_lin_rel=0.5)
+    # commands 3.0 and 1.0 m/s, both 1.56 m/s short: sigma max(0.5, 0.5 x 3.0) = 1.5 and
+    # max(0.5, 0.5 x 1.0) = 0.5 (unchanged); the fixed-sigma default pays exp(-1.56^2 / 0.25)
+    x = _inputs(commands=np.array([[3.0, 0.0, 0.0], [1.0, 0.0, 0.0]]),
+                base_lin_vel_b=np.array([[1.44, 0.0, 0.0], [-0.56, 0.0, 0.0]]),
+                base_ang_vel_b=np.zeros((2, 3)), fallen=np.array([False, False]))
+    np.testing.assert_allclose(rw.track_lin_vel_xy(x, cfg), [math.exp(-1.56**2 / 1.5**2), math.exp(-1.56**2 / 0.25)])
+    np.testing.assert_allclose(rw.track_lin_vel_xy(x, RewardCfg()), [math.exp(-1.56**2 / 0.25)] * 2)
 
 
 def test_energy_torque_and_smoothness():
@@ -179,3 +190,16 @@ def test_gait_force_pays_the_load_on_the_foot_the_clock_wants_down():
     np.testing.assert_allclose(rw.gait_force(x, cfg), [1.0, 2.0, 1.5, 2.0])
     x.fallen = np.array([True, False, False, False])
     assert rw.gait_force(x, cfg)[0] == 0.0
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("rewards.tracking_sigma_lin_rel", -0.1, r"rewards\.tracking_sigma_lin_rel: -0\.1 must be a finite number >= 0"),
+    ("rewards.tracking_sigma_lin_rel", math.inf, r"rewards\.tracking_sigma_lin_rel: inf must be a finite number >= 0"),
+    ("resets.fallen_cache_flat_fraction", 1.5, r"resets\.fallen_cache_flat_fraction"),
+])
+def test_bad_sigma_and_flat_share_are_named(field, value, message):
+    cfg = EnvCfg()
+    section, name = field.split(".")
+    setattr(getattr(cfg, section), name, value)
+    with pytest.raises(ConfigError, match=message):
+        cfg.validate()

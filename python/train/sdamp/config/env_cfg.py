@@ -178,6 +178,13 @@ class RewardCfg:
     weights: dict[str, float] = field(default_factory=_default_reward_weights)
     tracking_sigma_lin: float = 0.5
     """exp(-|v_cmd - v|^2 / sigma^2), m/s."""
+    tracking_sigma_lin_rel: float = 0.0
+    """``track_lin_vel_xy``'s sigma is max(tracking_sigma_lin, this x |v_cmd,xy|): 0 (the
+    default, legged_gym's term) keeps it fixed. Decision: at sigma 0.5 a robot that walks 1.44 m/s
+    under a 3.0 m/s fast-mode command earns exp(-9.7) = 6e-5 of the weight, with no slope towards
+    running; 0.5 makes sigma 1.5 m/s there (exp(-1.08) = 0.34 and a slope) and keeps 0.5 up to
+    |v_cmd| = 1 m/s (normal mode's largest command, (1.0, 0.3) m/s, gets 0.52)
+    (policies/g1_unified/training_log.md, session 11)."""
     tracking_sigma_ang: float = 0.5
     base_height_target_m: float = 0.76
     base_height_sigma_m: float = 0.1
@@ -422,6 +429,8 @@ class EnvCfg:
                      "head_height_target_m", "fallen_gate_threshold", "fallen_height_m", "feet_air_time_cap_s",
                      "feet_swing_height_m"):
             _check_positive(f"rewards.{name}", getattr(r, name))
+        if not (math.isfinite(r.tracking_sigma_lin_rel) and r.tracking_sigma_lin_rel >= 0.0):
+            raise ConfigError(f"rewards.tracking_sigma_lin_rel: {r.tracking_sigma_lin_rel} must be a finite number >= 0")
         if not (0.0 < r.gait_stance_fraction < 1.0):
             raise ConfigError(f"rewards.gait_stance_fraction: {r.gait_stance_fraction} is not in (0, 1)")
         if not o.gait_clock and any(n in r.weights for n in ("gait_contact", "gait_force", "feet_swing_height")):

@@ -85,9 +85,11 @@ def is_fallen(gravity_b: np.ndarray, base_height: np.ndarray, gate_threshold: fl
 
 
 def track_lin_vel_xy(x: RewardInputs, cfg) -> np.ndarray:
-    """exp(-|v_cmd_xy - v_xy|^2 / sigma^2) while upright, else 0. In [0, 1]."""
+    """exp(-|v_cmd_xy - v_xy|^2 / sigma^2) while upright, else 0. In [0, 1]. sigma is
+    max(tracking_sigma_lin, tracking_sigma_lin_rel x |v_cmd_xy|): a fixed sigma with the default 0."""
     e = np.sum((x.commands[:, :2] - x.base_lin_vel_b[:, :2]) ** 2, axis=1)
-    return np.exp(-e / cfg.tracking_sigma_lin**2) * ~x.fallen
+    sigma = np.maximum(cfg.tracking_sigma_lin, cfg.tracking_sigma_lin_rel * np.linalg.norm(x.commands[:, :2], axis=1))
+    return np.exp(-e / sigma**2) * ~x.fallen
 
 
 def track_ang_vel_z(x: RewardInputs, cfg) -> np.ndarray:
