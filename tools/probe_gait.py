@@ -38,7 +38,7 @@ def probe(run_dir: Path, ckpt: Path, commands: list[tuple[float, float]], robots
     import numpy as np
 
     from sdamp.envs.g1_env import G1Env
-    from sdamp.envs.rewards import stance_mask
+    from sdamp.envs.rewards import stance_fraction, stance_mask
     from sdamp.eval.probe import act, load_actor, probe_env_cfg
 
     tc, actor = load_actor(run_dir, ckpt)
@@ -62,8 +62,8 @@ def probe(run_dir: Path, ckpt: Path, commands: list[tuple[float, float]], robots
             air.append(1.0 - env._contact)
             fallen.append(env.fallen.copy())
             if cfg.observations.gait_clock and (vx != 0.0 or wz != 0.0):
-                stance = stance_mask(env.commands_mgr.commands.astype(np.float64), env.gait_phase(),
-                                     cfg.rewards.gait_stance_fraction)
+                cmd = env.commands_mgr.commands.astype(np.float64)
+                stance = stance_mask(cmd, env.gait_phase(), stance_fraction(cmd, cfg.rewards))
                 force = env._out_sensor[:, -1, env.layout.touch_adr]
                 shift.append(np.where(stance[:, 0], force[:, 0] - force[:, 1], force[:, 1] - force[:, 0]) / env.body_weight)
         env.close()

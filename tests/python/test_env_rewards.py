@@ -203,3 +203,27 @@ def test_bad_sigma_and_flat_share_are_named(field, value, message):
     setattr(getattr(cfg, section), name, value)
     with pytest.raises(ConfigError, match=message):
         cfg.validate()
+
+
+def test_stance_share_falls_with_command_speed_only_when_asked():
+    cfg = RewardCfg(gait_stance_fraction_fast=0.3)  # 0.55 up to 1.0 m/s, 0.3 from 2.5 m/s
+    cmd = np.array([[0.5, 0.0, 0.0], [1.0, 0.0, 0.0], [1.75, 0.0, 0.0], [0.0, -2.5, 0.0], [3.0, 0.0, 0.0]])
+    # hand-derived: 1.75 m/s is halfway from 1.0 to 2.5, so 0.55 + 0.5 x (0.3 - 0.55) = 0.425
+    np.testing.assert_allclose(rw.stance_fraction(cmd, cfg), [0.55, 0.55, 0.425, 0.3, 0.3])
+    np.testing.assert_allclose(rw.stance_fraction(cmd, RewardCfg()), [0.55] * 5)
+    # at phase 0.4 the left foot stands under a walk command (0.4 < 0.55) and swings at 3 m/s
+    # (0.4 >= 0.3); the right foot (phase 0.9) swings in both: a flight phase at 3 m/s
+    mask = rw.stance_mask(cmd[[0, 4]], np.array([0.4, 0.4]), rw.stance_fraction(cmd[[0, 4]], cfg))
+    assert mask.tolist() == [[True, False], [False, False]]
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("gait_stance_fraction_fast", 1.0, r"rewards\.gait_stance_fraction_fast: 1\.0 is not in \(0, 1\)"),
+    ("gait_stance_speeds_mps", (2.5, 1.0), r"rewards\.gait_stance_speeds_mps: \(2\.5, 1\.0\) is not 0 <= low < high"),
+])
+def test_bad_stance_schedule_is_named(field, value, message):
+    cfg = EnvCfg()
+    cfg.observations.gait_clock = True
+    setattr(cfg.rewards, field, value)
+    with pytest.raises(ConfigError, match=message):
+        cfg.validate()

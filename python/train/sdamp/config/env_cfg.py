@@ -196,6 +196,13 @@ class RewardCfg:
     """``feet_air_time`` pays min(air time, this) per touchdown (a 1 m/s walk swings a foot about 0.4 s)."""
     gait_stance_fraction: float = 0.55
     """``gait_contact``: a foot should touch the ground while its clock phase is below this."""
+    gait_stance_fraction_fast: float | None = None
+    """The stance share at command speeds from ``gait_stance_speeds_mps[1]`` on, linear from
+    ``gait_stance_fraction`` at ``gait_stance_speeds_mps[0]`` (``sdamp.envs.rewards.stance_fraction``);
+    None: ``gait_stance_fraction`` at every speed."""
+    gait_stance_speeds_mps: Range = (1.0, 2.5)
+    """|v_cmd,xy| where the stance share starts to leave ``gait_stance_fraction`` and where it
+    reaches ``gait_stance_fraction_fast``, m/s."""
     feet_swing_height_m: float = 0.08
     """``feet_swing_height``: target clearance of a swinging foot (its body origin above where it
     stands), m."""
@@ -433,6 +440,11 @@ class EnvCfg:
             raise ConfigError(f"rewards.tracking_sigma_lin_rel: {r.tracking_sigma_lin_rel} must be a finite number >= 0")
         if not (0.0 < r.gait_stance_fraction < 1.0):
             raise ConfigError(f"rewards.gait_stance_fraction: {r.gait_stance_fraction} is not in (0, 1)")
+        if r.gait_stance_fraction_fast is not None and not (0.0 < r.gait_stance_fraction_fast < 1.0):
+            raise ConfigError(f"rewards.gait_stance_fraction_fast: {r.gait_stance_fraction_fast} is not in (0, 1)")
+        lo, hi = r.gait_stance_speeds_mps
+        if not (0.0 <= lo < hi and math.isfinite(hi)):
+            raise ConfigError(f"rewards.gait_stance_speeds_mps: {r.gait_stance_speeds_mps} is not 0 <= low < high")
         if not o.gait_clock and any(n in r.weights for n in ("gait_contact", "gait_force", "feet_swing_height")):
             raise ConfigError("rewards.weights: gait_contact, gait_force and feet_swing_height need observations.gait_clock = True "
                               "(the policy must see the clock it is paid to follow)")

@@ -210,18 +210,35 @@ def feet_air_time(x: RewardInputs, cfg) -> np.ndarray:
     return np.sum(t, axis=1) * commanded(x.commands) * ~x.fallen
 
 
-def stance_mask(commands: np.ndarray, gait_phase: np.ndarray, stance_fraction: float) -> np.ndarray:
+def stance_mask(commands: np.ndarray, gait_phase: np.ndarray, stance_fraction) -> np.ndarray:
     """(N, 2) bool: where each foot should be on the ground. Commanded to move, the left foot's
     phase is the clock's, the right's half a cycle later, and a foot stands while its phase is
-    below ``stance_fraction``; at a zero command both feet stand (decision: stand still when
-    told to, so the clock never makes a standing robot march)."""
+    below ``stance_fraction`` (a number, or (N,) per robot); at a zero command both feet stand
+    (decision: stand still when told to, so the clock never makes a standing robot march)."""
     phase = (gait_phase[:, None] + np.array([0.0, 0.5])) % 1.0
-    return (phase < stance_fraction) | ~commanded(commands)[:, None]
+    return (phase < np.reshape(stance_fraction, (-1, 1))) | ~commanded(commands)[:, None]
+
+
+def stance_fraction(commands: np.ndarray, cfg) -> np.ndarray:
+    """(N,) share of the gait cycle each foot should stand: ``gait_stance_fraction`` up to a
+    command speed |v_cmd,xy| of ``gait_stance_speeds_mps[0]``, ``gait_stance_fraction_fast`` from
+    ``gait_stance_speeds_mps[1]``, linear between; ``gait_stance_fraction`` at every speed when
+    ``gait_stance_fraction_fast`` is None (the default). Below 0.5 both feet are off the ground
+    for part of each step: a flight phase. Decision: with a fixed 0.55 the clock asks for a walk
+    at every speed (10 % double support, no flight), and the shipped 13277 walked at 1.44 m/s
+    under a 3.0 m/s command; the retargeted run clip stands each foot 26-29 % of its 0.78 s
+    cycle at 1.8-2.5 m/s (policies/g1_unified/training_log.md, session 11)."""
+    f = np.full(commands.shape[0], float(cfg.gait_stance_fraction))
+    if cfg.gait_stance_fraction_fast is None:
+        return f
+    lo, hi = cfg.gait_stance_speeds_mps
+    u = np.clip((np.linalg.norm(commands[:, :2], axis=1) - lo) / (hi - lo), 0.0, 1.0)
+    return f + u * (cfg.gait_stance_fraction_fast - f)
 
 
 def gait_stance(x: RewardInputs, cfg) -> np.ndarray:
-    """``stance_mask`` of this step (``gait_stance_fraction``)."""
-    return stance_mask(x.commands, x.gait_phase, cfg.gait_stance_fraction)
+    """``stance_mask`` of this step (``stance_fraction`` of each robot's command)."""
+    return stance_mask(x.commands, x.gait_phase, stance_fraction(x.commands, cfg))
 
 
 def gait_contact(x: RewardInputs, cfg) -> np.ndarray:
