@@ -156,8 +156,14 @@ void ParseObservation(const json& j, Bundle::Observation& obs) {
     const std::string path = "observation.terms[" + std::to_string(t) + "]";
     // The gait clock term carries its period (docs/bundle.md); every other term has the five keys.
     const bool clock = terms[t].is_object() && terms[t].contains("name") && terms[t]["name"] == "gait_phase";
+    // Optionally the pair period_fast_s, period_speeds_mps: the speed-dependent clock.
+    const bool fast = clock && (terms[t].contains("period_fast_s") || terms[t].contains("period_speeds_mps"));
     std::vector<std::string> keys = {"name", "dim", "scale", "clip", "history_length"};
     if (clock) keys.push_back("period_s");
+    if (fast) {
+      keys.push_back("period_fast_s");
+      keys.push_back("period_speeds_mps");
+    }
     Object(terms[t], path, keys);
     ObsTerm term;
     term.name = String(terms[t]["name"], path + ".name");
@@ -186,6 +192,16 @@ void ParseObservation(const json& j, Bundle::Observation& obs) {
                " != " + std::to_string(obs.terms.front().history_length));
     }
     if (clock) term.period_s = Positive(terms[t]["period_s"], path + ".period_s");
+    if (fast) {
+      term.period_fast_s = Positive(terms[t]["period_fast_s"], path + ".period_fast_s");
+      const auto lo_hi = Numbers(terms[t]["period_speeds_mps"], path + ".period_speeds_mps", 2);
+      if (!(0.0 <= lo_hi[0] && lo_hi[0] < lo_hi[1])) {
+        Fail(path + ".period_speeds_mps",
+             "expected 0 <= low < high, got [" + json(lo_hi[0]).dump() + ", " + json(lo_hi[1]).dump() + "]");
+      }
+      term.period_speed_lo_mps = lo_hi[0];
+      term.period_speed_hi_mps = lo_hi[1];
+    }
     total += static_cast<long long>(term.dim) * term.history_length;
     obs.terms.push_back(std::move(term));
   }

@@ -47,6 +47,11 @@ struct ObsTerm {
   std::optional<float> clip; // symmetric clip after scaling; nullopt = none
   int history_length = 1;    // frames kept, >= 1
   double period_s = 0.0;     // "gait_phase" only: the gait clock's period, s (> 0)
+  // "gait_phase" only, optional (period_fast_s 0 = none): the period from a command speed
+  // |v_cmd,xy| of period_speed_hi_mps on, linear from period_s at period_speed_lo_mps.
+  double period_fast_s = 0.0;
+  double period_speed_lo_mps = 0.0;
+  double period_speed_hi_mps = 0.0;
 };
 
 // Returns the per-frame dim of a known term name ("base_ang_vel" 3, "projected_gravity" 3,

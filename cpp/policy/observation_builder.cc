@@ -34,6 +34,14 @@ ObservationBuilder::ObservationBuilder(const common::Bundle& bundle)
     } else if (src.name == "gait_phase") {
       term.kind = Kind::kGaitPhase;
       if (!(src.period_s > 0.0)) throw common::BundleError(field + ".period_s: expected > 0");
+      if (src.period_fast_s < 0.0 ||
+          (src.period_fast_s > 0.0 && !(0.0 <= src.period_speed_lo_mps && src.period_speed_lo_mps < src.period_speed_hi_mps))) {
+        throw common::BundleError(field + ".period_speeds_mps: expected 0 <= low < high");
+      }
+      period_s_ = src.period_s;
+      period_fast_s_ = src.period_fast_s;
+      period_speed_lo_mps_ = src.period_speed_lo_mps;
+      period_speed_hi_mps_ = src.period_speed_hi_mps;
     } else {
       throw common::BundleError(field + ".name: unknown observation term \"" + src.name + "\"");
     }
@@ -47,7 +55,6 @@ ObservationBuilder::ObservationBuilder(const common::Bundle& bundle)
     term.scale = src.scale;
     term.has_clip = src.clip.has_value();
     term.clip = src.clip.value_or(0.0f);
-    term.period_s = src.period_s;
     offset += src.dim;
     max_history_ = std::max(max_history_, src.history_length);
     terms_.push_back(std::move(term));
@@ -96,9 +103,7 @@ void ObservationBuilder::Frame(const RobotState& s, const float cmd[3], const fl
         for (int i = 0; i < common::kNumJoints; ++i) out[i] = last_action != nullptr ? last_action[i] : 0.0f;
         break;
       case Kind::kGaitPhase: {
-        // Same double arithmetic as sdamp.envs.observations.clock_phase: frac(k * dt / period).
-        const double phase = std::fmod(static_cast<double>(ticks_) * policy_dt_s_ / term.period_s, 1.0);
-        const double a = 2.0 * M_PI * phase;
+        const double a = 2.0 * M_PI * phase_;
         out[0] = static_cast<float>(std::sin(a));
         out[1] = static_cast<float>(std::cos(a));
         break;
@@ -112,9 +117,17 @@ void ObservationBuilder::Frame(const RobotState& s, const float cmd[3], const fl
   }
 }
 
+double ObservationBuilder::ClockPeriod(const float cmd[3]) const {
+  // Same double arithmetic as sdamp.envs.observations.clock_period.
+  if (!(period_fast_s_ > 0.0)) return period_s_;
+  const double speed = std::hypot(static_cast<double>(cmd[0]), static_cast<double>(cmd[1]));
+  const double u = std::min(std::max((speed - period_speed_lo_mps_) / (period_speed_hi_mps_ - period_speed_lo_mps_), 0.0), 1.0);
+  return period_s_ + u * (period_fast_s_ - period_s_);
+}
+
 void ObservationBuilder::Reset() {
   newest_ = -1;
-  ticks_ = 0;
+  phase_ = 0.0;
 }
 
 void ObservationBuilder::Reset(const RobotState& state, const float cmd[3], const float* last_action,
@@ -148,7 +161,8 @@ void ObservationBuilder::Build(const RobotState& state, const float cmd[3], cons
       }
     }
   }
-  ++ticks_;
+  // Same double arithmetic as sdamp.envs.observations.clock_advance: frac(p + dt / period(cmd)).
+  if (period_s_ > 0.0) phase_ = std::fmod(phase_ + policy_dt_s_ / ClockPeriod(cmd), 1.0);
 }
 
 }  // namespace g1::policy

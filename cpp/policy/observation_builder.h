@@ -6,8 +6,12 @@
 // by the builder; Reset() makes the next Build() fill every history slot with its frame (the
 // env does the same at reset; the FSM calls Reset() on entering POLICY).
 //
-// The gait clock ("gait_phase": sin, cos of 2 pi frac(t / period_s)) counts t = k * policy_dt_s
-// for the k-th Build() since Reset() (k = 0 first), as the env counts episode steps.
+// The gait clock ("gait_phase": sin, cos of 2 pi p) starts at phase p = 0 on the first Build()
+// after Reset() and moves by policy_dt_s / period(cmd) after each Build(), the period of that
+// Build()'s command: period_s, or with the bundle's period_fast_s the schedule of
+// sdamp.envs.observations.clock_period (linear in |v_cmd,xy| between period_speeds_mps). With a
+// fixed period p = frac(k * policy_dt_s / period_s) for the k-th Build() up to rounding, as the
+// env counts episode steps.
 #pragma once
 
 #include <array>
@@ -62,8 +66,10 @@ class ObservationBuilder {
     std::vector<float> scale;
     bool has_clip;
     float clip;
-    double period_s;  // kGaitPhase only
   };
+
+  // The clock's period under command cmd (docs/bundle.md, gait_phase), s.
+  double ClockPeriod(const float cmd[3]) const;
 
   std::vector<Term> terms_;
   common::HistoryLayout layout_;
@@ -75,7 +81,11 @@ class ObservationBuilder {
   std::vector<float> ring_;  // [max_history_ * frame_dim_], ring of frames
   int newest_ = -1;          // slot of the newest frame, -1 = empty (next Build fills all)
   double policy_dt_s_ = 0.0;
-  long long ticks_ = 0;      // Build() calls since Reset(): the gait clock's step count
+  double period_s_ = 0.0;          // the gait clock (0: no gait_phase term)
+  double period_fast_s_ = 0.0;     // 0: a fixed period
+  double period_speed_lo_mps_ = 0.0;
+  double period_speed_hi_mps_ = 0.0;
+  double phase_ = 0.0;       // the gait clock's phase at the next Build(), [0, 1)
 };
 
 }  // namespace g1::policy

@@ -54,6 +54,13 @@ py::dict BundleDict(const Bundle& b) {
     td["scale"] = t.scale;
     td["clip"] = t.clip.has_value() ? py::cast(*t.clip) : py::none();
     td["history_length"] = t.history_length;
+    if (t.name == "gait_phase") {
+      td["period_s"] = t.period_s;
+      if (t.period_fast_s > 0.0) {
+        td["period_fast_s"] = t.period_fast_s;
+        td["period_speeds_mps"] = std::vector<double>{t.period_speed_lo_mps, t.period_speed_hi_mps};
+      }
+    }
     terms.append(td);
   }
   d["terms"] = terms;

@@ -124,7 +124,7 @@ def _cpp_module():
 
 def _cpp_parity(env, tmp_path, dim: int) -> float:
     """Worst |C++ - Python| over 6 frames of random states, commands and actions, with the env's
-    step counter (the gait clock) advancing one step per frame as in training."""
+    gait clock advancing one step per frame under the previous frame's command, as in training."""
     cpp = _cpp_module()
     if cpp is None:
         pytest.skip("sdamp_cpp is not built (no $SDAMP_BUILD_DIR/cpp/python/sdamp_cpp*.so; default build/): "
@@ -150,11 +150,9 @@ def _cpp_parity(env, tmp_path, dim: int) -> float:
         qpos[7:] += rng.uniform(-0.3, 0.3, 29)
         qvel = rng.uniform(-2, 2, env.model.nv)
         _set_state(env, 0, qpos, qvel)
+        env._gait_phase = env.gait_phase(ahead=1) if k else np.zeros(env.num_envs)  # under the last command
         env.commands_mgr.commands[0] = rng.uniform(-1, 1, 3)
         env.actions[0] = rng.uniform(-1, 1, 29)
-        buf = env.episode_length_buf.clone()
-        buf[0] = k
-        env.episode_length_buf = buf
         if k == 0:
             env._observe(ids, first=True)
         else:
@@ -183,6 +181,44 @@ def clock_env():
     e = G1Env(cfg)
     yield e
     e.close()
+
+
+@pytest.fixture(scope="module")
+def fast_clock_env():
+    cfg = small_cfg(2)
+    cfg.observations.gait_clock = True
+    cfg.observations.gait_period_s = 0.7
+    cfg.observations.gait_period_fast_s = 0.5
+    cfg.observations.gait_period_speeds_mps = (0.3, 1.2)  # the parity's U(-1, 1) commands cross the ramp
+    e = G1Env(cfg)
+    yield e
+    e.close()
+
+
+def test_cpp_observation_builder_parity_with_a_speed_dependent_clock(fast_clock_env, tmp_path):
+    worst = _cpp_parity(fast_clock_env, tmp_path, 392)
+    print(f"C++ vs Python observation with a speed-dependent clock: max |diff| = {worst:.3g} over 6 frames")
+    assert worst <= 1e-6, f"C++ and Python 392-vectors differ by {worst}"
+
+
+def test_speed_dependent_clock_runs_faster_under_a_fast_command(fast_clock_env):
+    """Hand-derived: at |v_cmd| = 0.75 m/s, halfway up the (0.3, 1.2) m/s ramp, the period is
+    (0.7 + 0.5) / 2 = 0.6 s; at 2 m/s it is 0.5 s; at rest 0.7 s. The phase integrates: 5 steps
+    at 0.6 s then 5 at 0.5 s reach 5 x 0.02 / 0.6 + 5 x 0.02 / 0.5. The bundle term carries the
+    schedule."""
+    env = fast_clock_env
+    spec = env.obs_term_specs()[-1]
+    assert spec["period_fast_s"] == 0.5 and spec["period_speeds_mps"] == [0.3, 1.2] and spec["period_s"] == 0.7
+    env._reset(np.arange(2))
+    env._observe(np.arange(2), first=True)
+    env.commands_mgr.commands[:] = [[0.75, 0.0, 0.0], [0.0, 0.0, 0.5]]  # robot 1: turning in place, rest period
+    for _ in range(5):
+        env.step(torch.zeros(2, 29))
+    env.commands_mgr.commands[0] = [0.0, -2.0, 0.0]
+    for _ in range(5):
+        env.step(torch.zeros(2, 29))
+    want = [5 * 0.02 / 0.6 + 5 * 0.02 / 0.5, 10 * 0.02 / 0.7]
+    np.testing.assert_allclose(env.gait_phase(), want, atol=1e-12)
 
 
 def test_gait_clock_term(clock_env):

@@ -196,3 +196,43 @@ def test_gait_clock_of_the_evaluation_builder_matches_the_cpp_builder(fixture_bu
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
         a = 2 * np.pi * (k % 40) * 0.02 / 0.7
         np.testing.assert_allclose(got[-2:], [np.sin(a), np.cos(a)], atol=1e-6)
+
+
+def test_speed_dependent_gait_clock_of_the_evaluation_builder_matches_the_cpp_builder(fixture_bundle, tmp_path):
+    """A bundle whose clock runs from 0.7 s at rest to 0.5 s from 1.2 m/s (linear from 0.3 m/s):
+    the evaluation's builder and g1_fsm's (sdamp_cpp) integrate the same phase over 60 ticks of
+    random commands, and the phase after 10 ticks at 0.75 m/s (0.6 s) and 10 at 2 m/s (0.5 s) is
+    the hand-derived 10 x 0.02 / 0.6 + 10 x 0.02 / 0.5."""
+    sdamp_cpp = pytest.importorskip("sdamp_cpp")
+    import json
+    import shutil
+
+    src, _ = fixture_bundle
+    dst = tmp_path / "fast_clock"
+    shutil.copytree(src, dst)
+    doc = json.loads((dst / "bundle.json").read_text())
+    doc["observation"]["terms"].append({"name": "gait_phase", "dim": 2, "scale": [1.0, 1.0], "clip": None,
+                                        "history_length": 4, "period_s": 0.7, "period_fast_s": 0.5,
+                                        "period_speeds_mps": [0.3, 1.2]})
+    doc["observation"]["dim"] += 8
+    doc["onnx"]["input_dim"] += 8
+    doc["selftest"]["obs"] += [0.0] * 8
+    (dst / "bundle.json").write_text(json.dumps(doc))
+    ours, cpp = ObservationBuilder(doc), sdamp_cpp.ObservationBuilder(str(dst))
+    rng = np.random.default_rng(6)
+    cpp.reset()
+    for _ in range(60):
+        s, cmd, act = random_state(rng), rng.uniform(-2, 2, size=3), rng.normal(size=29)
+        got = ours(s, cmd, act)
+        want = np.asarray(cpp.build(s.q, s.dq, s.imu_quat_wxyz, s.imu_gyro_b, cmd, act))
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
+    ours.reset()
+    cpp.reset()
+    s = random_state(rng)
+    for k in range(21):
+        cmd = np.array([0.75, 0.0, 0.0]) if k < 10 else np.array([0.0, 2.0, 0.0])
+        got = ours(s, cmd, np.zeros(29))
+        want = np.asarray(cpp.build(s.q, s.dq, s.imu_quat_wxyz, s.imu_gyro_b, cmd, np.zeros(29)))
+    a = 2 * np.pi * (10 * 0.02 / 0.6 + 10 * 0.02 / 0.5)
+    np.testing.assert_allclose(got[-2:], [np.sin(a), np.cos(a)], atol=1e-6)
+    np.testing.assert_allclose(want[-2:], [np.sin(a), np.cos(a)], atol=1e-6)

@@ -191,5 +191,48 @@ TEST(ObservationBuilder, GaitClockCountsBuildsSinceResetAndRestartsAtZero) {
   EXPECT_NEAR(obs[3], 1.0f, 1e-6f);
 }
 
+// A bundle whose only term is a gait clock with the schedule 0.7 s at rest, 0.5 s from 1.2 m/s,
+// linear from 0.3 m/s (speeds: period_speeds_mps).
+json FastClockBundleJson(const json& speeds) {
+  json j = testing::ValidBundleJson(1);
+  json terms = json::array();
+  terms.push_back({{"name", "gait_phase"}, {"dim", 2}, {"scale", {1.0, 1.0}}, {"clip", nullptr},
+                   {"history_length", 1}, {"period_s", 0.7}, {"period_fast_s", 0.5},
+                   {"period_speeds_mps", speeds}});
+  j["observation"]["terms"] = terms;
+  j["observation"]["dim"] = 2;
+  j["onnx"]["input_dim"] = 2;
+  j["selftest"]["obs"] = std::vector<double>(2, 0.0);
+  return j;
+}
+
+TEST(ObservationBuilder, SpeedDependentGaitClockIntegratesThePeriodOfEachCommand) {
+  const common::Bundle bundle = LoadJson(FastClockBundleJson({0.3, 1.2}));
+  ASSERT_EQ(bundle.observation.terms[0].period_fast_s, 0.5);
+  ASSERT_EQ(bundle.observation.terms[0].period_speed_hi_mps, 1.2);
+  ObservationBuilder builder(bundle);
+  const RobotState s = HandState();
+  const float walk[3] = {0.75f, 0.0f, 0.0f};  // halfway up the ramp: 0.6 s
+  const float run[3] = {0.0f, -2.0f, 0.0f};   // beyond it: 0.5 s, whatever the direction
+  std::vector<float> obs(2);
+  builder.Reset();
+  for (int k = 0; k < 10; ++k) builder.Build(s, walk, nullptr, obs.data());
+  for (int k = 0; k < 10; ++k) builder.Build(s, run, nullptr, obs.data());
+  builder.Build(s, run, nullptr, obs.data());  // shows the phase after the 20 steps
+  const double a = 2.0 * M_PI * (10 * 0.02 / 0.6 + 10 * 0.02 / 0.5);
+  EXPECT_NEAR(obs[0], std::sin(a), 1e-6);
+  EXPECT_NEAR(obs[1], std::cos(a), 1e-6);
+}
+
+TEST(ObservationBuilder, FallingClockSpeedRampIsNamed) {
+  try {
+    LoadJson(FastClockBundleJson({1.2, 0.3}));
+    FAIL() << "a falling speed ramp was accepted";
+  } catch (const common::BundleError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "bundle.json: observation.terms[0].period_speeds_mps: expected 0 <= low < high, got [1.2, 0.3]");
+  }
+}
+
 }  // namespace
 }  // namespace g1::policy

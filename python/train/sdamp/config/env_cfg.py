@@ -107,6 +107,16 @@ class ObservationCfg:
     that 15 M steps without one never found)."""
     gait_period_s: float = 0.8
     """One gait cycle (left and right step), s; the right leg runs half a cycle after the left."""
+    gait_period_fast_s: float | None = None
+    """The cycle at command speeds from ``gait_period_speeds_mps[1]`` on, linear from
+    ``gait_period_s`` at ``gait_period_speeds_mps[0]`` (``sdamp.envs.observations.clock_period``;
+    the clock integrates its phase, so it stays continuous when the command changes); exported to
+    the bundle's gait_phase term. None: ``gait_period_s`` at every speed. Why: at a fixed 0.8 s a
+    2.7 m/s run needs 2.16 m per cycle, longer than the retargeted run clip's 1.85 m at 2.5-3.5
+    m/s, where its cycle is 0.66 s (policies/g1_unified/training_log.md, session 11)."""
+    gait_period_speeds_mps: Range = (1.0, 2.5)
+    """|v_cmd,xy| where the period starts to leave ``gait_period_s`` and where it reaches
+    ``gait_period_fast_s``, m/s."""
 
 
 @dataclass
@@ -407,6 +417,11 @@ class EnvCfg:
         if any(t.name == "gait_phase" for t in o.terms):
             raise ConfigError("observations.terms: gait_phase cannot be listed here; set observations.gait_clock = True")
         _check_positive("observations.gait_period_s", o.gait_period_s)
+        if o.gait_period_fast_s is not None:
+            _check_positive("observations.gait_period_fast_s", o.gait_period_fast_s)
+        lo, hi = o.gait_period_speeds_mps
+        if not (0.0 <= lo < hi and math.isfinite(hi)):
+            raise ConfigError(f"observations.gait_period_speeds_mps: {o.gait_period_speeds_mps} is not 0 <= low < high")
 
         c = self.commands
         for mode in ("normal", "fast"):

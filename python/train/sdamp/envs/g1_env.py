@@ -22,7 +22,7 @@ from sdamp.envs.assist import GetUpAssist
 from sdamp.envs.commands import CommandManager
 from sdamp.envs.fall_curriculum import FALLEN_KINDS, UPRIGHT_KINDS, FallCurriculum
 from sdamp.envs.kinematics import BatchedFK
-from sdamp.envs.observations import LowState, ObservationBuilder, clock_phase
+from sdamp.envs.observations import LowState, ObservationBuilder, clock_advance
 from sdamp.envs.rewards import RewardInputs, RewardManager, is_fallen
 from sdamp.envs.sim import BatchedPhysics, load_training_model, make_robot_models, randomize_params
 from sdamp.eval.metrics import CriteriaCfg, seconds_to_stand, standing, tilt_rad
@@ -66,6 +66,8 @@ class G1Env(VecEnv):
         self.step_dt = sc.policy_dt_s
         self.max_episode_length = int(round(sc.episode_length_s / self.step_dt))
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=self.device)
+        self._gait_phase = np.zeros(n)
+        """(N,) gait clock phase of the current step (``gait_phase``)."""
         self.rng = np.random.default_rng(sc.seed)
 
         model, lay = load_training_model(sc.scene_path)
@@ -184,10 +186,16 @@ class G1Env(VecEnv):
                         self.gait_phase()[ids])
 
     def gait_phase(self, ahead: int = 0) -> np.ndarray:
-        """(N,) phase of the gait clock in [0, 1): frac(episode time / gait_period_s), ``ahead``
-        policy steps on; 0 at a reset (g1_fsm starts its clock at 0 when it enters POLICY)."""
-        return clock_phase(self.episode_length_buf.cpu().numpy() + ahead, self.step_dt,
-                           self.cfg.observations.gait_period_s)
+        """(N,) phase of the gait clock in [0, 1): now (``ahead`` 0) or after this policy step
+        under the current commands (``ahead`` 1; ``clock_advance``); 0 at a reset (g1_fsm starts
+        its clock at 0 when it enters POLICY). With a fixed period it is frac(episode time / period)."""
+        if ahead not in (0, 1):
+            raise ValueError(f"gait_phase: ahead {ahead} is not 0 or 1")
+        if ahead == 0:
+            return self._gait_phase.copy()
+        o = self.cfg.observations
+        return clock_advance(self._gait_phase, self.commands_mgr.commands, self.step_dt, o.gait_period_s,
+                             o.gait_period_fast_s, o.gait_period_speeds_mps)
 
     def _fallen_states(self) -> dict:
         if self._fallen_cache is None:
@@ -345,6 +353,7 @@ class G1Env(VecEnv):
         ep = self.episode_length_buf.cpu().numpy().copy()
         ep[ids] = 0
         self.episode_length_buf = torch.as_tensor(ep, device=self.device)
+        self._gait_phase[ids] = 0.0
 
     def _observe(self, ids: np.ndarray, first: bool = False, m: dict | None = None,
                  fallen: np.ndarray | None = None) -> None:
@@ -478,6 +487,7 @@ class G1Env(VecEnv):
         self.stood |= self.stand_time_s >= self.cfg.assist.stand_hold_s - 1e-9
         ep = self.episode_length_buf.cpu().numpy() + 1
         self.episode_length_buf = torch.as_tensor(ep, device=self.device)
+        self._gait_phase = rin.gait_phase  # the clock moves with the command of this step
         time_out = ep >= self.max_episode_length
         long_down_s = self.fall_curriculum.long_down_s
         if long_down_s is not None:
@@ -576,7 +586,12 @@ class G1Env(VecEnv):
     def obs_term_specs(self) -> list[dict]:
         """The policy observation terms for bundle.json (docs/bundle.md), frame-major history;
         ``gait_phase`` carries its clock period ``period_s``."""
-        return self.obs_builder.specs({"gait_phase": {"period_s": float(self.cfg.observations.gait_period_s)}})
+        o = self.cfg.observations
+        clock = {"period_s": float(o.gait_period_s)}
+        if o.gait_period_fast_s is not None:
+            clock["period_fast_s"] = float(o.gait_period_fast_s)
+            clock["period_speeds_mps"] = [float(v) for v in o.gait_period_speeds_mps]
+        return self.obs_builder.specs({"gait_phase": clock})
 
     def bundle_info(self) -> dict:
         """What the exporter writes besides the network: timing, the observation (terms, layout,

@@ -25,7 +25,8 @@ class LowState:
         joint_pos: (N, 29) rad.  joint_vel: (N, 29) rad/s.
         commands: (N, 3) vx, vy (m/s, body frame), wz (rad/s).
         last_action: (N, 29) raw previous policy action.
-        gait_phase: (N,) gait clock phase in [0, 1): frac(t / period), t = time since the policy
+        gait_phase: (N,) gait clock phase in [0, 1) (``clock_advance`` from 0 when the policy starts;
+            frac(t / period) with a fixed period), t = time since the policy
             started (the episode in training; entering the policy state in g1_fsm). None: no clock.
     """
 
@@ -71,10 +72,29 @@ def last_action(s: LowState) -> np.ndarray:
     return s.last_action
 
 
-def clock_phase(steps, policy_dt_s: float, period_s: float) -> np.ndarray:
-    """The gait clock's phase frac(k * dt / period) in [0, 1) after k policy steps (k = 0 at the
-    policy's start); the C++ builder computes the same in double precision."""
-    return np.mod(np.asarray(steps, dtype=np.float64) * policy_dt_s / period_s, 1.0)
+def clock_period(cmd, period_s: float, period_fast_s: float | None = None,
+                 speeds_mps: tuple[float, float] | None = None) -> np.ndarray:
+    """The gait clock's period (N,) under commands ``cmd`` (N, >= 2; vx, vy in m/s): ``period_s``
+    up to a command speed |v_cmd,xy| of ``speeds_mps[0]``, ``period_fast_s`` from
+    ``speeds_mps[1]``, linear between; ``period_s`` at every speed when ``period_fast_s`` is None.
+    The command is read as float32 (what g1_fsm holds) and the speed is hypot(vx, vy) in double,
+    the C++ builder's arithmetic (cpp/policy/observation_builder.cc)."""
+    c = np.asarray(cmd, dtype=np.float32).astype(np.float64).reshape(-1, np.shape(cmd)[-1])
+    period = np.full(c.shape[0], float(period_s))
+    if period_fast_s is None:
+        return period
+    lo, hi = speeds_mps
+    u = np.clip((np.hypot(c[:, 0], c[:, 1]) - lo) / (hi - lo), 0.0, 1.0)
+    return period + u * (float(period_fast_s) - period)
+
+
+def clock_advance(phase, cmd, policy_dt_s: float, period_s: float, period_fast_s: float | None = None,
+                  speeds_mps: tuple[float, float] | None = None) -> np.ndarray:
+    """The gait clock's phase one policy step on: frac(phase + dt / period(cmd)), the period of the
+    command the step ran under (``clock_period``). The clock starts at phase 0 when the policy
+    starts (an env reset, g1_fsm entering POLICY); with a fixed period the k-th phase is
+    frac(k dt / period) up to rounding. Shapes: (N,), (N, >= 2) -> (N,)."""
+    return np.mod(np.asarray(phase, dtype=np.float64) + policy_dt_s / clock_period(cmd, period_s, period_fast_s, speeds_mps), 1.0)
 
 
 def gait_phase(s: LowState) -> np.ndarray:

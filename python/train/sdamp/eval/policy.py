@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sdamp.envs.observations import OBS_TERMS, clock_phase
+from sdamp.envs.observations import OBS_TERMS, clock_advance
 from sdamp.envs.observations import LowState as EnvLowState
 from sdamp.robot import g1
 
@@ -69,15 +69,19 @@ class ObservationBuilder:
         self.motor_index = np.asarray(bundle.get("motor_index", [g1.JOINT_NAMES.index(n) for n in names]), dtype=np.int64)
         self.default_pos = np.asarray(bundle["joints"]["default_pos"], dtype=np.float64)
         self.policy_dt_s = float(bundle["timing"]["policy_dt_s"])
-        self.period_s = next((float(t["period_s"]) for t in self.terms if t["name"] == "gait_phase"), None)
+        clock = next((t for t in self.terms if t["name"] == "gait_phase"), None)
+        self.clock = None if clock is None else (float(clock["period_s"]), clock.get("period_fast_s"),
+                                                 clock.get("period_speeds_mps"))
+        """(period_s, period_fast_s or None, period_speeds_mps or None) of the gait clock, or None."""
         self.hist: list[list[np.ndarray]] | None = None
-        self.ticks = 0
-        """Calls since ``reset``: the gait clock counts ticks * policy_dt_s, as g1_fsm does."""
+        self.phase = 0.0
+        """The gait clock's phase for the next call: 0 after ``reset``, then ``clock_advance`` by
+        each call's command, as g1_fsm's builder does."""
 
     def reset(self) -> None:
         """Forget the history (next call fills it with the current frame) and restart the gait clock."""
         self.hist = None
-        self.ticks = 0
+        self.phase = 0.0
 
     def _term(self, name: str, s: LowState, env_state: EnvLowState) -> np.ndarray:
         if name == "joint_pos_rel":
@@ -95,8 +99,9 @@ class ObservationBuilder:
             imu_gyro_b=np.asarray(s.imu_gyro_b, dtype=np.float64)[None],
             joint_pos=np.asarray(s.q, dtype=np.float64)[None], joint_vel=np.asarray(s.dq, dtype=np.float64)[None],
             commands=np.asarray(cmd, dtype=np.float64)[None], last_action=np.asarray(last_action, dtype=np.float64)[None],
-            gait_phase=None if self.period_s is None else clock_phase([self.ticks], self.policy_dt_s, self.period_s))
-        self.ticks += 1
+            gait_phase=None if self.clock is None else np.array([self.phase]))
+        if self.clock is not None:
+            self.phase = float(clock_advance([self.phase], np.asarray(cmd)[None], self.policy_dt_s, *self.clock)[0])
         cur = []
         for t in self.terms:
             v = self._term(t["name"], s, env_state) * np.asarray(t["scale"], dtype=np.float64)

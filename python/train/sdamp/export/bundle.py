@@ -60,7 +60,9 @@ registry (cpp/common KnownObsTermDim) and sdamp.envs.observations.OBS_TERMS hold
 
 HISTORY_LAYOUTS = ("frame_major", "term_major")
 CLOCK_TERM = "gait_phase"
-"""The one term with an extra key: ``period_s`` (the clock restarts when g1_fsm enters POLICY)."""
+"""The one term with extra keys: ``period_s``, and optionally the pair ``period_fast_s`` and
+``period_speeds_mps`` (the clock restarts when g1_fsm enters POLICY)."""
+CLOCK_FAST_KEYS = ("period_fast_s", "period_speeds_mps")
 
 
 class BundleError(ValueError):
@@ -77,6 +79,11 @@ class ObsTermSpec:
     history_length: int = 1
     period_s: float | None = None
     """``gait_phase`` only (and required there): the gait clock's period, s."""
+    period_fast_s: float | None = None
+    """``gait_phase`` only, optional: the period from a command speed of ``period_speeds_mps[1]``
+    on, linear from ``period_s`` at ``period_speeds_mps[0]`` (``sdamp.envs.observations.clock_period``)."""
+    period_speeds_mps: Sequence[float] | None = None
+    """With ``period_fast_s``: (low, high) command speeds |v_cmd,xy| of the period's ramp, m/s."""
 
     @property
     def dim(self) -> int:
@@ -89,6 +96,11 @@ class ObsTermSpec:
             if self.period_s is None:
                 raise BundleError("observation term gait_phase: period_s not given")
             out["period_s"] = float(self.period_s)
+            if (self.period_fast_s is None) != (self.period_speeds_mps is None):
+                raise BundleError("observation term gait_phase: period_fast_s and period_speeds_mps go together")
+            if self.period_fast_s is not None:
+                out["period_fast_s"] = float(self.period_fast_s)
+                out["period_speeds_mps"] = [float(v) for v in self.period_speeds_mps]
         return out
 
     def scale_list(self) -> list[float]:
@@ -208,8 +220,8 @@ def spec_from_env_info(info: dict, *, name: str, source: str) -> BundleSpec:
     training model: timing, observation, commands, action_clip, joints) plus the robot facts the
     env does not hold (stand and damping gains from g1.py). Joint order = motor order."""
     obs, j = info["observation"], info["joints"]
-    terms = [ObsTermSpec(t["name"], tuple(t["scale"]), t["clip"], int(t["history_length"]), t.get("period_s"))
-             for t in obs["terms"]]
+    terms = [ObsTermSpec(t["name"], tuple(t["scale"]), t["clip"], int(t["history_length"]), t.get("period_s"),
+                         t.get("period_fast_s"), t.get("period_speeds_mps")) for t in obs["terms"]]
     for t, given in zip(terms, obs["terms"]):
         if t.dim != given["dim"]:
             raise BundleError(f"env bundle_info: observation term {t.name!r} has dim {given['dim']}, schema says {t.dim}")
@@ -234,7 +246,9 @@ def terms_from_env_cfg(obs_cfg: Any) -> list[ObsTermSpec]:
     frame-major ``history_length``). Noise is a training-only setting and is not exported."""
     terms = [ObsTermSpec(t.name, t.scale, t.clip, int(obs_cfg.history_length)) for t in obs_cfg.terms]
     if getattr(obs_cfg, "gait_clock", False):
-        terms.append(ObsTermSpec(CLOCK_TERM, 1.0, None, int(obs_cfg.history_length), float(obs_cfg.gait_period_s)))
+        fast = getattr(obs_cfg, "gait_period_fast_s", None)
+        terms.append(ObsTermSpec(CLOCK_TERM, 1.0, None, int(obs_cfg.history_length), float(obs_cfg.gait_period_s),
+                                 fast, None if fast is None else tuple(obs_cfg.gait_period_speeds_mps)))
     return terms
 
 
@@ -568,7 +582,9 @@ def validate(doc: dict, onnx_bytes: bytes | None) -> None:
     for k, term in enumerate(terms):
         p = f"observation.terms[{k}]"
         clock = isinstance(term, dict) and term.get("name") == CLOCK_TERM
-        c.obj(term, p, ("name", "dim", "scale", "clip", "history_length") + (("period_s",) if clock else ()))
+        fast = clock and any(k in term for k in CLOCK_FAST_KEYS)
+        c.obj(term, p, ("name", "dim", "scale", "clip", "history_length") + (("period_s",) if clock else ())
+              + (CLOCK_FAST_KEYS if fast else ()))
         name = c.str_(term["name"], f"{p}.name")
         if name not in TERM_DIMS:
             c.fail(f"{p}.name", f'unknown observation term "{name}"')
@@ -589,6 +605,11 @@ def validate(doc: dict, onnx_bytes: bytes | None) -> None:
         hist0 = h if hist0 is None else hist0
         if clock:
             c.pos(term["period_s"], f"{p}.period_s")
+        if fast:
+            c.pos(term["period_fast_s"], f"{p}.period_fast_s")
+            lo_hi = c.nums(term["period_speeds_mps"], f"{p}.period_speeds_mps", 2)
+            if not 0 <= lo_hi[0] < lo_hi[1]:
+                c.fail(f"{p}.period_speeds_mps", f"expected 0 <= low < high, got [{json.dumps(lo_hi[0])}, {json.dumps(lo_hi[1])}]")
         total += dim * h
     if c.int_(o["dim"], "observation.dim") != total:
         c.fail("observation.dim", f"expected the sum of dim * history_length over terms = {total}, got {o['dim']}")
