@@ -12,6 +12,7 @@ fixed, the actor's mean action. Over the time after the first 2 s it prints, per
 - ``wz``: mean pelvis yaw rate of the upright robots (rad/s, body frame, counter-clockwise > 0);
 - ``airborne L/R``: share of upright robot-time each foot is off the ground (touch <= 1 N);
 - ``double support``: share of upright robot-time with both feet down;
+- ``flight``: share of upright robot-time with both feet off the ground (a run's flight phase);
 - ``load shift``: with the gait clock, mean (load on the foot the clock wants down - load on the
   other) / m g while commanded to move; 0 for a robot that stands square, 1 for all weight on
   the stance foot (absent without the clock);
@@ -76,7 +77,8 @@ def probe(run_dir: Path, ckpt: Path, commands: list[tuple[float, float]], robots
 
         row = {"vx_cmd": vx, "wz_cmd": wz, "vx": upright_mean(vxs), "wz": upright_mean(wzs),
                "airborne_left": upright_mean(air[..., 0]), "airborne_right": upright_mean(air[..., 1]),
-               "double_support": upright_mean(air.sum(-1) == 0), "fallen": float(fallen.mean())}
+               "double_support": upright_mean(air.sum(-1) == 0), "flight": upright_mean(air.sum(-1) == 2),
+               "fallen": float(fallen.mean())}
         if shift:
             row["load_shift"] = upright_mean(shift)
         out.append(row)
@@ -102,7 +104,8 @@ def main(argv: list[str] | None = None) -> int:
     for r in probe(args.run_dir, ckpt, commands, args.robots, args.seconds):
         shift = f" | load shift {r['load_shift']:.3f}" if "load_shift" in r else ""
         print(f"vx cmd {r['vx_cmd']:+.2f} wz cmd {r['wz_cmd']:+.2f}: vx {r['vx']:+.3f} m/s wz {r['wz']:+.3f} rad/s | airborne L {r['airborne_left']:.3f} "
-              f"R {r['airborne_right']:.3f} | double support {r['double_support']:.3f}{shift} | fallen {r['fallen']:.3f}")
+              f"R {r['airborne_right']:.3f} | double support {r['double_support']:.3f} | flight {r['flight']:.3f}{shift} "
+              f"| fallen {r['fallen']:.3f}")
     return 0
 
 

@@ -270,6 +270,10 @@ def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
     walk, still, turn = nums("vx cmd +0.50 wz cmd +0.00"), nums("vx cmd +0.00 wz cmd +0.00"), nums("vx cmd +0.00 wz cmd +1.00")
     assert walk("vx") > 0.15 and walk("double support") < 0.6 and walk("fallen") == 0.0
     assert min(walk("airborne L"), walk("R")) > 0.1   # "airborne L <share> R <share>"
+    # a walk has no flight phase; and by counting, flight = airborne L + airborne R - 1 + double support
+    # (each printed to 3 decimals)
+    assert walk("flight") <= 0.05
+    assert abs(walk("flight") - (walk("airborne L") + walk(" R") - 1 + walk("double support"))) <= 0.002
     assert abs(still("vx")) < walk("vx") / 2 and still("fallen") == 0.0
     assert turn("fallen") == 0.0 and still("wz") < turn("wz") < 3.0   # rad/s, mean yaw rates
 
