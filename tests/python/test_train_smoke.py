@@ -149,6 +149,13 @@ def test_a_shipped_policy_folder_resumes_into_a_new_run_with_its_recipe_and_hist
     w = torch.load(clock / "checkpoints" / "slim_4.pt", weights_only=False)["actor_state_dict"]["mlp.0.weight"]
     assert w.shape[1] == 392
     assert json.loads((clock / "env_bundle_info.json").read_text())["observation"]["terms"][-1]["period_s"] == 0.8
+    # the mirror loss (sdamp.envs.mirror) goes on in place; rsl-rl logs it, and a bad weight is named
+    out, _ = _run("--resume", str(clock), "--max-iterations", "6", "--no-export", "--set", "ppo.mirror_loss_coeff=1.0")
+    assert out.returncode == 0, out.stderr[-3000:]
+    sym = [r.get("loss/symmetry") for r in _progress(clock)]
+    assert sym[:4] == [None] * 4 and all(v is not None and 0.0 < v < 100.0 for v in sym[4:]), sym
+    out, _ = _run("--resume", str(clock), "--max-iterations", "7", "--no-export", "--set", "ppo.mirror_loss_coeff=-1")
+    assert out.returncode != 0 and "ppo.mirror_loss_coeff must be a finite number >= 0, got -1" in out.stderr, out.stderr[-2000:]
     # widening needs a fresh run dir: an in-place resume that changes the observation is refused
     # before the run dir's recipe is touched
     recipe = (new / "train_cfg.json").read_text()

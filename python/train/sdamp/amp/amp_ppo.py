@@ -24,6 +24,7 @@ from tensordict import TensorDict
 
 from rsl_rl.algorithms import PPO
 from rsl_rl.env import VecEnv
+from rsl_rl.extensions import resolve_symmetry_config
 from rsl_rl.storage import RolloutStorage
 from rsl_rl.utils import resolve_class, resolve_obs_groups
 
@@ -320,6 +321,11 @@ class AmpPPO(PPO):
         actor_class, actor_cfg = resolve_class(cfg["actor"])
         critic_class, critic_cfg = resolve_class(cfg["critic"])
         cfg["obs_groups"] = resolve_obs_groups(obs, cfg["obs_groups"], ["actor", "critic"])
+        sym = alg_cfg.get("symmetry_cfg")
+        if sym is not None and sym.get("use_data_augmentation"):
+            raise ValueError("symmetry_cfg.use_data_augmentation: not supported (sdamp.envs.mirror mirrors only the "
+                             "policy group; the critic would see unmirrored copies); use the mirror loss alone")
+        alg_cfg = resolve_symmetry_config(alg_cfg, env)  # hands the env to the mirror function
         if amp_interface.obs_group not in obs:
             raise ValueError(f"observation group '{amp_interface.obs_group}' (AMP features) not in env observations {list(obs.keys())}")
         actor = actor_class(obs, cfg["obs_groups"], "actor", env.num_actions, **actor_cfg).to(device)

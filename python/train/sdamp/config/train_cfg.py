@@ -7,6 +7,7 @@ rsl-rl-lib 5.5.1's runner/algorithm expect (``class_name`` entries resolved by r
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 from sdamp.amp.gate import GATE_THRESHOLD
@@ -48,6 +49,11 @@ class PpoCfg:
     band move the shared network. In a one-off check on the toy env of the tests (30 epochs at
     lr 2e-3 towards returns 100 above the values), the values moved 0.48 on average with the clip
     and 0.58 without. So rsl-rl's default stays; the field is here to switch it off."""
+    mirror_loss_coeff: float = 0.0
+    """Weight of rsl-rl-lib's mirror loss (``Symmetry``, use_mirror_loss): the mean squared gap
+    between the actor's mean action on a left-right mirrored observation and the mirror of its
+    mean action (``sdamp.envs.mirror``: why, and what is mirrored). 0: off (the paper's recipe).
+    Logged as ``loss/symmetry``."""
     critic_learning_rate: float | None = None
     """None: rsl-rl's single Adam, whose KL-adaptive rate also drives the critic. A number: the
     critic gets its own Adam at this fixed rate (``sdamp.amp.critic_optim``: why, and how
@@ -261,6 +267,13 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
         "activation": p.activation,
         "obs_normalization": p.obs_normalization,
     }
+    ppo = dataclasses.asdict(cfg.ppo)
+    mirror = ppo.pop("mirror_loss_coeff")
+    if not (isinstance(mirror, (int, float)) and math.isfinite(mirror) and mirror >= 0):
+        raise ValueError(f"ppo.mirror_loss_coeff must be a finite number >= 0, got {mirror!r}")
+    symmetry = None if mirror == 0 else {
+        "data_augmentation_func": "sdamp.envs.mirror:mirror_batch", "use_data_augmentation": False,
+        "use_mirror_loss": True, "mirror_loss_coeff": float(mirror)}
     amp_cfg = {
         "lambda_amp": a.lambda_amp,
         "gate_threshold": a.gate_threshold,
@@ -282,6 +295,6 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
         "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
         "actor": actor,
         "critic": critic,
-        "algorithm": {"class_name": "sdamp.amp.amp_ppo:AmpPPO", **dataclasses.asdict(cfg.ppo), "amp_cfg": amp_cfg},
+        "algorithm": {"class_name": "sdamp.amp.amp_ppo:AmpPPO", **ppo, "amp_cfg": amp_cfg, "symmetry_cfg": symmetry},
         "check_for_nan": True,
     }
