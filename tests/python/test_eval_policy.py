@@ -166,24 +166,29 @@ def test_unknown_scenario_names_the_examples():
         scenario_by_name("walk_on_the_moon", 0, r, r)
 
 
-def test_gait_clock_of_the_evaluation_builder_matches_the_cpp_builder(fixture_bundle, tmp_path):
-    """A bundle with the gait clock: the evaluation's builder and g1_fsm's (sdamp_cpp) agree over
-    40 ticks and after a reset, when the clock restarts at phase 0."""
+def _clock_builders(fixture_bundle, dst, **clock):
+    """The fixture bundle copied to ``dst`` with a gait_phase term (keys ``clock``) appended; the
+    evaluation's and g1_fsm's (sdamp_cpp) builders of it."""
     sdamp_cpp = pytest.importorskip("sdamp_cpp")
     import json
     import shutil
 
     src, _ = fixture_bundle
-    dst = tmp_path / "clock"
     shutil.copytree(src, dst)
     doc = json.loads((dst / "bundle.json").read_text())
     doc["observation"]["terms"].append({"name": "gait_phase", "dim": 2, "scale": [1.0, 1.0], "clip": None,
-                                        "history_length": 4, "period_s": 0.7})
+                                        "history_length": 4, **clock})
     doc["observation"]["dim"] += 8
     doc["onnx"]["input_dim"] += 8  # the JSON must be consistent; the network itself is not run here
     doc["selftest"]["obs"] += [0.0] * 8
     (dst / "bundle.json").write_text(json.dumps(doc))
-    ours, cpp = ObservationBuilder(doc), sdamp_cpp.ObservationBuilder(str(dst))
+    return ObservationBuilder(doc), sdamp_cpp.ObservationBuilder(str(dst))
+
+
+def test_gait_clock_of_the_evaluation_builder_matches_the_cpp_builder(fixture_bundle, tmp_path):
+    """A bundle with the gait clock: the evaluation's builder and g1_fsm's (sdamp_cpp) agree over
+    40 ticks and after a reset, when the clock restarts at phase 0."""
+    ours, cpp = _clock_builders(fixture_bundle, tmp_path / "clock", period_s=0.7)
     rng = np.random.default_rng(5)
     cpp.reset()
     for k in range(45):
@@ -203,22 +208,8 @@ def test_speed_dependent_gait_clock_of_the_evaluation_builder_matches_the_cpp_bu
     the evaluation's builder and g1_fsm's (sdamp_cpp) integrate the same phase over 60 ticks of
     random commands, and the phase after 10 ticks at 0.75 m/s (0.6 s) and 10 at 2 m/s (0.5 s) is
     the hand-derived 10 x 0.02 / 0.6 + 10 x 0.02 / 0.5."""
-    sdamp_cpp = pytest.importorskip("sdamp_cpp")
-    import json
-    import shutil
-
-    src, _ = fixture_bundle
-    dst = tmp_path / "fast_clock"
-    shutil.copytree(src, dst)
-    doc = json.loads((dst / "bundle.json").read_text())
-    doc["observation"]["terms"].append({"name": "gait_phase", "dim": 2, "scale": [1.0, 1.0], "clip": None,
-                                        "history_length": 4, "period_s": 0.7, "period_fast_s": 0.5,
-                                        "period_speeds_mps": [0.3, 1.2]})
-    doc["observation"]["dim"] += 8
-    doc["onnx"]["input_dim"] += 8
-    doc["selftest"]["obs"] += [0.0] * 8
-    (dst / "bundle.json").write_text(json.dumps(doc))
-    ours, cpp = ObservationBuilder(doc), sdamp_cpp.ObservationBuilder(str(dst))
+    ours, cpp = _clock_builders(fixture_bundle, tmp_path / "fast_clock", period_s=0.7, period_fast_s=0.5,
+                                period_speeds_mps=[0.3, 1.2])
     rng = np.random.default_rng(6)
     cpp.reset()
     for _ in range(60):
