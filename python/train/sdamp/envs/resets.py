@@ -145,8 +145,9 @@ def generate_fallen_states(model: mujoco.MjModel, layout: Layout, count: int, rn
     Decision (cache version 2): random drops settle mostly with limbs splayed and the trunk
     propped; a robot lying flat with its limbs near the default pose (laid down, or after a slow
     fall, and the evaluation's prone and supine starts) was rare in the cache, and the policy
-    trained on version 1 got up from 94 % of cache states but from none of 100 flat prone starts:
-    it knelt, sat back on its heels and stayed (policies/g1_unified/training_log.md, session 11).
+    trained on version 1 (iteration 13277) got up from none of the evaluation's 100 flat prone
+    starts: it pushed its trunk up until the pelvis stood upright on the floor, legs stretched back
+    behind it, and stayed (policies/g1_unified/training_log.md, session 11).
 
     Returns a dict with qpos (count, nq), qvel (count, nv), gravity_b (count, 3), flat (count,)
     bool, and the number of prone (g_x > 0.5: chest down), supine (g_x < -0.5) and side
