@@ -153,8 +153,7 @@ def mirror_batch(env, obs=None, actions=None):
     maps = env_mirror_maps(env)
     out_obs = out_act = None
     if obs is not None:
-        out_obs = obs.clone()
-        out_obs = torch.cat([obs, out_obs], dim=0)
+        out_obs = torch.cat([obs, obs], dim=0)  # a copy: the mirrored half is written below
         n = obs.batch_size[0]
         out_obs[POLICY_GROUP][n:] = maps.obs(obs[POLICY_GROUP])
     if actions is not None:
