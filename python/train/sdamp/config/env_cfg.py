@@ -28,6 +28,13 @@ class ConfigError(ValueError):
 Range = tuple[float, float]
 
 
+def _check_speed_ramp(name: str, r: Range) -> None:
+    """A (low, high) command-speed ramp: 0 <= low < high, finite."""
+    lo, hi = r
+    if not (0.0 <= lo < hi and math.isfinite(hi)):
+        raise ConfigError(f"{name}: {r} is not 0 <= low < high")
+
+
 def _check_range(name: str, r: Range, allow_point: bool = False) -> None:
     if len(r) != 2 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in r):
         raise ConfigError(f"{name}: expected (lo, hi) of finite numbers, got {r!r}")
@@ -419,9 +426,7 @@ class EnvCfg:
         _check_positive("observations.gait_period_s", o.gait_period_s)
         if o.gait_period_fast_s is not None:
             _check_positive("observations.gait_period_fast_s", o.gait_period_fast_s)
-        lo, hi = o.gait_period_speeds_mps
-        if not (0.0 <= lo < hi and math.isfinite(hi)):
-            raise ConfigError(f"observations.gait_period_speeds_mps: {o.gait_period_speeds_mps} is not 0 <= low < high")
+        _check_speed_ramp("observations.gait_period_speeds_mps", o.gait_period_speeds_mps)
 
         c = self.commands
         for mode in ("normal", "fast"):
@@ -457,9 +462,7 @@ class EnvCfg:
             raise ConfigError(f"rewards.gait_stance_fraction: {r.gait_stance_fraction} is not in (0, 1)")
         if r.gait_stance_fraction_fast is not None and not (0.0 < r.gait_stance_fraction_fast < 1.0):
             raise ConfigError(f"rewards.gait_stance_fraction_fast: {r.gait_stance_fraction_fast} is not in (0, 1)")
-        lo, hi = r.gait_stance_speeds_mps
-        if not (0.0 <= lo < hi and math.isfinite(hi)):
-            raise ConfigError(f"rewards.gait_stance_speeds_mps: {r.gait_stance_speeds_mps} is not 0 <= low < high")
+        _check_speed_ramp("rewards.gait_stance_speeds_mps", r.gait_stance_speeds_mps)
         if not o.gait_clock and any(n in r.weights for n in ("gait_contact", "gait_force", "feet_swing_height")):
             raise ConfigError("rewards.weights: gait_contact, gait_force and feet_swing_height need observations.gait_clock = True "
                               "(the policy must see the clock it is paid to follow)")

@@ -83,9 +83,14 @@ def clock_period(cmd, period_s: float, period_fast_s: float | None = None,
     period = np.full(c.shape[0], float(period_s))
     if period_fast_s is None:
         return period
+    return period + speed_ramp(np.hypot(c[:, 0], c[:, 1]), speeds_mps) * (float(period_fast_s) - period)
+
+
+def speed_ramp(speed, speeds_mps: tuple[float, float]) -> np.ndarray:
+    """clip((speed - low) / (high - low), 0, 1): where a command speed lies on a (low, high) ramp;
+    the gait clock's period and the stance share (``sdamp.envs.rewards.stance_fraction``) use it."""
     lo, hi = speeds_mps
-    u = np.clip((np.hypot(c[:, 0], c[:, 1]) - lo) / (hi - lo), 0.0, 1.0)
-    return period + u * (float(period_fast_s) - period)
+    return np.clip((np.asarray(speed, dtype=np.float64) - lo) / (hi - lo), 0.0, 1.0)
 
 
 def clock_advance(phase, cmd, policy_dt_s: float, period_s: float, period_fast_s: float | None = None,

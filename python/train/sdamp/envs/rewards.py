@@ -24,6 +24,7 @@ from typing import Callable
 import numpy as np
 
 from sdamp.amp.gate import gate_signal
+from sdamp.envs.observations import speed_ramp
 
 
 @dataclass
@@ -231,8 +232,7 @@ def stance_fraction(commands: np.ndarray, cfg) -> np.ndarray:
     f = np.full(commands.shape[0], float(cfg.gait_stance_fraction))
     if cfg.gait_stance_fraction_fast is None:
         return f
-    lo, hi = cfg.gait_stance_speeds_mps
-    u = np.clip((np.linalg.norm(commands[:, :2], axis=1) - lo) / (hi - lo), 0.0, 1.0)
+    u = speed_ramp(np.hypot(commands[:, 0], commands[:, 1]), cfg.gait_stance_speeds_mps)
     return f + u * (cfg.gait_stance_fraction_fast - f)
 
 
