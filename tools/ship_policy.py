@@ -9,15 +9,17 @@ Writes into --out:
 - ``checkpoint.pt``: the slim checkpoint of that same iteration (weights, normalizers, counters,
   no optimizer moments or replay; a few MB), so a later session can continue with
   ``run.py --resume <out> --out runs/<new>``;
-- the run's recipe and history: ``train_cfg.json``, ``env_cfg.json``, ``env_bundle_info.json``,
-  ``progress.jsonl.gz``, ``config_changes.jsonl``, and ``learning_curves.png`` with the per-segment
+- the recipe that checkpoint was trained with (``sdamp.amp.runner.checkpoint_recipe``: its own
+  copy, else the run dir's when no ``--set`` came after it): ``train_cfg.json``, ``env_cfg.json``,
+  ``env_bundle_info.json``; and the history up to it: ``progress.jsonl.gz``, ``config_changes.jsonl``, and ``learning_curves.png`` with the per-segment
   table in ``training_segments.md`` (``tools/training_curves.py``);
 - with --eval: that ``tools/evaluate.py`` output folder as ``eval/`` (reports, metrics, plots;
   the bulky ``rollouts.npz`` files are left out); with --ablations: that table as ``ablations.md``.
 
 A training run may keep going while this runs: the checkpoint is chosen once and everything
 exported comes from it. The hand-written ``training_log.md`` in --out is never touched.
-Exit status 2 on a missing run dir, checkpoint or eval folder.
+Exit status 2 on a missing run dir, checkpoint or eval folder, and on a checkpoint that carries no
+recipe when the run's config changed after it.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ def main(argv=None) -> int:
 
     import training_curves
     from sdamp.amp.glue import export_run
-    from sdamp.amp.runner import RECIPE_FILES, atomic_torch_save, latest_checkpoint, slim_state
+    from sdamp.amp.runner import atomic_torch_save, change_iteration, checkpoint_recipe, latest_checkpoint, slim_state
 
     def fail(msg: str) -> int:
         print(f"ship_policy: {msg}", file=sys.stderr)
@@ -67,19 +69,22 @@ def main(argv=None) -> int:
         return fail(f"--ablations: {args.ablations} is not a file")
 
     torch.set_num_threads(1)
-    args.out.mkdir(parents=True, exist_ok=True)
     loaded = torch.load(ckpt, map_location="cpu", weights_only=False)
     shipped_it = int(loaded["iter"])
+    try:
+        recipe = checkpoint_recipe(args.run_dir, loaded, ckpt)  # the recipe it was trained with
+    except ValueError as e:
+        return fail(str(e))
+    args.out.mkdir(parents=True, exist_ok=True)
     atomic_torch_save(loaded if loaded.get("slim") else slim_state(loaded), args.out / "checkpoint.pt")
     del loaded
     export_run(args.run_dir, args.out, ckpt=ckpt)
-    for name in RECIPE_FILES:
-        if (args.run_dir / name).is_file():
-            shutil.copy2(args.run_dir / name, args.out / name)
+    for name, text in recipe.items():
+        (args.out / name).write_text(text)
     # The history up to the shipped iteration (a run that goes on has written more).
     records, changes = training_curves.load(args.run_dir)
     records = [r for r in records if r["iteration"] <= shipped_it]
-    changes = [c for c in changes if training_curves.change_iteration(c) < shipped_it]
+    changes = [c for c in changes if change_iteration(c) < shipped_it]
     # gzip: about 2 kB per iteration as text, a fifth of that compressed (mtime 0: same bytes, same blob).
     with gzip.GzipFile(args.out / "progress.jsonl.gz", "wb", compresslevel=9, mtime=0) as dst:
         dst.write("".join(json.dumps(r) + "\n" for r in records).encode())

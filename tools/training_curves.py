@@ -20,6 +20,8 @@ import json
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python" / "train"))
+
 CURVES = (
     ("env/Env/fallen_frac", "fallen share"),
     ("env/Env/track_err_xy_normal", "forward tracking error, normal (m/s)"),
@@ -44,15 +46,11 @@ def load(run_dir: Path) -> tuple[list[dict], list[dict]]:
     return records, changes
 
 
-def change_iteration(change: dict) -> int:
-    """The iteration a change took effect after: the number in its checkpoint's name."""
-    name = change["from_checkpoint"]
-    return int(name.split("_")[1].split(".")[0])
-
-
 def segments(records: list[dict], changes: list[dict]) -> list[tuple[int, int, dict]]:
     """(first, last iteration, the --set of its start) per segment; a change that never trained
     (a later change at the same iteration) is folded into the next one."""
+    from sdamp.amp.runner import change_iteration
+
     bounds = [(0, {})]
     for c in changes:
         it = change_iteration(c)

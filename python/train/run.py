@@ -4,7 +4,7 @@
                                [--out DIR] [--resume RUN_DIR] [--distributed] [--threads T]
                                [--save-interval K] [--device cpu|cuda] [--no-export]
                                [--set KEY=VALUE ...]
-    python python/train/run.py export RUN_DIR [--out DIR]
+    python python/train/run.py export RUN_DIR [--out DIR] [--checkpoint FILE]
     torchrun --nnodes N --nproc_per_node P python/train/run.py --distributed ...
 
 A run directory holds train_cfg.json, env_cfg.json, env_bundle_info.json, TensorBoard events,
@@ -56,7 +56,7 @@ def train_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="run.py",
         description="Train the unified walk/run/recovery G1 policy with state-dependent AMP (rsl-rl-lib 5.5.1 PPO). "
-                    "Subcommand: 'run.py export RUN_DIR [--out DIR]' writes policy.onnx + bundle.json.",
+                    "Subcommand: 'run.py export RUN_DIR [--out DIR] [--checkpoint FILE]' writes policy.onnx + bundle.json.",
     )
     p.add_argument("--preset", choices=("smoke", "full"), default="full", help="configuration preset (default full)")
     p.add_argument("--envs", type=_positive_int("--envs"), default=None, help="robots per process (default: preset)")
@@ -96,6 +96,8 @@ def export_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="run.py export", description="Export a run's newest checkpoint as a policy bundle.")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="training run directory")
     p.add_argument("--out", type=Path, default=None, help="bundle directory (default RUN_DIR/bundle)")
+    p.add_argument("--checkpoint", type=Path, default=None,
+                   help="checkpoint to export (default: the run's newest); exported with the recipe it was trained with")
     return p
 
 
@@ -346,8 +348,13 @@ def export(args) -> int:
 
     from sdamp.amp.glue import export_run
 
+    if args.checkpoint is not None and not args.checkpoint.is_file():
+        raise UsageError(f"--checkpoint: {args.checkpoint} is not a file")
     torch.set_num_threads(1)
-    out = export_run(args.run_dir, args.out if args.out is not None else args.run_dir / "bundle")
+    try:
+        out = export_run(args.run_dir, args.out if args.out is not None else args.run_dir / "bundle", ckpt=args.checkpoint)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
     print(f"exported {out}", flush=True)
     return 0
 

@@ -100,6 +100,53 @@ def test_torchrun_two_processes_on_the_real_env(tmp_path):
     assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["model_2.pt", "model_2.rank1.pt", "slim_2.pt"]
 
 
+def test_an_earlier_checkpoint_exports_and_ships_with_the_recipe_it_was_trained_with(tmp_path):
+    """A --set after a checkpoint (here the gait clock's period 0.8 -> 0.7 s) rewrites the run
+    dir's recipe; exporting or shipping the earlier checkpoint still gives the bundle and recipe it
+    was trained with (the copy it carries). A checkpoint without that copy (saved before
+    checkpoints carried one) is refused, naming the change, rather than exported with the later
+    clock."""
+    import torch
+
+    from sdamp.export.bundle import load_bundle
+
+    def period(bundle_dir):
+        (term,) = [t for t in load_bundle(bundle_dir)["observation"]["terms"] if t["name"] == "gait_phase"]
+        return term["period_s"]
+
+    run = tmp_path / "run"
+    out, _ = _run("--preset", "smoke", "--out", str(run), "--max-iterations", "2", "--save-interval", "1",
+                  "--no-export", "--set", "env.observations.gait_clock=true")
+    assert out.returncode == 0, out.stderr[-3000:]
+    out, _ = _run("--resume", str(run), "--max-iterations", "3", "--no-export",
+                  "--set", "env.observations.gait_period_s=0.7")
+    assert out.returncode == 0, out.stderr[-3000:]
+    early = run / "checkpoints" / "model_2.pt"
+    for args, want in (((), 0.7), (("--checkpoint", str(early)), 0.8)):
+        dst = tmp_path / f"bundle_{want}"
+        out, _ = _run("export", str(run), "--out", str(dst), *args)
+        assert out.returncode == 0, out.stderr[-3000:]
+        assert period(dst) == want
+    folder = tmp_path / "shipped"
+    ship = subprocess.run([sys.executable, str(ROOT / "tools" / "ship_policy.py"), str(run), "--out", str(folder),
+                           "--checkpoint", str(early)], capture_output=True, text=True, timeout=SMOKE_LIMIT_S, cwd=ROOT)
+    assert ship.returncode == 0, ship.stderr[-3000:]
+    assert period(folder) == 0.8
+    assert json.loads((folder / "env_cfg.json").read_text())["observations"]["gait_period_s"] == 0.8
+    assert "gait_period_s" not in json.loads((folder / "train_cfg.json").read_text())["env"]
+    assert (folder / "config_changes.jsonl").read_text() == ""  # the change came after it
+
+    old = torch.load(early, map_location="cpu", weights_only=False)
+    del old["recipe"]
+    torch.save(old, tmp_path / "old.pt")
+    out, _ = _run("export", str(run), "--out", str(tmp_path / "refused"), "--checkpoint", str(tmp_path / "old.pt"))
+    assert out.returncode == 2 and not (tmp_path / "refused").exists(), out.stderr[-2000:]
+    assert "iteration 2 carries no recipe" in out.stderr and 'from model_2.pt: {"env.observations.gait_period_s": 0.7}' in out.stderr
+    ship = subprocess.run([sys.executable, str(ROOT / "tools" / "ship_policy.py"), str(run), "--out", str(tmp_path / "f2"),
+                           "--checkpoint", str(tmp_path / "old.pt")], capture_output=True, text=True, timeout=SMOKE_LIMIT_S, cwd=ROOT)
+    assert ship.returncode == 2 and "carries no recipe" in ship.stderr and not (tmp_path / "f2").exists()
+
+
 def test_a_shipped_policy_folder_resumes_into_a_new_run_with_its_recipe_and_history(tmp_path):
     """run -> tools/ship_policy.py -> run.py --resume FOLDER --out NEW --set ...: the slim
     checkpoint's weights, the recipe (train_cfg.json with its env overrides) and the progress

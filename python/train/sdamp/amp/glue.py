@@ -190,16 +190,18 @@ def actor_from_checkpoint(loaded: dict, train_cfg) -> torch.nn.Module:
 def export_run(run_dir, out_dir, ckpt=None):
     """Export the newest checkpoint of ``run_dir`` (or ``ckpt``) as a policy bundle (policy.onnx + bundle.json).
 
-    The spec comes from the run's ``env_bundle_info.json`` (``G1Env.bundle_info()`` written at
-    the start of training: the live term configs and the compiled training model) through
-    ``sdamp.export.spec_from_env_info``. A run dir without it (older runs) falls back to its
-    ``env_cfg.json`` (terms, timing, action clip, commands) and ``g1_bundle_spec`` (joint facts
-    from g1.py and the MJCF). Returns the bundle directory.
+    The recipe is the checkpoint's own (``sdamp.amp.runner.checkpoint_recipe``: the copy it
+    carries, else the run dir's files when no change came after it). The spec comes from its
+    ``env_bundle_info.json`` (``G1Env.bundle_info()`` written at the start of training: the live
+    term configs and the compiled training model) through ``sdamp.export.spec_from_env_info``. A
+    recipe without it (older runs) falls back to its ``env_cfg.json`` (terms, timing, action clip,
+    commands) and ``g1_bundle_spec`` (joint facts from g1.py and the MJCF). Returns the bundle
+    directory.
     """
     import json
     from pathlib import Path
 
-    from sdamp.amp.runner import latest_checkpoint
+    from sdamp.amp.runner import checkpoint_recipe, latest_checkpoint
     from sdamp.config.train_cfg import from_dict
     from sdamp.export import ObsTermSpec, g1_bundle_spec, spec_from_env_info, write_bundle
 
@@ -207,15 +209,15 @@ def export_run(run_dir, out_dir, ckpt=None):
     ckpt = Path(ckpt) if ckpt is not None else latest_checkpoint(run_dir)
     if not (run_dir / "train_cfg.json").is_file():
         raise FileNotFoundError(f"{run_dir / 'train_cfg.json'} not found (is {run_dir} a run directory?)")
-    train_cfg = from_dict(json.loads((run_dir / "train_cfg.json").read_text()))
     loaded = torch.load(ckpt, map_location="cpu", weights_only=False)
+    recipe = checkpoint_recipe(run_dir, loaded, ckpt)
+    train_cfg = from_dict(json.loads(recipe["train_cfg.json"]))
     actor = actor_from_checkpoint(loaded, train_cfg)
     source = str(ckpt.resolve())
-    if (run_dir / "env_bundle_info.json").is_file():
-        spec = spec_from_env_info(json.loads((run_dir / "env_bundle_info.json").read_text()),
-                                  name="g1_unified", source=source)
-    elif (run_dir / "env_cfg.json").is_file():
-        env_cfg = json.loads((run_dir / "env_cfg.json").read_text())
+    if "env_bundle_info.json" in recipe:
+        spec = spec_from_env_info(json.loads(recipe["env_bundle_info.json"]), name="g1_unified", source=source)
+    elif "env_cfg.json" in recipe:
+        env_cfg = json.loads(recipe["env_cfg.json"])
         obs_cfg, cmd, sim = env_cfg["observations"], env_cfg["commands"], env_cfg["sim"]
         spec = g1_bundle_spec(
             name="g1_unified", source=source,

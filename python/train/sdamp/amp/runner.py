@@ -32,6 +32,7 @@ CHECKPOINT_DIR = "checkpoints"
 RECIPE_FILES = ("train_cfg.json", "env_cfg.json", "env_bundle_info.json")
 """What a run directory and a shipped policy folder share besides checkpoints and history: the
 train config (with its env overrides), the env as built, and the env facts the bundle is made of."""
+CONFIG_CHANGES = "config_changes.jsonl"
 _CKPT_RE = re.compile(r"^model_(\d+)\.pt$")
 _SLIM_RE = re.compile(r"^slim_(\d+)\.pt$")
 
@@ -78,12 +79,47 @@ def latest_checkpoint(run_dir: Path) -> Path:
     return max(found)[2]
 
 
+def read_recipe(run_dir: Path) -> dict[str, str]:
+    """The text of each ``RECIPE_FILES`` file of ``run_dir`` that exists (what a checkpoint carries)."""
+    return {name: (Path(run_dir) / name).read_text() for name in RECIPE_FILES if (Path(run_dir) / name).is_file()}
+
+
+def change_iteration(change: dict) -> int:
+    """The iteration after which a ``config_changes.jsonl`` record took effect: the number in its
+    checkpoint's name (``model_<N>.pt`` or ``slim_<N>.pt``)."""
+    return int(change["from_checkpoint"].split("_")[1].split(".")[0])
+
+
+def checkpoint_recipe(run_dir: Path, loaded: dict, ckpt: Path) -> dict[str, str]:
+    """The recipe a checkpoint was trained with: the copy it carries (``AmpRunner.save`` stores
+    one), else the run dir's files, but only when no ``--set`` change came after it.
+
+    Decision: the run dir's recipe files describe the run's latest config. A checkpoint exported
+    after a later change (a new clock period, say) would otherwise get a bundle the policy was
+    never trained with: the controller would feed it a different observation, silently. Old
+    checkpoints carry no copy; for those a later change is an error that names it."""
+    if "recipe" in loaded:
+        return dict(loaded["recipe"])
+    path = Path(run_dir) / CONFIG_CHANGES
+    if path.is_file():
+        it = int(loaded["iter"])
+        for line in path.read_text().splitlines():
+            change = json.loads(line)
+            if change_iteration(change) >= it:
+                raise ValueError(
+                    f"{ckpt}: iteration {it} carries no recipe, and {path} records a change after it "
+                    f"(from {change['from_checkpoint']}: {json.dumps(change['set'])}); the run dir's "
+                    f"{', '.join(RECIPE_FILES)} describe the later config. Export it from a folder that "
+                    f"holds the recipe it was trained with (a policy folder shipped at that iteration)")
+    return read_recipe(run_dir)
+
+
 def slim_state(full: dict) -> dict:
     """The slim checkpoint of a full one: module weights and normalizers (actor, critic, both
     discriminators), counters, RNG and env state; no optimizer moments, no replay buffers."""
     amp = full["amp_state_dict"]
     keep = ("actor_state_dict", "critic_state_dict", "rng", "env_state", "iter", "total_steps",
-            "total_time_s", "world_size", "train_cfg", "infos")
+            "total_time_s", "world_size", "train_cfg", "infos", "recipe")
     out = {k: full[k] for k in keep if k in full}
     out["amp_state_dict"] = {"disc": amp["disc"], "generator": amp["generator"], "num_amp_updates": amp["num_amp_updates"]}
     out["learning_rate"] = float(full["optimizer_state_dict"]["param_groups"][0]["lr"])
@@ -288,6 +324,8 @@ class AmpRunner(OnPolicyRunner):
             saved["world_size"] = self.gpu_world_size
             saved["train_cfg"] = {k: v for k, v in self.cfg.items() if k != "multi_gpu"}
             saved["infos"] = infos
+            if self.log_dir is not None:  # the recipe it was trained with (checkpoint_recipe)
+                saved["recipe"] = read_recipe(self.log_dir)
             atomic_torch_save(saved, path)
             if self.cfg.get("slim_checkpoints", False):
                 atomic_torch_save(slim_state(saved), path.with_name(f"slim_{self.current_learning_iteration}.pt"))
