@@ -11,8 +11,9 @@ Writes into --out:
   ``run.py --resume <out> --out runs/<new>``;
 - the recipe that checkpoint was trained with (``sdamp.amp.runner.checkpoint_recipe``: its own
   copy, else the run dir's when no ``--set`` came after it): ``train_cfg.json``, ``env_cfg.json``,
-  ``env_bundle_info.json``; and the history up to it: ``progress.jsonl.gz``, ``config_changes.jsonl``, and ``learning_curves.png`` with the per-segment
-  table in ``training_segments.md`` (``tools/training_curves.py``);
+  ``env_bundle_info.json``; and the history up to it: ``progress.jsonl.gz``,
+  ``config_changes.jsonl``, and ``learning_curves.png`` with the per-segment table in
+  ``training_segments.md`` (``tools/training_curves.py``);
 - with --eval: that ``tools/evaluate.py`` output folder as ``eval/`` (reports, metrics, plots;
   the bulky ``rollouts.npz`` files are left out); with --ablations: that table as ``ablations.md``.
 
@@ -49,7 +50,7 @@ def main(argv=None) -> int:
 
     import training_curves
     from sdamp.amp.glue import export_run
-    from sdamp.amp.runner import atomic_torch_save, change_iteration, checkpoint_recipe, latest_checkpoint, slim_state
+    from sdamp.amp.runner import CONFIG_CHANGES, atomic_torch_save, change_iteration, checkpoint_recipe, latest_checkpoint, slim_state
 
     def fail(msg: str) -> int:
         print(f"ship_policy: {msg}", file=sys.stderr)
@@ -88,7 +89,7 @@ def main(argv=None) -> int:
     # gzip: about 2 kB per iteration as text, a fifth of that compressed (mtime 0: same bytes, same blob).
     with gzip.GzipFile(args.out / "progress.jsonl.gz", "wb", compresslevel=9, mtime=0) as dst:
         dst.write("".join(json.dumps(r) + "\n" for r in records).encode())
-    (args.out / "config_changes.jsonl").write_text("".join(json.dumps(c) + "\n" for c in changes))
+    (args.out / CONFIG_CHANGES).write_text("".join(json.dumps(c) + "\n" for c in changes))
     segs = training_curves.segments(records, changes)
     training_curves.plot(records, segs, args.out / "learning_curves.png", 50)
     (args.out / "training_segments.md").write_text(

@@ -148,7 +148,7 @@ def _resume_source(args):
     checkpoint.pt, no checkpoints/) is copied into a new run dir given by --out."""
     import shutil
 
-    from sdamp.amp.runner import CHECKPOINT_DIR, RECIPE_FILES, latest_checkpoint
+    from sdamp.amp.runner import CHECKPOINT_DIR, CONFIG_CHANGES, RECIPE_FILES, latest_checkpoint
 
     src = args.resume
     if (src / CHECKPOINT_DIR).is_dir():
@@ -165,7 +165,7 @@ def _resume_source(args):
 
     iters = int(torch.load(src / "checkpoint.pt", weights_only=False, map_location="cpu")["iter"])
     (args.out / CHECKPOINT_DIR).mkdir(parents=True)
-    for name in (*RECIPE_FILES, "config_changes.jsonl"):
+    for name in (*RECIPE_FILES, CONFIG_CHANGES):
         if (src / name).is_file():
             shutil.copy2(src / name, args.out / name)
     if (src / "progress.jsonl.gz").is_file():  # the history continues in the new run dir
@@ -251,7 +251,7 @@ def train(args) -> int:
     import torch
 
     from sdamp.amp.glue import build_env, export_run, seed_everything, set_action_std
-    from sdamp.amp.runner import AmpRunner, latest_checkpoint
+    from sdamp.amp.runner import CONFIG_CHANGES, AmpRunner, latest_checkpoint
     from sdamp.config.train_cfg import to_dict, to_rsl_rl_dict
 
     device = cfg.runner.device
@@ -276,7 +276,7 @@ def train(args) -> int:
                              "(tools/ship_policy.py makes one) with --out NEW_RUN_DIR")
         if rank == 0 and args.parsed_overrides:
             (run_dir / "train_cfg.json").write_text(json.dumps(to_dict(cfg), indent=2))
-            with open(run_dir / "config_changes.jsonl", "a") as f:
+            with open(run_dir / CONFIG_CHANGES, "a") as f:
                 f.write(json.dumps({"from_checkpoint": ckpt.name, "set": args.parsed_overrides,
                                     "utc": datetime.datetime.now(datetime.timezone.utc).isoformat()}) + "\n")
     else:
