@@ -30,6 +30,26 @@ def test_commands_stay_in_range_and_zero_share():
     assert np.all((mgr.time_left_s >= 4.0) & (mgr.time_left_s <= 8.0))
 
 
+def test_fast_top_fraction_puts_that_share_of_fast_commands_in_the_top_band():
+    cfg = CommandCfg()
+    cfg.curriculum.initial_level = 1.0
+    cfg.zero_fraction = 0.0
+    cfg.fast_top_fraction = 0.5
+    mgr = CommandManager(cfg, 40000, 0.02, np.random.default_rng(5))
+    mgr.resample(np.arange(40000))
+    c, fast = mgr.commands, mgr.fast
+    in_top = _in(c[:, 0], cfg.fast_top_vx)
+    # hand-derived: a fast command is in (2.5, 3.0) with 0.5 + 0.5 * 0.5 / 4.5 = 0.5556
+    assert abs(in_top[fast].mean() - (0.5 + 0.5 * 0.5 / 4.5)) < 0.01
+    assert not in_top[~fast].any()  # normal commands never (normal vx tops out at 1.0)
+    assert np.all(_in(c[fast, 0], cfg.fast.vx)) and np.all(_in(c[fast, 1], cfg.fast.vy))
+    # off by default: the share in the band is the uniform one, 0.5 / 4.5
+    cfg.fast_top_fraction = 0.0
+    mgr = CommandManager(cfg, 40000, 0.02, np.random.default_rng(5))
+    mgr.resample(np.arange(40000))
+    assert abs(_in(mgr.commands[mgr.fast, 0], cfg.fast_top_vx).mean() - 0.5 / 4.5) < 0.01
+
+
 def test_level_zero_gives_only_normal_commands():
     cfg = CommandCfg()
     mgr = CommandManager(cfg, 5000, 0.02, np.random.default_rng(1))
@@ -82,6 +102,12 @@ def test_bad_config_fails_naming_the_field():
     cfg = EnvCfg()
     cfg.commands.fast.wz = (1.0, -1.0)
     _expect(cfg, "commands.fast.wz")
+    cfg = EnvCfg()
+    cfg.commands.fast_top_fraction = 1.5
+    _expect(cfg, "commands.fast_top_fraction")
+    cfg = EnvCfg()
+    cfg.commands.fast_top_vx = (2.5, 3.5)
+    _expect(cfg, "commands.fast_top_vx")
     cfg = EnvCfg()
     cfg.observations.terms = cfg.observations.terms + (ObsTermCfg("base_lin_vel"),)
     _expect(cfg, "observations.terms[6].name")

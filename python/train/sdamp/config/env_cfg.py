@@ -165,6 +165,13 @@ class CommandCfg:
     small_to_zero_mps: float = 0.1
     """|vx|, |vy| below this become 0 (a tiny command is a standing command)."""
     resample_interval_s: Range = (4.0, 8.0)
+    fast_top_fraction: float = 0.0
+    """Share of fast-range commands whose vx comes from ``fast_top_vx`` instead of ``fast.vx``
+    (vy, wz as usual); 0 (the default) keeps vx uniform over the fast range. Why: uniform over
+    (-1.5, 3.0), a fast command is above 2.5 m/s one time in nine, and the policy's top speed is
+    where it tracks worst (policies/g1_unified/training_log.md, session 13)."""
+    fast_top_vx: Range = (2.5, 3.0)
+    """The top band of ``fast_top_fraction``, m/s; inside ``fast.vx``."""
     curriculum: CurriculumCfg = field(default_factory=CurriculumCfg)
 
 
@@ -433,6 +440,10 @@ class EnvCfg:
             for ax in ("vx", "vy", "wz"):
                 _check_range(f"commands.{mode}.{ax}", getattr(getattr(c, mode), ax), allow_point=(ax != "vx"))
         _check_fraction("commands.zero_fraction", c.zero_fraction)
+        _check_fraction("commands.fast_top_fraction", c.fast_top_fraction)
+        _check_range("commands.fast_top_vx", c.fast_top_vx)
+        if not (c.fast.vx[0] <= c.fast_top_vx[0] and c.fast_top_vx[1] <= c.fast.vx[1]):
+            raise ConfigError(f"commands.fast_top_vx: {tuple(c.fast_top_vx)} is not inside commands.fast.vx {tuple(c.fast.vx)}")
         _check_range("commands.resample_interval_s", c.resample_interval_s, allow_point=True)
         _check_positive("commands.resample_interval_s[0]", c.resample_interval_s[0])
         cu = c.curriculum

@@ -37,7 +37,8 @@ class CommandManager:
 
     def resample(self, ids: np.ndarray) -> None:
         """Draw new commands for robots ``ids``: fast range with probability ``fast_probability``,
-        else normal; a ``zero_fraction`` share is exactly zero; |vx|, |vy| below
+        else normal; a ``fast_top_fraction`` share of fast commands takes vx from ``fast_top_vx``;
+        a ``zero_fraction`` share is exactly zero; |vx|, |vy| below
         ``small_to_zero_mps`` become 0. Also draws each robot's next resampling time."""
         n = len(ids)
         if n == 0:
@@ -47,6 +48,10 @@ class CommandManager:
         lo = np.where(fast[:, None], self._lo["fast"], self._lo["normal"])
         hi = np.where(fast[:, None], self._hi["fast"], self._hi["normal"])
         cmd = lo + (hi - lo) * self.rng.random((n, 3))
+        if c.fast_top_fraction > 0.0:  # drawn only when on, so the default keeps its random stream
+            top = fast & (self.rng.random(n) < c.fast_top_fraction)
+            t_lo, t_hi = c.fast_top_vx
+            cmd[top, 0] = t_lo + (t_hi - t_lo) * self.rng.random(int(top.sum()))
         cmd[:, :2] *= np.abs(cmd[:, :2]) >= c.small_to_zero_mps
         cmd *= (self.rng.random(n) >= c.zero_fraction)[:, None]
         self.commands[ids] = cmd
