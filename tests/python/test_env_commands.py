@@ -106,7 +106,9 @@ def test_bad_config_fails_naming_the_field():
     cfg.commands.fast_top_fraction = 1.5
     _expect(cfg, "commands.fast_top_fraction")
     cfg = EnvCfg()
-    cfg.commands.fast_top_vx = (2.5, 3.5)
+    cfg.commands.fast.vx = (-1.5, 2.5)  # a narrower fast range is fine while the band is off
+    cfg.validate()
+    cfg.commands.fast_top_fraction = 0.3
     _expect(cfg, "commands.fast_top_vx")
     cfg = EnvCfg()
     cfg.observations.terms = cfg.observations.terms + (ObsTermCfg("base_lin_vel"),)

@@ -171,7 +171,7 @@ class CommandCfg:
     (-1.5, 3.0), a fast command is above 2.5 m/s one time in nine, and the policy's top speed is
     where it tracks worst (policies/g1_unified/training_log.md, session 13)."""
     fast_top_vx: Range = (2.5, 3.0)
-    """The top band of ``fast_top_fraction``, m/s; inside ``fast.vx``."""
+    """The top band of ``fast_top_fraction``, m/s; inside ``fast.vx`` when the fraction is > 0."""
     curriculum: CurriculumCfg = field(default_factory=CurriculumCfg)
 
 
@@ -442,7 +442,8 @@ class EnvCfg:
         _check_fraction("commands.zero_fraction", c.zero_fraction)
         _check_fraction("commands.fast_top_fraction", c.fast_top_fraction)
         _check_range("commands.fast_top_vx", c.fast_top_vx)
-        if not (c.fast.vx[0] <= c.fast_top_vx[0] and c.fast_top_vx[1] <= c.fast.vx[1]):
+        # only a band in use must sit inside the fast range: narrowing fast.vx needs no band edit
+        if c.fast_top_fraction > 0 and not (c.fast.vx[0] <= c.fast_top_vx[0] and c.fast_top_vx[1] <= c.fast.vx[1]):
             raise ConfigError(f"commands.fast_top_vx: {tuple(c.fast_top_vx)} is not inside commands.fast.vx {tuple(c.fast.vx)}")
         _check_range("commands.resample_interval_s", c.resample_interval_s, allow_point=True)
         _check_positive("commands.resample_interval_s[0]", c.resample_interval_s[0])
