@@ -376,8 +376,9 @@ def test_fixture_is_deterministic_in_its_seed(fixture_dir, tmp_path):
 def test_committed_policy_loads_and_passes_its_selftest_in_python_and_cpp():
     """The shipped bundle (docs/bundle.md) loads in both loaders, onnxruntime and the C++ runner
     reproduce its selftest actions, and it carries the gait clock (on since iteration 4867) with
-    the speed-dependent period of segment 28 on (0.8 s to 0.65 s between 1.0 and 2.5 m/s), which
-    the C++ loader reads alike."""
+    the speed-dependent period it was trained with (segment 28 on; the values change with the
+    lineage, so the oracle is the shipped env_cfg.json, the recipe the bundle was exported from:
+    0.8 s to 0.55 s between 1.0 and 3.0 m/s at iteration 16750), which the C++ loader reads alike."""
     folder = ROOT / "policies" / "g1_unified"
     if not (folder / "bundle.json").is_file():
         pytest.skip(f"no {folder}/bundle.json")
@@ -387,8 +388,11 @@ def test_committed_policy_loads_and_passes_its_selftest_in_python_and_cpp():
     assert terms[-1] == "gait_phase" and doc["observation"]["terms"][-1]["period_s"] == 0.8
     assert doc["observation"]["dim"] == 392
     assert runner is not None
+    trained = json.loads((folder / "env_cfg.json").read_text())["observations"]
+    want = {"period_s": trained["gait_period_s"], "period_fast_s": trained["gait_period_fast_s"],
+            "period_speeds_mps": list(trained["gait_period_speeds_mps"])}
+    assert want["period_fast_s"] is not None and want["period_fast_s"] < want["period_s"]   # it speeds up
     clock = doc["observation"]["terms"][-1]
-    assert clock["period_fast_s"] == 0.65 and clock["period_speeds_mps"] == [1.0, 2.5]
+    assert {k: clock[k] for k in want} == want
     cpp_clock = sdamp_cpp.load_bundle(str(folder))["terms"][-1]
-    assert {k: cpp_clock[k] for k in ("period_s", "period_fast_s", "period_speeds_mps")} == {
-        "period_s": 0.8, "period_fast_s": 0.65, "period_speeds_mps": [1.0, 2.5]}
+    assert {k: cpp_clock[k] for k in want} == want
