@@ -50,6 +50,37 @@ def test_fast_top_fraction_puts_that_share_of_fast_commands_in_the_top_band():
     assert abs(_in(mgr.commands[mgr.fast, 0], cfg.fast_top_vx).mean() - 0.5 / 4.5) < 0.01
 
 
+def test_fast_back_fraction_puts_its_share_in_the_backward_band_and_leaves_the_top_band_alone():
+    cfg = CommandCfg()
+    cfg.curriculum.initial_level = 1.0
+    cfg.zero_fraction = 0.0
+    cfg.fast_top_fraction = 0.3
+    base = CommandManager(cfg, 40000, 0.02, np.random.default_rng(5))
+    base.resample(np.arange(40000))
+    cfg.fast_back_fraction = 0.2
+    mgr = CommandManager(cfg, 40000, 0.02, np.random.default_rng(5))
+    mgr.resample(np.arange(40000))
+    c, fast = mgr.commands, mgr.fast
+    # hand-derived shares of fast commands: the top band (2.5, 3.0) keeps 0.3 + 0.5 * 0.5 / 4.5,
+    # the backward band (-1.5, -1.0) gets 0.2 + 0.5 * 0.5 / 4.5 (the uniform half covers both)
+    uniform = 0.5 * 0.5 / 4.5
+    assert abs(_in(c[fast, 0], cfg.fast_top_vx).mean() - (0.3 + uniform)) < 0.01
+    assert abs(_in(c[fast, 0], cfg.fast_back_vx).mean() - (0.2 + uniform)) < 0.01
+    assert not _in(c[~fast, 0], cfg.fast_back_vx).any()  # normal vx bottoms out at -0.5
+    assert np.all(_in(c[fast, 0], cfg.fast.vx))
+    # the band choice is one draw per robot and the top band draws first, so turning the backward
+    # band on changes only the vx of its own 0.2 share of fast commands, each moved into the band
+    changed = np.any(c != base.commands, axis=1)
+    assert np.array_equal(mgr.fast, base.fast) and not changed[~fast].any()
+    assert np.array_equal(c[:, 1:], base.commands[:, 1:])
+    assert abs(changed[fast].mean() - 0.2) < 0.01 and np.all(_in(c[changed, 0], cfg.fast_back_vx))
+    # off (the default 0): the stream is exactly the one before the band existed
+    cfg.fast_back_fraction = 0.0
+    again = CommandManager(cfg, 40000, 0.02, np.random.default_rng(5))
+    again.resample(np.arange(40000))
+    assert np.array_equal(again.commands, base.commands)
+
+
 def test_level_zero_gives_only_normal_commands():
     cfg = CommandCfg()
     mgr = CommandManager(cfg, 5000, 0.02, np.random.default_rng(1))
@@ -110,6 +141,15 @@ def test_bad_config_fails_naming_the_field():
     cfg.validate()
     cfg.commands.fast_top_fraction = 0.3
     _expect(cfg, "commands.fast_top_vx")
+    cfg = EnvCfg()
+    cfg.commands.fast_back_fraction = -0.1
+    _expect(cfg, "commands.fast_back_fraction")
+    cfg = EnvCfg()
+    cfg.commands.fast_top_fraction, cfg.commands.fast_back_fraction = 0.7, 0.4  # shares add past 1
+    _expect(cfg, "commands.fast_back_fraction")
+    cfg = EnvCfg()
+    cfg.commands.fast_back_fraction, cfg.commands.fast_back_vx = 0.2, (-2.0, -1.0)  # outside (-1.5, 3.0)
+    _expect(cfg, "commands.fast_back_vx")
     cfg = EnvCfg()
     cfg.observations.terms = cfg.observations.terms + (ObsTermCfg("base_lin_vel"),)
     _expect(cfg, "observations.terms[6].name")

@@ -172,6 +172,15 @@ class CommandCfg:
     where it tracks worst (policies/g1_unified/training_log.md, session 13)."""
     fast_top_vx: Range = (2.5, 3.0)
     """The top band of ``fast_top_fraction``, m/s; inside ``fast.vx`` when the fraction is > 0."""
+    fast_back_fraction: float = 0.0
+    """Share of fast-range commands whose vx comes from ``fast_back_vx`` (the backward band), drawn
+    like ``fast_top_fraction`` and never for the same command (the two shares add up, at most 1);
+    0 (the default) leaves the backward end uniform. Why: uniform over (-1.5, 3.0), a fast
+    command is below -1.0 m/s one time in nine, and backwards at -1.5 m/s is where the shipped
+    policy tracks worst (16750: -1.17 m/s, an error of 0.35 against 0.17-0.18 at every forward
+    fast command; policies/g1_unified/training_log.md, session 16)."""
+    fast_back_vx: Range = (-1.5, -1.0)
+    """The backward band of ``fast_back_fraction``, m/s; inside ``fast.vx`` when the fraction is > 0."""
     curriculum: CurriculumCfg = field(default_factory=CurriculumCfg)
 
 
@@ -443,8 +452,16 @@ class EnvCfg:
         _check_fraction("commands.fast_top_fraction", c.fast_top_fraction)
         _check_range("commands.fast_top_vx", c.fast_top_vx)
         # only a band in use must sit inside the fast range: narrowing fast.vx needs no band edit
-        if c.fast_top_fraction > 0 and not (c.fast.vx[0] <= c.fast_top_vx[0] and c.fast_top_vx[1] <= c.fast.vx[1]):
-            raise ConfigError(f"commands.fast_top_vx: {tuple(c.fast_top_vx)} is not inside commands.fast.vx {tuple(c.fast.vx)}")
+        for band in ("top", "back"):
+            frac, vx = getattr(c, f"fast_{band}_fraction"), getattr(c, f"fast_{band}_vx")
+            if band == "back":
+                _check_fraction("commands.fast_back_fraction", frac)
+                _check_range("commands.fast_back_vx", vx)
+            if frac > 0 and not (c.fast.vx[0] <= vx[0] and vx[1] <= c.fast.vx[1]):
+                raise ConfigError(f"commands.fast_{band}_vx: {tuple(vx)} is not inside commands.fast.vx {tuple(c.fast.vx)}")
+        if c.fast_top_fraction + c.fast_back_fraction > 1.0:
+            raise ConfigError(f"commands.fast_back_fraction: {c.fast_back_fraction} plus commands.fast_top_fraction "
+                              f"{c.fast_top_fraction} is more than 1")
         _check_range("commands.resample_interval_s", c.resample_interval_s, allow_point=True)
         _check_positive("commands.resample_interval_s[0]", c.resample_interval_s[0])
         cu = c.curriculum

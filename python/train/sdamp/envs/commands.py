@@ -37,7 +37,8 @@ class CommandManager:
 
     def resample(self, ids: np.ndarray) -> None:
         """Draw new commands for robots ``ids``: fast range with probability ``fast_probability``,
-        else normal; a ``fast_top_fraction`` share of fast commands takes vx from ``fast_top_vx``;
+        else normal; a ``fast_top_fraction`` share of fast commands takes vx from ``fast_top_vx``,
+        a ``fast_back_fraction`` share (never the same commands) from ``fast_back_vx``;
         a ``zero_fraction`` share is exactly zero; |vx|, |vy| below
         ``small_to_zero_mps`` become 0. Also draws each robot's next resampling time."""
         n = len(ids)
@@ -48,10 +49,15 @@ class CommandManager:
         lo = np.where(fast[:, None], self._lo["fast"], self._lo["normal"])
         hi = np.where(fast[:, None], self._hi["fast"], self._hi["normal"])
         cmd = lo + (hi - lo) * self.rng.random((n, 3))
-        if c.fast_top_fraction > 0.0:  # drawn only when on, so the default keeps its random stream
-            top = fast & (self.rng.random(n) < c.fast_top_fraction)
-            t_lo, t_hi = c.fast_top_vx
-            cmd[top, 0] = t_lo + (t_hi - t_lo) * self.rng.random(int(top.sum()))
+        if c.fast_top_fraction > 0.0 or c.fast_back_fraction > 0.0:  # drawn only when on, so the
+            # default keeps its random stream; one draw u per robot picks the band: top where
+            # u < top share, back where top share <= u < top + back share (so with the back band off
+            # the top band draws exactly as before it existed)
+            u = self.rng.random(n)
+            top = fast & (u < c.fast_top_fraction)
+            back = fast & (u >= c.fast_top_fraction) & (u < c.fast_top_fraction + c.fast_back_fraction)
+            for sel, (b_lo, b_hi) in ((top, c.fast_top_vx), (back, c.fast_back_vx)):
+                cmd[sel, 0] = b_lo + (b_hi - b_lo) * self.rng.random(int(sel.sum()))  # none drawn for an empty band
         cmd[:, :2] *= np.abs(cmd[:, :2]) >= c.small_to_zero_mps
         cmd *= (self.rng.random(n) >= c.zero_fraction)[:, None]
         self.commands[ids] = cmd
