@@ -184,6 +184,32 @@ def test_touchdowns_are_rising_edges():
     np.testing.assert_array_equal(M.touchdowns(np.array([1, 1, 0, 0, 1, 0, 1], dtype=bool)), [4, 6])
 
 
+def test_touchdowns_after_a_short_contact_gap_are_not_steps():
+    c = np.array([0, 1, 1, 0, 1, 1, 0, 0, 1, 1, 0, 0, 0, 0, 1], dtype=bool)
+    t = np.arange(c.size) * DT
+    # rises at 1 (no contact before: counts), 4 (0.04 s after the contact at 2), 8 (0.06 s),
+    # 14 (0.10 s after the contact at 9); 0.08 s of air keeps 1 and 14 only
+    np.testing.assert_array_equal(M.touchdowns(c, t, 0.08), [1, 14])
+    np.testing.assert_array_equal(M.touchdowns(c, t, 0.06), [1, 8, 14])  # the bound itself counts
+    np.testing.assert_array_equal(M.touchdowns(c, t), [1, 4, 8, 14])  # no bound: every rising edge
+
+
+def test_a_one_sample_gap_inside_a_stance_leaves_stride_and_cadence_alone():
+    # The running gait of test_running_gait_with_known_flight_and_slip with the left foot losing
+    # contact for one sample in the middle of every stance: strides, cadence and stride length stay
+    # the hand-derived ones (0.6 s, 200 steps/min, 1.5 m); the per-sample flight share counts the
+    # lost samples (one per 0.6 s cycle of 30 samples: 0.2 + 1/30).
+    t, c, p = synthetic_gait(period_s=0.6, duty=0.4, offset=0.5, speed=2.5, slip=0.0)
+    rises = M.touchdowns(c[:, 0])
+    c[rises[rises + 6 < len(t)] + 6, 0] = False
+    g = M.gait_stats(t, c, p)
+    assert g["cadence_spm"] == pytest.approx(200.0)
+    assert g["stride_length_m"] == pytest.approx(1.5, abs=0.01)
+    assert g["flight_fraction"] == pytest.approx(0.2 + 1 / 30, abs=0.01)
+    raw = M.gait_stats(t, c, p, min_air_s=0.0)  # every rising edge a step: the split stances
+    assert raw["cadence_spm"] > 250.0
+
+
 def test_gait_without_steps_reports_none_not_nan():
     t = np.arange(50) * DT
     g = M.gait_stats(t, np.ones((50, 2), dtype=bool), np.zeros((50, 2, 3)))

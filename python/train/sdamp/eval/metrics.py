@@ -211,10 +211,28 @@ def summarize_times(times: list[float | None]) -> dict:
     }
 
 
-def touchdowns(contact: np.ndarray) -> np.ndarray:
-    """Indices k >= 1 where a contact signal rises (False at k - 1, True at k). Shape: (T,) -> (K,)."""
+MIN_AIR_S = 0.08
+"""A touchdown counts as a step only after this long off the ground (from the foot's last contact
+sample to the touchdown sample). Decision: at 50 Hz a stance foot of 16750 running 3 m/s lost
+contact for one or two samples (a rising edge 0.04 or 0.06 s after the last contact) 11 times in
+one window, each splitting a stance into two "strides" (cadence 343 steps/min where the 0.55 s
+clock steps 218); a real swing lasts far longer (0.3 s and more at every speed the policy is
+commanded), so 0.08 s rejects the gaps and keeps every step. The support and flight fractions
+stay per sample, unfiltered (policies/g1_unified/training_log.md, session 16)."""
+
+
+def touchdowns(contact: np.ndarray, t_s: np.ndarray | None = None, min_air_s: float = 0.0) -> np.ndarray:
+    """Indices k >= 1 where a contact signal rises (False at k - 1, True at k) after at least
+    ``min_air_s`` off the ground: t_s[k] - t_s[j] >= min_air_s, j the last contact sample before
+    k (a rise with no contact before it in the window always counts). Shape: (T,) -> (K,)."""
     c = np.asarray(contact, dtype=bool)
-    return np.flatnonzero(c[1:] & ~c[:-1]) + 1
+    rises = np.flatnonzero(c[1:] & ~c[:-1]) + 1
+    if min_air_s <= 0.0 or rises.size == 0:
+        return rises
+    t = np.asarray(t_s, dtype=np.float64)
+    last_on = np.maximum.accumulate(np.where(c, np.arange(c.size), -1))  # last contact index at or before k
+    before = last_on[rises - 1]
+    return rises[(before < 0) | (t[rises] - t[np.maximum(before, 0)] >= min_air_s - 1e-9)]
 
 
 def _asym(a: float | None, b: float | None) -> float | None:
@@ -224,11 +242,12 @@ def _asym(a: float | None, b: float | None) -> float | None:
     return float(abs(a - b) / (0.5 * (a + b)))
 
 
-def gait_stats(t_s: np.ndarray, contact: np.ndarray, foot_pos_w: np.ndarray) -> dict:
+def gait_stats(t_s: np.ndarray, contact: np.ndarray, foot_pos_w: np.ndarray, min_air_s: float = MIN_AIR_S) -> dict:
     """Gait figures of one steady window from foot contacts and foot positions.
 
     double_support_fraction, single_support_fraction, flight_fraction: shares of samples with
-    both, one, no foot in contact. Per foot, a stride spans two consecutive touchdowns:
+    both, one, no foot in contact. Per foot, a stride spans two consecutive touchdowns (rises
+    after at least ``min_air_s`` in the air, ``touchdowns``):
     stride_time_s, stride_length_m (horizontal distance of the foot between the touchdowns),
     averaged over both feet; cadence_spm = 2 * 60 / stride_time_s (steps per minute).
     foot_slip_mps: mean horizontal foot speed (finite difference) over sample pairs with the foot
@@ -259,7 +278,7 @@ def gait_stats(t_s: np.ndarray, contact: np.ndarray, foot_pos_w: np.ndarray) -> 
     per_foot = []
     slips = []
     for f in range(2):
-        td = touchdowns(c[:, f])
+        td = touchdowns(c[:, f], t_s, min_air_s)
         st = np.diff(t_s[td]) if td.size >= 2 else np.zeros(0)
         sl = np.linalg.norm(np.diff(p[td, f, :2], axis=0), axis=1) if td.size >= 2 else np.zeros(0)
         per_foot.append({"td": td, "stride_time": st, "stride_length": sl, "duty": float(c[:, f].mean())})
