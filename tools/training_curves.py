@@ -47,17 +47,22 @@ def load(run_dir: Path) -> tuple[list[dict], list[dict]]:
 
 
 def segments(records: list[dict], changes: list[dict]) -> list[tuple[int, int, dict]]:
-    """(first, last iteration, the --set of its start) per segment; a change that never trained
-    (a later change at the same iteration) is folded into the next one."""
+    """(first, last iteration, the --set of its start) per segment. A change that never trained on
+    the lineage is folded into the next one: a later change at the same iteration, or at an
+    earlier one (a resume from an older checkpoint after the newer ones were moved away, which
+    also cut progress.jsonl back). Folded sets stay in the next one's, under its own: every
+    ``--set`` persists in the run's train_cfg.json, so the union is the recipe that trained."""
     from sdamp.amp.runner import change_iteration
 
     bounds = [(0, {})]
     for c in changes:
         it = change_iteration(c)
-        if bounds and bounds[-1][0] == it:
-            bounds[-1] = (it, {**bounds[-1][1], **c["set"]})
-        else:
-            bounds.append((it, c["set"]))
+        folded = {}
+        while len(bounds) > 1 and bounds[-1][0] >= it:
+            folded = {**bounds.pop()[1], **folded}
+        if bounds[-1][0] == it:  # a change at iteration 0
+            folded = {**bounds.pop()[1], **folded}
+        bounds.append((it, {**folded, **c["set"]}))
     last_it = records[-1]["iteration"]
     out = []
     for i, (start, sets) in enumerate(bounds):
