@@ -30,13 +30,19 @@ def test_commands_stay_in_range_and_zero_share():
     assert np.all((mgr.time_left_s >= 4.0) & (mgr.time_left_s <= 8.0))
 
 
+def _all_level_one(cfg: CommandCfg, n: int = 40000) -> CommandManager:
+    """A manager at curriculum level 1 (half the commands fast) that has drawn ``n`` commands, seed 5."""
+    cfg.curriculum.initial_level = 1.0
+    mgr = CommandManager(cfg, n, 0.02, np.random.default_rng(5))
+    mgr.resample(np.arange(n))
+    return mgr
+
+
 def test_fast_top_fraction_puts_that_share_of_fast_commands_in_the_top_band():
     cfg = CommandCfg()
-    cfg.curriculum.initial_level = 1.0
     cfg.zero_fraction = 0.0
     cfg.fast_top_fraction = 0.5
-    mgr = CommandManager(cfg, 40000, 0.02, np.random.default_rng(5))
-    mgr.resample(np.arange(40000))
+    mgr = _all_level_one(cfg)
     c, fast = mgr.commands, mgr.fast
     in_top = _in(c[:, 0], cfg.fast_top_vx)
     # hand-derived: a fast command is in (2.5, 3.0) with 0.5 + 0.5 * 0.5 / 4.5 = 0.5556
@@ -45,21 +51,17 @@ def test_fast_top_fraction_puts_that_share_of_fast_commands_in_the_top_band():
     assert np.all(_in(c[fast, 0], cfg.fast.vx)) and np.all(_in(c[fast, 1], cfg.fast.vy))
     # off by default: the share in the band is the uniform one, 0.5 / 4.5
     cfg.fast_top_fraction = 0.0
-    mgr = CommandManager(cfg, 40000, 0.02, np.random.default_rng(5))
-    mgr.resample(np.arange(40000))
+    mgr = _all_level_one(cfg)
     assert abs(_in(mgr.commands[mgr.fast, 0], cfg.fast_top_vx).mean() - 0.5 / 4.5) < 0.01
 
 
 def test_fast_back_fraction_puts_its_share_in_the_backward_band_and_leaves_the_top_band_alone():
     cfg = CommandCfg()
-    cfg.curriculum.initial_level = 1.0
     cfg.zero_fraction = 0.0
     cfg.fast_top_fraction = 0.3
-    base = CommandManager(cfg, 40000, 0.02, np.random.default_rng(5))
-    base.resample(np.arange(40000))
+    base = _all_level_one(cfg)
     cfg.fast_back_fraction = 0.2
-    mgr = CommandManager(cfg, 40000, 0.02, np.random.default_rng(5))
-    mgr.resample(np.arange(40000))
+    mgr = _all_level_one(cfg)
     c, fast = mgr.commands, mgr.fast
     # hand-derived shares of fast commands: the top band (2.5, 3.0) keeps 0.3 + 0.5 * 0.5 / 4.5,
     # the backward band (-1.5, -1.0) gets 0.2 + 0.5 * 0.5 / 4.5 (the uniform half covers both)
@@ -76,9 +78,7 @@ def test_fast_back_fraction_puts_its_share_in_the_backward_band_and_leaves_the_t
     assert abs(changed[fast].mean() - 0.2) < 0.01 and np.all(_in(c[changed, 0], cfg.fast_back_vx))
     # off (the default 0): the stream is exactly the one before the band existed
     cfg.fast_back_fraction = 0.0
-    again = CommandManager(cfg, 40000, 0.02, np.random.default_rng(5))
-    again.resample(np.arange(40000))
-    assert np.array_equal(again.commands, base.commands)
+    assert np.array_equal(_all_level_one(cfg).commands, base.commands)
 
 
 def test_level_zero_gives_only_normal_commands():
