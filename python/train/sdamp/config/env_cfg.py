@@ -451,12 +451,11 @@ class EnvCfg:
         _check_fraction("commands.zero_fraction", c.zero_fraction)
         _check_fraction("commands.fast_top_fraction", c.fast_top_fraction)
         _check_range("commands.fast_top_vx", c.fast_top_vx)
+        _check_fraction("commands.fast_back_fraction", c.fast_back_fraction)
+        _check_range("commands.fast_back_vx", c.fast_back_vx)
         # only a band in use must sit inside the fast range: narrowing fast.vx needs no band edit
         for band in ("top", "back"):
             frac, vx = getattr(c, f"fast_{band}_fraction"), getattr(c, f"fast_{band}_vx")
-            if band == "back":
-                _check_fraction("commands.fast_back_fraction", frac)
-                _check_range("commands.fast_back_vx", vx)
             if frac > 0 and not (c.fast.vx[0] <= vx[0] and vx[1] <= c.fast.vx[1]):
                 raise ConfigError(f"commands.fast_{band}_vx: {tuple(vx)} is not inside commands.fast.vx {tuple(c.fast.vx)}")
         if c.fast_top_fraction + c.fast_back_fraction > 1.0:

@@ -214,11 +214,12 @@ def summarize_times(times: list[float | None]) -> dict:
 MIN_AIR_S = 0.08
 """A touchdown counts as a step only after this long off the ground (from the foot's last contact
 sample to the touchdown sample). Decision: at 50 Hz a stance foot of 16750 running 3 m/s lost
-contact for one or two samples (a rising edge 0.04 or 0.06 s after the last contact) 11 times in
-one window, each splitting a stance into two "strides" (cadence 343 steps/min where the 0.55 s
-clock steps 218); a real swing lasts far longer (0.3 s and more at every speed the policy is
-commanded), so 0.08 s rejects the gaps and keeps every step. The support and flight fractions
-stay per sample, unfiltered (policies/g1_unified/training_log.md, session 16)."""
+contact for one or two samples (a rising edge 0.04 or 0.06 s after the last contact), the left
+foot 11 times and the right 6 in one window, each gap splitting a stance into two "strides"
+(cadence 343 steps/min where the 0.55 s clock steps 218); a real swing lasts far longer (0.3 s
+and more at every speed the policy is commanded), so 0.08 s rejects the gaps and keeps every step.
+The support and flight fractions stay per sample, unfiltered (policies/g1_unified/training_log.md,
+session 16)."""
 
 
 def touchdowns(contact: np.ndarray, t_s: np.ndarray | None = None, min_air_s: float = 0.0) -> np.ndarray:
@@ -229,6 +230,8 @@ def touchdowns(contact: np.ndarray, t_s: np.ndarray | None = None, min_air_s: fl
     rises = np.flatnonzero(c[1:] & ~c[:-1]) + 1
     if min_air_s <= 0.0 or rises.size == 0:
         return rises
+    if t_s is None:
+        raise ValueError("touchdowns: min_air_s > 0 needs the sample times t_s")
     t = np.asarray(t_s, dtype=np.float64)
     last_on = np.maximum.accumulate(np.where(c, np.arange(c.size), -1))  # last contact index at or before k
     before = last_on[rises - 1]
