@@ -58,9 +58,7 @@ def segments(records: list[dict], changes: list[dict]) -> list[tuple[int, int, d
     for c in changes:
         it = change_iteration(c)
         folded = {}
-        while len(bounds) > 1 and bounds[-1][0] >= it:
-            folded = {**bounds.pop()[1], **folded}
-        if bounds[-1][0] == it:  # a change at iteration 0
+        while bounds and bounds[-1][0] >= it:
             folded = {**bounds.pop()[1], **folded}
         bounds.append((it, {**folded, **c["set"]}))
     last_it = records[-1]["iteration"]
