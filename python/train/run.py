@@ -143,6 +143,17 @@ def _build_cfg(args):
     return cfg
 
 
+def _env_overrides_line(env_overrides: dict, new_overrides: dict) -> str:
+    """One line naming every env override a resumed run trains with: those kept from the run's
+    train_cfg.json (earlier --set values persist across resumes) and, marked "(new)", this call's.
+    Decision: printed on every resume, because a kept override is easy to forget (session 16's
+    first starts trained with an old stance share that no command line showed)."""
+    if not env_overrides:
+        return "env overrides in effect: none (EnvCfg defaults)"
+    parts = [f"{k}={json.dumps(v)}" + (" (new)" if f"env.{k}" in new_overrides else "") for k, v in env_overrides.items()]
+    return f"env overrides in effect ({len(parts)}): " + ", ".join(parts)
+
+
 def _resume_source(args):
     """(run_dir, checkpoint) to resume from. A shipped policy folder (train_cfg.json +
     checkpoint.pt, no checkpoints/) is copied into a new run dir given by --out."""
@@ -274,6 +285,8 @@ def train(args) -> int:
         if not policy_folder and old_layout != new_layout:
             raise UsageError("--set changes the observation; that needs a fresh run dir: resume a policy folder "
                              "(tools/ship_policy.py makes one) with --out NEW_RUN_DIR")
+        if rank == 0:  # the --set values persist in train_cfg.json: say which ones this run trains with
+            print(_env_overrides_line(cfg.env, args.parsed_overrides), flush=True)
         if rank == 0 and args.parsed_overrides:
             (run_dir / "train_cfg.json").write_text(json.dumps(to_dict(cfg), indent=2))
             with open(run_dir / CONFIG_CHANGES, "a") as f:

@@ -174,6 +174,7 @@ def test_a_shipped_policy_folder_resumes_into_a_new_run_with_its_recipe_and_hist
                   "--set", "policy.init_noise_std=0.3")
     assert out.returncode == 0, out.stderr[-3000:]
     assert "slim checkpoint" in out.stdout and "it 5/5 |" in out.stdout
+    assert "env overrides in effect (1): terminations.long_down_s=2.5\n" in out.stdout  # kept from the recipe
     assert [r["iteration"] for r in _progress(new)] == [1, 2, 3, 4, 5]
     assert [r["learning_rate"] for r in _progress(new)][3:] == [0.002, 0.002]  # a --set rate wins over the checkpoint's
     stds = [r["action_std"] for r in _progress(new)]   # so does a --set action std (a learned parameter)
@@ -193,6 +194,8 @@ def test_a_shipped_policy_folder_resumes_into_a_new_run_with_its_recipe_and_hist
                   "--set", "env.observations.gait_clock=true", "--set", "env.rewards.weights.gait_contact=0.5")
     assert out.returncode == 0, out.stderr[-3000:]
     assert "widened to 392 policy inputs (new, zero-weighted: h0/gait_phase, h1/gait_phase" in out.stdout
+    assert ("env overrides in effect (3): terminations.long_down_s=2.5, observations.gait_clock=true (new), "
+            "rewards.weights.gait_contact=0.5 (new)\n") in out.stdout
     w = torch.load(clock / "checkpoints" / "slim_4.pt", weights_only=False)["actor_state_dict"]["mlp.0.weight"]
     assert w.shape[1] == 392
     assert json.loads((clock / "env_bundle_info.json").read_text())["observation"]["terms"][-1]["period_s"] == 0.8
