@@ -256,6 +256,17 @@ void Plant::Step() {
   d_->time = sim_time_s();
   mj_step1(m_, d_);  // kinematics and position/velocity sensors of the new state
   RecordSample();
+  const bool left = truth_.foot_force_n[0] > 0.0, right = truth_.foot_force_n[1] > 0.0;
+  ++support_.steps;
+  support_.left += left;
+  support_.right += right;
+  support_.both += left && right;
+}
+
+SupportTally Plant::TakeSupport() {
+  const SupportTally t = support_;
+  support_ = SupportTally{};
+  return t;
 }
 
 void Plant::RecordSample() {
@@ -309,6 +320,7 @@ void Plant::AfterReset() {
   d_->time = sim_time_s();
   mj_forward(m_, d_);
   RecordSample();
+  support_ = SupportTally{};
 }
 
 void Plant::ResetStand() {

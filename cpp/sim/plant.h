@@ -81,6 +81,15 @@ struct Sample {
   std::array<double, 2> foot_force_n = {};    // touch sensors, N
 };
 
+// Foot contact at the physics rate: physics steps, and of those the steps with the left foot,
+// the right foot, both feet in contact (touch sensor > 0, as Sample::foot_force_n).
+struct SupportTally {
+  int64_t steps = 0;
+  int64_t left = 0;
+  int64_t right = 0;
+  int64_t both = 0;
+};
+
 // Standard deviations of zero-mean Gaussian noise added to published measurements.
 struct NoiseOptions {
   double q = 0.0;     // rad
@@ -147,6 +156,9 @@ class Plant {
 
   // Latest sample (the current state, no latency, no noise).
   const Sample& Truth() const { return truth_; }
+  // The contact tally of the physics steps since the last call (or the last reset), and a new
+  // one started.
+  SupportTally TakeSupport();
   // What the sensors report: the sample `latency` ago plus fresh noise (draws the generator).
   Sample Measure();
 
@@ -182,6 +194,7 @@ class Plant {
   int64_t commands_applied_ = 0;
   int64_t commands_dropped_ = 0;
   std::array<double, kNumMotors> tau_ = {};
+  SupportTally support_;
   std::array<double, 3> pending_push_w_ = {};
   bool push_pending_ = false;
   bool band_on_ = false;

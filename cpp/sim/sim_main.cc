@@ -235,6 +235,9 @@ class SimNode {
       truth.foot_force_n[k] = static_cast<float>(t.foot_force_n[k]);
       truth.foot_contact[k] = t.foot_force_n[k] > 0.0 ? 1 : 0;
     }
+    const SupportTally support = plant_->TakeSupport();
+    const int64_t tally[4] = {support.steps, support.left, support.right, support.both};
+    for (int k = 0; k < 4; ++k) truth.support_substeps[k] = static_cast<int32_t>(tally[k]);
     truth.motors_limp = plant_->motors_limp();
     truth.band_active = plant_->band_active();
     truth.commands_applied = plant_->commands_applied();

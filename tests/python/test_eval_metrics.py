@@ -210,6 +210,35 @@ def test_a_one_sample_gap_inside_a_stance_leaves_stride_and_cadence_alone():
     assert raw["cadence_spm"] > 250.0
 
 
+def test_support_shares_come_from_the_physics_rate_counts_when_given():
+    # A walk at 200 Hz: period 152 physics steps (0.76 s), each foot in contact 83 of them, the
+    # right half a period after the left: double support 2 x 7 = 14 of 152 steps. The 50 Hz
+    # samples (every 4th physics step, the last of each policy step) catch one step of each
+    # 7-step double support: 2 of 38 samples. The counts per sample give the 200 Hz share.
+    fine = np.arange(6 * 152)
+    c_fine = np.stack([(fine % 152) < 83, ((fine - 76) % 152) < 83], axis=1)
+    rows = c_fine.reshape(-1, 4, 2)
+    support = np.stack([np.full(len(rows), 4), rows[:, :, 0].sum(1), rows[:, :, 1].sum(1),
+                        (rows[:, :, 0] & rows[:, :, 1]).sum(1)], axis=1)
+    c = rows[:, -1, :]
+    t = np.arange(len(rows)) * DT
+    p = np.zeros((len(rows), 2, 3))
+    sampled = M.gait_stats(t, c, p)
+    assert sampled["double_support_fraction"] == pytest.approx(2 / 38, abs=1e-12)
+    assert sampled["support_rate_hz"] == pytest.approx(50.0)
+    g = M.gait_stats(t, c, p, support_substeps=support)
+    assert g["double_support_fraction"] == pytest.approx(14 / 152, abs=1e-12)
+    assert g["flight_fraction"] == pytest.approx(0.0, abs=1e-12)
+    assert g["single_support_fraction"] == pytest.approx(1 - 14 / 152, abs=1e-12)
+    assert g["support_rate_hz"] == pytest.approx(200.0)
+    assert g["asymmetry_duty"] == pytest.approx(0.0, abs=1e-12)
+    assert g["stride_time_s"] == sampled["stride_time_s"]  # strides still from the samples' touchdowns
+    bad = support.copy()
+    bad[:, 3] = 4  # both feet down at every step: more than either foot alone
+    with pytest.raises(ValueError, match="support_substeps"):
+        M.gait_stats(t, c, p, support_substeps=bad)
+
+
 def test_gait_without_steps_reports_none_not_nan():
     t = np.arange(50) * DT
     g = M.gait_stats(t, np.ones((50, 2), dtype=bool), np.zeros((50, 2, 3)))

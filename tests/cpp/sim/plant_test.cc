@@ -236,6 +236,39 @@ TEST(Plant, BandHoldsTheLimpRobotAtItsHangHeightAndLowers) {
   EXPECT_LT(plant->Truth().base_pos_w[2], 0.2);  // fell to the floor
 }
 
+TEST(PlantG1, SupportTallyCountsEveryPhysicsStepsContactAndRestartsWhenTaken) {
+  // Parity: the tally equals the count of Truth().foot_force_n > 0 taken after each Step, over a
+  // limp start from the stand keyframe (feet on the floor), then a hang on the band (feet off).
+  // The G1 model: the toy's feet never touch.
+  if (!HaveG1()) GTEST_SKIP() << kG1Scene << " not generated yet";
+  auto plant = Plant::Load(kG1Scene, PlantOptions{}, G1MotorNames());
+  plant->ResetStand();
+  const SupportTally reset = plant->TakeSupport();
+  EXPECT_EQ(reset.steps, 0);
+  SupportTally want;
+  for (int k = 0; k < 2500; ++k) {
+    if (k == 500) plant->BandOn();
+    plant->Step();
+    const bool l = plant->Truth().foot_force_n[0] > 0.0, r = plant->Truth().foot_force_n[1] > 0.0;
+    ++want.steps;
+    want.left += l;
+    want.right += r;
+    want.both += l && r;
+  }
+  const SupportTally got = plant->TakeSupport();
+  EXPECT_EQ(got.steps, 2500);
+  EXPECT_EQ(got.left, want.left);
+  EXPECT_EQ(got.right, want.right);
+  EXPECT_EQ(got.both, want.both);
+  EXPECT_GT(want.left, 0);
+  EXPECT_GT(want.both, 0);
+  EXPECT_LT(want.left, 2500);  // the hang had none
+  EXPECT_EQ(plant->TakeSupport().steps, 0);  // taken: a new tally
+  plant->Advance(3);
+  plant->ResetSupine();
+  EXPECT_EQ(plant->TakeSupport().steps, 0);  // a reset starts a new tally
+}
+
 TEST(Plant, ResetsPlaceTheRobotOnTheFloorWithoutPenetration) {
   auto plant = LoadToy();
   for (int which = 0; which < 4; ++which) {

@@ -299,7 +299,7 @@ class CppBackend:
         if not self._prepare(s):
             return None
         n = int(round(s.duration_s / self.policy_dt))
-        rec = {k: [] for k in ("t", "pos", "quat", "vel", "gyro", "contact", "foot", "cmd", "req", "mode", "fsm")}
+        rec = {k: [] for k in ("t", "pos", "quat", "vel", "gyro", "contact", "foot", "cmd", "req", "mode", "fsm", "support")}
         pushes = list(s.pushes)
         events = []
         fast_sent = False
@@ -352,6 +352,7 @@ class CppBackend:
             rec["vel"].append(truth.base_lin_vel_w)
             rec["gyro"].append(truth.base_ang_vel_b)
             rec["contact"].append(list(truth.foot_contact))
+            rec["support"].append(list(truth.support_substeps))
             rec["foot"].append(self._feet(truth, state))
             rec["cmd"].append([st.cmd_vx, st.cmd_vy, st.cmd_wz])
             rec["req"].append([vx, vy, wz])
@@ -368,7 +369,8 @@ class CppBackend:
             base_ang_vel_b=np.asarray(rec["gyro"]), foot_contact=np.asarray(rec["contact"], dtype=bool),
             foot_pos_w=np.asarray(rec["foot"]).reshape(-1, 2, 3), cmd=np.asarray(rec["cmd"], dtype=np.float64),
             cmd_requested=np.asarray(rec["req"], dtype=np.float64), mode=np.asarray(rec["mode"]),
-            fsm_state=np.asarray(rec["fsm"]), events=events)
+            fsm_state=np.asarray(rec["fsm"]), events=events,
+            support_substeps=np.asarray(rec["support"], dtype=np.int64).reshape(-1, 4))
 
     def _forward(self, cmd, controls) -> None:
         """Sends the scenario controls, then g1_fsm's command to the plant; waits for the next state."""

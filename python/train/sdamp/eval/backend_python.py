@@ -135,7 +135,8 @@ class PythonBackend:
         self.obs.reset()
         d = self.data
         n = int(round(scenario.duration_s / self.policy_dt))
-        rec = {k: [] for k in ("t", "pos", "quat", "vel", "gyro", "contact", "foot", "cmd", "req", "mode", "fsm")}
+        rec = {k: [] for k in ("t", "pos", "quat", "vel", "gyro", "contact", "foot", "cmd", "req", "mode", "fsm", "support")}
+        support = [0, 0, 0, 0]  # physics steps since the last sample; of them with left, right, both in contact
         last_action = np.zeros(g1.NUM_JOINTS)
         pushes = list(scenario.pushes)
         events = []
@@ -155,6 +156,8 @@ class PythonBackend:
             rec["vel"].append(d.qvel[0:3].copy())
             rec["gyro"].append(d.qvel[3:6].copy())
             rec["contact"].append([d.sensordata[a] > 0.0 for a in self.s_touch])
+            rec["support"].append(support)
+            support = [0, 0, 0, 0]
             rec["foot"].append(np.stack([d.site_xpos[s].copy() for s in self.foot_sites]))
             rec["cmd"].append(cmd)
             rec["req"].append([vx, vy, wz])
@@ -173,6 +176,8 @@ class PythonBackend:
                 events.append((t, f"push {np.linalg.norm(p.impulse_w):.0f} N s"))
             for s in range(self.decimation):
                 self._pd_step(q_des, self.kp, self.kd, force if s == 0 else None)
+                left, right = (d.sensordata[a] > 0.0 for a in self.s_touch)
+                support = [support[0] + 1, support[1] + left, support[2] + right, support[3] + (left and right)]
             if on_step is not None:
                 on_step(d, {"t_s": t + self.policy_dt, "cmd": cmd, "mode": rec["mode"][-1], "fsm_state": rec["fsm"][-1]})
         return Rollout(
@@ -181,4 +186,4 @@ class PythonBackend:
             base_ang_vel_b=np.asarray(rec["gyro"]), foot_contact=np.asarray(rec["contact"], dtype=bool),
             foot_pos_w=np.asarray(rec["foot"]).reshape(-1, 2, 3), cmd=np.asarray(rec["cmd"]),
             cmd_requested=np.asarray(rec["req"]), mode=np.asarray(rec["mode"]), fsm_state=np.asarray(rec["fsm"]),
-            events=events)
+            events=events, support_substeps=np.asarray(rec["support"], dtype=np.int64).reshape(-1, 4))

@@ -245,11 +245,18 @@ def _asym(a: float | None, b: float | None) -> float | None:
     return float(abs(a - b) / (0.5 * (a + b)))
 
 
-def gait_stats(t_s: np.ndarray, contact: np.ndarray, foot_pos_w: np.ndarray, min_air_s: float = MIN_AIR_S) -> dict:
+def gait_stats(t_s: np.ndarray, contact: np.ndarray, foot_pos_w: np.ndarray, min_air_s: float = MIN_AIR_S,
+               support_substeps: np.ndarray | None = None) -> dict:
     """Gait figures of one steady window from foot contacts and foot positions.
 
-    double_support_fraction, single_support_fraction, flight_fraction: shares of samples with
-    both, one, no foot in contact. Per foot, a stride spans two consecutive touchdowns (rises
+    double_support_fraction, single_support_fraction, flight_fraction: shares of time with both,
+    one, no foot in contact, at the physics rate when ``support_substeps`` is given (its steps
+    over the window's rows; support_rate_hz says the rate), else shares of samples
+    (support_rate_hz = the sample rate). Decision: the physics rate, because a double support
+    lasts one to three 50 Hz samples at 1 m/s and a gait locked to the control period is sampled
+    at the same instants of every step: at 1 m/s the shipped 17100 shows 9.7 % double support at
+    50 Hz and 7.4 % at its 200 Hz physics rate, in the same window (training_log.md, session 17). The
+    duty factors behind asymmetry_duty come from the same counts. Per foot, a stride spans two consecutive touchdowns (rises
     after at least ``min_air_s`` in the air, ``touchdowns``):
     stride_time_s, stride_length_m (horizontal distance of the foot between the touchdowns),
     averaged over both feet; cadence_spm = 2 * 60 / stride_time_s (steps per minute).
@@ -262,6 +269,9 @@ def gait_stats(t_s: np.ndarray, contact: np.ndarray, foot_pos_w: np.ndarray, min
         t_s: times, s, uniform. Shape: (T,).
         contact: left, right in contact. Shape: (T, 2), bool.
         foot_pos_w: left, right foot position, m. Shape: (T, 2, 3).
+        support_substeps: per sample, [physics steps, of them with the left foot in contact,
+            the right, both] since the previous sample (``Rollout.support_substeps``). Shape:
+            (T, 4), int, or None.
 
     Returns:
         A dict of floats (None where too few touchdowns).
@@ -273,18 +283,29 @@ def gait_stats(t_s: np.ndarray, contact: np.ndarray, foot_pos_w: np.ndarray, min
     out: dict = {"samples": int(n)}
     if n < 2:
         return out
-    both, none = c[:, 0] & c[:, 1], ~c[:, 0] & ~c[:, 1]
-    out["double_support_fraction"] = float(both.mean())
-    out["flight_fraction"] = float(none.mean())
-    out["single_support_fraction"] = float(1.0 - both.mean() - none.mean())
     dt = np.diff(t_s)
+    if support_substeps is not None and np.sum(np.asarray(support_substeps)[:, 0]) > 0:
+        steps, left, right, both_n = np.sum(np.asarray(support_substeps, dtype=np.int64), axis=0)
+        if not 0 <= both_n <= min(left, right) <= max(left, right) <= steps:
+            raise ValueError(f"support_substeps: counts [steps, left, right, both] {[steps, left, right, both_n]} "
+                             "need 0 <= both <= left, right <= steps")
+        both_f, none_f = both_n / steps, (steps - left - right + both_n) / steps
+        duty = [left / steps, right / steps]
+        out["support_rate_hz"] = float(steps / (n * np.median(dt)))
+    else:
+        both_f, none_f = float((c[:, 0] & c[:, 1]).mean()), float((~c[:, 0] & ~c[:, 1]).mean())
+        duty = [float(c[:, 0].mean()), float(c[:, 1].mean())]
+        out["support_rate_hz"] = float(1.0 / np.median(dt))
+    out["double_support_fraction"] = float(both_f)
+    out["flight_fraction"] = float(none_f)
+    out["single_support_fraction"] = float(1.0 - both_f - none_f)
     per_foot = []
     slips = []
     for f in range(2):
         td = touchdowns(c[:, f], t_s, min_air_s)
         st = np.diff(t_s[td]) if td.size >= 2 else np.zeros(0)
         sl = np.linalg.norm(np.diff(p[td, f, :2], axis=0), axis=1) if td.size >= 2 else np.zeros(0)
-        per_foot.append({"td": td, "stride_time": st, "stride_length": sl, "duty": float(c[:, f].mean())})
+        per_foot.append({"td": td, "stride_time": st, "stride_length": sl, "duty": float(duty[f])})
         stance = c[:-1, f] & c[1:, f]
         v = np.linalg.norm(np.diff(p[:, f, :2], axis=0), axis=1) / dt
         slips.append(v[stance])

@@ -26,8 +26,9 @@ def save_rollouts(path: Path, rollouts: list[Rollout]) -> None:
     arrays = {}
     for r in rollouts:
         for k in ("t_s", "base_pos_w", "base_quat_wxyz", "base_lin_vel_w", "base_ang_vel_b", "foot_contact",
-                  "foot_pos_w", "cmd", "cmd_requested", "mode", "fsm_state"):
-            arrays[f"{r.name}/{k}"] = getattr(r, k)
+                  "foot_pos_w", "cmd", "cmd_requested", "mode", "fsm_state", "support_substeps"):
+            if getattr(r, k) is not None:
+                arrays[f"{r.name}/{k}"] = getattr(r, k)
     np.savez_compressed(path, **arrays)
 
 
@@ -304,7 +305,10 @@ def write_report(out: Path, metrics: dict, plots: list[Path], compare: dict | No
     L += ["", "## Pushes while walking 1 m/s", "", "| impulse (N s) | trials | no fall | fell and got up |", "|---|---|---|---|"]
     for e in metrics["push"]["by_impulse"]:
         L.append(f"| {e['impulse_ns']:.0f} | {e['trials']} | {_fmt(e['survival_rate'])} | {_fmt(e['fall_and_recover_rate'])} |")
+    rates = sorted({round(g["stats"]["support_rate_hz"]) for g in metrics["gait"] if (g["stats"] or {}).get("support_rate_hz")})
     L += ["", "## Gait (forward tracking windows, surviving trials)", "",
+          f"Double support and flight: shares of time at {' / '.join(map(str, rates)) or '-'} Hz (the physics "
+          "rate; metrics.gait_stats); strides and cadence from the touchdowns in the policy-rate samples.", "",
           "| cmd vx | double support | flight | stride (m) | cadence (steps/min) | slip (m/s) | asym. duty | asym. step time |",
           "|---|---|---|---|---|---|---|---|"]
     for g in metrics["gait"]:

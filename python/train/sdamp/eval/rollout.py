@@ -35,6 +35,10 @@ class Rollout:
         fsm_state: g1lcm.fsm_status_t state per sample (3 POLICY, 4 FAST, 5 DAMP ...); the
             python backend writes POLICY/FAST. Shape: (T,), int.
         events: (t_s, text) of discrete events (push applied, mode change) for plots.
+        support_substeps: foot contact at the physics rate, over the physics steps between the
+            previous sample and this one (row 0: whatever preceded the first sample; nothing on
+            the python backend): [steps, steps with the left foot in contact, with the right,
+            with both]. Shape: (T, 4), int; None where a backend cannot give it.
     """
 
     name: str
@@ -50,16 +54,17 @@ class Rollout:
     mode: np.ndarray
     fsm_state: np.ndarray
     events: list = field(default_factory=list)
+    support_substeps: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.t_s)
         shapes = {
             "base_pos_w": (n, 3), "base_quat_wxyz": (n, 4), "base_lin_vel_w": (n, 3),
             "base_ang_vel_b": (n, 3), "foot_contact": (n, 2), "foot_pos_w": (n, 2, 3),
-            "cmd": (n, 3), "cmd_requested": (n, 3), "mode": (n,), "fsm_state": (n,),
+            "cmd": (n, 3), "cmd_requested": (n, 3), "mode": (n,), "fsm_state": (n,), "support_substeps": (n, 4),
         }
         for f in fields(self):
-            if f.name in shapes:
+            if f.name in shapes and getattr(self, f.name) is not None:
                 a = np.asarray(getattr(self, f.name))
                 if a.shape != shapes[f.name]:
                     raise ValueError(f"Rollout {self.name!r}: {f.name} has shape {a.shape}, expected {shapes[f.name]}")

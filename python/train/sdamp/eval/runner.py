@@ -38,7 +38,7 @@ def trial_metrics(s: Scenario, r: Rollout, cfg: M.CriteriaCfg) -> dict:
                     "mean_vx_mps": e["mean_vx_mps"], "mean_vy_mps": e["mean_vy_mps"], "mean_wz_rps": e["mean_wz_rps"],
                     "survived": fall is None, "fall_time_s": fall})
         sl = r.slice(w.t0_s + cfg.settle_s, w.t1_s)
-        out["gait"] = M.gait_stats(sl.t_s, sl.foot_contact, sl.foot_pos_w) if fall is None else None
+        out["gait"] = M.gait_stats(sl.t_s, sl.foot_contact, sl.foot_pos_w, support_substeps=sl.support_substeps) if fall is None else None
     elif s.kind == "recovery":
         out["time_to_stand_s"] = M.time_to_stand(r.t_s, d["height"], d["tilt"], cfg)
         out["host_success"] = M.host_success(d["height"][r.t_s <= cfg.stand_horizon_s + 1e-9], cfg)
