@@ -255,9 +255,11 @@ def gait_stats(t_s: np.ndarray, contact: np.ndarray, foot_pos_w: np.ndarray, min
     (support_rate_hz = the sample rate). Decision: the physics rate, because a double support
     lasts one to three 50 Hz samples at 1 m/s and a gait locked to the control period is sampled
     at the same instants of every step: at 1 m/s the shipped 17100 shows 9.7 % double support at
-    50 Hz and 7.4 % at its 200 Hz physics rate, in the same window (training_log.md, session 17). The
-    duty factors behind asymmetry_duty come from the same counts. Per foot, a stride spans two consecutive touchdowns (rises
-    after at least ``min_air_s`` in the air, ``touchdowns``):
+    50 Hz and 7.4 % at its 200 Hz physics rate, in the same window (training_log.md, session
+    17). The duty factors behind asymmetry_duty come from the same counts.
+
+    Per foot, a stride spans two consecutive touchdowns (rises after at least ``min_air_s`` in
+    the air, ``touchdowns``, in the samples):
     stride_time_s, stride_length_m (horizontal distance of the foot between the touchdowns),
     averaged over both feet; cadence_spm = 2 * 60 / stride_time_s (steps per minute).
     foot_slip_mps: mean horizontal foot speed (finite difference) over sample pairs with the foot
