@@ -308,7 +308,8 @@ def write_report(out: Path, metrics: dict, plots: list[Path], compare: dict | No
     rates = sorted({round(g["stats"]["support_rate_hz"]) for g in metrics["gait"] if (g["stats"] or {}).get("support_rate_hz")})
     L += ["", "## Gait (forward tracking windows, surviving trials)", "",
           f"Double support and flight: shares of time at {' / '.join(map(str, rates)) or '-'} Hz (the physics "
-          "rate; metrics.gait_stats); strides and cadence from the touchdowns in the policy-rate samples.", "",
+          "rate where the backend gives it, else the sample rate; metrics.gait_stats); strides and cadence "
+          "from the touchdowns in the policy-rate samples.", "",
           "| cmd vx | double support | flight | stride (m) | cadence (steps/min) | slip (m/s) | asym. duty | asym. step time |",
           "|---|---|---|---|---|---|---|---|"]
     for g in metrics["gait"]:
