@@ -20,6 +20,7 @@ pytestmark = pytest.mark.skipif(not harness.in_netns(),
                                 reason="LCM tests run inside scripts/netns.sh (private network namespace)")
 
 SCENE = harness.ROOT / "assets" / "g1" / "scene.xml"
+SUBSTEPS = 10  # physics steps per 0.02 s control period at g1_sim's default --dt 0.002 s
 PORTS = iter(range(7820, 7900))
 
 
@@ -126,7 +127,6 @@ def test_motor_order_and_effort_limits_are_g1_py(msgs):
 
 def test_lockstep_stands_ten_seconds_with_g1_stand_gains(msgs):
     """The plant alone under g1.py's STAND gains at the default pose, one command per state."""
-    substeps = 10  # physics steps per 0.02 s period at g1_sim's default --dt 0.002 s
     ls = Lockstep(msgs, "--duration", "10")
     try:
         first, _ = ls.next_state()
@@ -140,7 +140,7 @@ def test_lockstep_stands_ten_seconds_with_g1_stand_gains(msgs):
             assert s.seq == prev.seq + 1
             assert s.utime - prev.utime == 20000  # one control period of simulated time, us
             # every physics step of the period on both feet
-            assert list(ls.truth(s.seq).support_substeps) == [substeps] * 4
+            assert list(ls.truth(s.seq).support_substeps) == [SUBSTEPS] * 4
             min_z = min(min_z, ls.truth(s.seq).base_pos_w[2])
             prev = s
         t = ls.truth(prev.seq)
@@ -284,7 +284,7 @@ def test_scenarios_over_g1_sim_control(msgs):
         assert t.band_active
         assert t.base_pos_w[2] == pytest.approx(stand_z + 0.1, abs=0.02)  # BandOptions hang clearance
         assert list(t.foot_contact) == [0, 0]
-        assert list(t.support_substeps) == [10, 0, 0, 0]  # a period (10 steps of the default --dt) off the floor
+        assert list(t.support_substeps) == [SUBSTEPS, 0, 0, 0]  # a period off the floor
 
         ls.bus.publish("G1_SIM_CONTROL", harness.control_msg(6, sc.BAND_LOWER, band_lower_m=0.05))
         ls.bus.spin(0.05)

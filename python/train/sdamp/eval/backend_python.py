@@ -136,7 +136,7 @@ class PythonBackend:
         d = self.data
         n = int(round(scenario.duration_s / self.policy_dt))
         rec = {k: [] for k in ("t", "pos", "quat", "vel", "gyro", "contact", "foot", "cmd", "req", "mode", "fsm", "support")}
-        support = [0, 0, 0, 0]  # physics steps since the last sample; of them with left, right, both in contact
+        support = np.zeros(4, dtype=np.int64)  # physics steps since the last sample; of them left, right, both in contact
         last_action = np.zeros(g1.NUM_JOINTS)
         pushes = list(scenario.pushes)
         events = []
@@ -156,8 +156,8 @@ class PythonBackend:
             rec["vel"].append(d.qvel[0:3].copy())
             rec["gyro"].append(d.qvel[3:6].copy())
             rec["contact"].append([d.sensordata[a] > 0.0 for a in self.s_touch])
-            rec["support"].append(support)
-            support = [0, 0, 0, 0]
+            rec["support"].append(support.copy())
+            support[:] = 0
             rec["foot"].append(np.stack([d.site_xpos[s].copy() for s in self.foot_sites]))
             rec["cmd"].append(cmd)
             rec["req"].append([vx, vy, wz])
@@ -177,7 +177,7 @@ class PythonBackend:
             for s in range(self.decimation):
                 self._pd_step(q_des, self.kp, self.kd, force if s == 0 else None)
                 left, right = (d.sensordata[a] > 0.0 for a in self.s_touch)
-                support = [support[0] + 1, support[1] + left, support[2] + right, support[3] + (left and right)]
+                support += (1, left, right, left and right)
             if on_step is not None:
                 on_step(d, {"t_s": t + self.policy_dt, "cmd": cmd, "mode": rec["mode"][-1], "fsm_state": rec["fsm"][-1]})
         return Rollout(
@@ -186,4 +186,4 @@ class PythonBackend:
             base_ang_vel_b=np.asarray(rec["gyro"]), foot_contact=np.asarray(rec["contact"], dtype=bool),
             foot_pos_w=np.asarray(rec["foot"]).reshape(-1, 2, 3), cmd=np.asarray(rec["cmd"]),
             cmd_requested=np.asarray(rec["req"]), mode=np.asarray(rec["mode"]), fsm_state=np.asarray(rec["fsm"]),
-            events=events, support_substeps=np.asarray(rec["support"], dtype=np.int64).reshape(-1, 4))
+            events=events, support_substeps=np.asarray(rec["support"]).reshape(-1, 4))
