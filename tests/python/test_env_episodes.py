@@ -280,3 +280,22 @@ def test_feet_air_time_bookkeeping_on_a_standing_robot():
     np.testing.assert_allclose(rew.numpy(), [0.3 + env.step_dt, 0.0], rtol=1e-6)
     assert env.feet_air_time[0, 0] == 0.0
     env.close()
+
+
+def test_gait_double_support_on_a_standing_robot_follows_the_clocks_window():
+    """Both feet on the ground through every substep: a walk command with the clock inside the
+    both-stance window (phase 0.52 < 0.55 and 0.02 < 0.55) pays the full 1.0, with the clock at
+    0.25 (the right foot should swing) 0.0."""
+    cfg = small_cfg(2)
+    cfg.observations.gait_clock = True
+    cfg.rewards.weights = {"gait_double_support": 1.0}
+    cfg.commands.zero_fraction = 0.0
+    cfg.commands.normal.vx = (0.5, 0.6)
+    env = G1Env(cfg)
+    env.step(torch.zeros(2, 29))  # settle onto both feet
+    step_adv = env.gait_phase(ahead=1) - env.gait_phase()
+    env._gait_phase[:] = np.array([0.52, 0.25]) - step_adv
+    _, rew, _, _ = env.step(torch.zeros(2, 29))
+    np.testing.assert_allclose(env.gait_phase(), [0.52, 0.25], atol=1e-9)
+    np.testing.assert_allclose(rew.numpy(), [1.0, 0.0], atol=1e-6)
+    env.close()

@@ -151,6 +151,24 @@ def test_gait_contact_counts_feet_matching_the_clock():
         rw.gait_contact(_inputs(contact=np.ones((2, 2))), cfg)
 
 
+def test_gait_double_support_pays_the_substep_share_of_both_feet_down_in_the_clocks_window():
+    cfg = RewardCfg()  # stance 0.55: both legs stand while the clock is in [0.0, 0.05) or [0.5, 0.55)
+    walk = [1.0, 0.0, 0.0]
+    sub = np.zeros((5, 4, 2))
+    sub[0] = [[1, 1], [1, 1], [1, 0], [1, 0]]   # the trailing foot lifts after two of four substeps
+    sub[1] = 1.0                                  # both down all step, but the clock says left swings
+    sub[2] = [[1, 1], [1, 1], [1, 1], [0, 1]]   # three of four, in the window after the right touchdown
+    sub[3] = 1.0                                  # a zero command: standing is not paid
+    sub[4] = 1.0                                  # fallen
+    x = _inputs(n=5, commands=np.array([walk, walk, walk, [0.0, 0.0, 0.0], walk]),
+                gait_phase=np.array([0.52, 0.7, 0.02, 0.52, 0.52]), contact_sub=sub,
+                fallen=np.array([False, False, False, False, True]))
+    np.testing.assert_allclose(rw.gait_double_support(x, cfg), [0.5, 0.0, 0.75, 0.0, 0.0])
+    with pytest.raises(ValueError, match="contact_sub"):
+        rw.gait_double_support(_inputs(gait_phase=np.zeros(2)), cfg)
+    assert rw.REWARD_GROUPS["gait_double_support"] == "R_cmd"
+
+
 def test_feet_swing_height_costs_the_clearance_error_of_swinging_feet():
     cfg = RewardCfg()  # target 0.08 m
     walk = [0.5, 0.0, 0.0]
@@ -169,7 +187,7 @@ def test_gait_terms_need_the_clock_in_the_observation():
 
     cfg = EnvCfg()
     cfg.rewards.weights["gait_contact"] = 0.5
-    with pytest.raises(ConfigError, match="gait_contact, gait_force and feet_swing_height need observations.gait_clock"):
+    with pytest.raises(ConfigError, match="gait_contact, gait_force, gait_double_support and feet_swing_height need observations.gait_clock"):
         cfg.validate()
     cfg.observations.gait_clock = True
     cfg.validate()

@@ -491,8 +491,10 @@ class EnvCfg:
         if r.gait_stance_fraction_fast is not None and not (0.0 < r.gait_stance_fraction_fast < 1.0):
             raise ConfigError(f"rewards.gait_stance_fraction_fast: {r.gait_stance_fraction_fast} is not in (0, 1)")
         _check_speed_ramp("rewards.gait_stance_speeds_mps", r.gait_stance_speeds_mps)
-        if not o.gait_clock and any(n in r.weights for n in ("gait_contact", "gait_force", "feet_swing_height")):
-            raise ConfigError("rewards.weights: gait_contact, gait_force and feet_swing_height need observations.gait_clock = True "
+        if not o.gait_clock and any(n in r.weights for n in ("gait_contact", "gait_force", "gait_double_support",
+                                                      "feet_swing_height")):
+            raise ConfigError("rewards.weights: gait_contact, gait_force, gait_double_support and feet_swing_height need "
+                              "observations.gait_clock = True "
                               "(the policy must see the clock it is paid to follow)")
 
         t = self.terminations

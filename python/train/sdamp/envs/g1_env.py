@@ -442,7 +442,8 @@ class G1Env(VecEnv):
         self.physics.step(start, self._ctrl, self._out_state, self._out_sensor, xfrc=self._xfrc)
         self.state = np.ascontiguousarray(self._out_state[:, -1])
         foot_force = self._out_sensor[:, -1, lay.touch_adr]
-        self._contact = (foot_force > 1.0).astype(np.float64)
+        contact_sub = (self._out_sensor[:, :, lay.touch_adr] > 1.0).astype(np.float64)  # (N, dec, 2)
+        self._contact = contact_sub[:, -1]
         touching = self._contact > 0.5
         touchdown_air_time = np.where(touching & (self.feet_air_time > 0.0), self.feet_air_time + self.step_dt, 0.0)
         self.feet_air_time = np.where(touching, 0.0, self.feet_air_time + self.step_dt)
@@ -470,6 +471,7 @@ class G1Env(VecEnv):
             gait_phase=self.gait_phase(ahead=1),  # the state after this step (the counter moves below)
             contact=self._contact, foot_clearance=m["feet_z"] - self.feet_height_stand,
             foot_force=foot_force, body_weight=self.body_weight, torso_up_z=m["torso_up_z"],
+            contact_sub=contact_sub,
         )
         reward, parts = self.reward_mgr.compute(rin)
 

@@ -3,8 +3,8 @@
     R = w_v R_cmd + w_s R_smooth + w_p R_posture - w_e C_energy - w_f C_fall
 
 Group of each term (``REWARD_GROUPS``): R_cmd = track_lin_vel_xy, track_ang_vel_z (counted only
-while upright) feet_air_time, gait_contact, gait_force and feet_swing_height (stepping when commanded to move,
-the last three following the gait clock; off by default); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
+while upright) feet_air_time, gait_contact, gait_force, gait_double_support and feet_swing_height (stepping
+when commanded to move, the last four following the gait clock; off by default); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
 (upright only) and, while fallen, recovery_height (pelvis and head height), recovery_upright and
 recovery_upright_lifted (uprightness times pelvis height) and recovery_torso_up (the torso's
 uprightness times head height), the last two off by default, and orientation (|g_xy|^2, a cost,
@@ -49,6 +49,8 @@ class RewardInputs:
         contact: (N, 2) left/right foot touching the ground (0/1).
         foot_clearance: (N, 2) height of each foot body origin above its height when standing, m.
         foot_force: (N, 2) each foot's touch sensor (normal force, N) at the last substep.
+        contact_sub: (N, S, 2) left/right foot touching the ground (0/1) at each of the step's
+            S physics substeps (the touch sensor of the state before each substep).
         body_weight: the nominal robot's weight m g, N.
         torso_up_z: (N,) world z component of the torso's z axis (1 upright, 0 lying).
     """
@@ -76,6 +78,7 @@ class RewardInputs:
     contact: np.ndarray | None = None
     foot_clearance: np.ndarray | None = None
     foot_force: np.ndarray | None = None
+    contact_sub: np.ndarray | None = None
     body_weight: float = 0.0
     torso_up_z: np.ndarray | None = None
 
@@ -263,6 +266,20 @@ def gait_force(x: RewardInputs, cfg) -> np.ndarray:
     return np.sum(np.where(stance, load, 1.0 - load), axis=1) * ~x.fallen
 
 
+def gait_double_support(x: RewardInputs, cfg) -> np.ndarray:
+    """Share (0-1) of this step's physics substeps with both feet on the ground, counted only
+    while commanded to move, upright, and the clock (``gait_stance``) wants both feet down.
+    Why: ``gait_contact`` and ``gait_force`` see the feet once per policy step (50 Hz), and the
+    shipped 17100 lifts its trailing foot between two samples: its double support at 1 m/s read
+    9.7 % at 50 Hz and is 7.4 % at the physics rate (policies/g1_unified/training_log.md,
+    session 17). This term pays for the double support the clock asks for at the rate the
+    evaluation measures it. At a zero command it pays nothing (standing is not walking)."""
+    _need(x, "gait_double_support", "gait_phase", "contact_sub")
+    both_sub = np.mean(np.all(x.contact_sub > 0.5, axis=2), axis=1)
+    both_stance = np.all(gait_stance(x, cfg), axis=1)
+    return both_sub * both_stance * commanded(x.commands) * ~x.fallen
+
+
 def feet_swing_height(x: RewardInputs, cfg) -> np.ndarray:
     """Sum over the feet off the ground of (clearance - feet_swing_height_m)^2, m^2, while upright
     and commanded to move (cost): lift a swinging foot, do not shuffle it."""
@@ -303,6 +320,7 @@ REWARD_TERMS: dict[str, Callable[[RewardInputs, object], np.ndarray]] = {
     "feet_air_time": feet_air_time,
     "gait_contact": gait_contact,
     "gait_force": gait_force,
+    "gait_double_support": gait_double_support,
     "feet_swing_height": feet_swing_height,
 }
 """Registry: name -> function (RewardInputs, RewardCfg) -> (N,)."""
@@ -317,7 +335,7 @@ REWARD_GROUPS: dict[str, str] = {
     "energy": "C_energy", "torque_sq": "C_energy",
     "fallen": "C_fall", "fall_event": "C_fall",
     "feet_air_time": "R_cmd", "gait_contact": "R_cmd", "gait_force": "R_cmd",
-    "feet_swing_height": "R_cmd",
+    "gait_double_support": "R_cmd", "feet_swing_height": "R_cmd",
 }
 
 
