@@ -13,6 +13,7 @@ fixed, the actor's mean action. Over the time after the first 2 s it prints, per
 - ``airborne L/R``: share of upright robot-time each foot is off the ground (touch <= 1 N);
 - ``double support``: share of upright robot-time with both feet down;
 - ``flight``: share of upright robot-time with both feet off the ground (a run's flight phase);
+  these three at the physics rate (every substep, 200 Hz), as tools/evaluate.py counts them;
 - ``load shift``: with the gait clock, mean (load on the foot the clock wants down - load on the
   other) / m g while commanded to move; 0 for a robot that stands square, 1 for all weight on
   the stance foot (absent without the clock);
@@ -60,7 +61,7 @@ def probe(run_dir: Path, ckpt: Path, commands: list[tuple[float, float]], robots
             m = env._measure(ids)
             vxs.append(m["lin_vel_b"][:, 0])
             wzs.append(m["ang_vel_b"][:, 2])
-            air.append(1.0 - env._contact)
+            air.append(1.0 - env._contact_sub)  # (robots, substeps, 2)
             fallen.append(env.fallen.copy())
             if cfg.observations.gait_clock and (vx != 0.0 or wz != 0.0):
                 cmd = env.commands_mgr.commands.astype(np.float64)
@@ -70,14 +71,19 @@ def probe(run_dir: Path, ckpt: Path, commands: list[tuple[float, float]], robots
         env.close()
         vxs, wzs, air, fallen = np.array(vxs), np.array(wzs), np.array(air), np.array(fallen)
         up = ~fallen
+        up_sub = np.broadcast_to(up[:, :, None], air.shape[:3])
 
         def upright_mean(x) -> float:
             """Mean of x (steps, robots) over upright robot-time; NaN when no robot was upright."""
             return float(np.asarray(x)[up].mean()) if up.any() else float("nan")
 
+        def upright_sub_mean(x) -> float:
+            """Mean of x (steps, robots, substeps) over upright robot-time at the physics rate."""
+            return float(np.asarray(x)[up_sub].mean()) if up.any() else float("nan")
+
         row = {"vx_cmd": vx, "wz_cmd": wz, "vx": upright_mean(vxs), "wz": upright_mean(wzs),
-               "airborne_left": upright_mean(air[..., 0]), "airborne_right": upright_mean(air[..., 1]),
-               "double_support": upright_mean(air.sum(-1) == 0), "flight": upright_mean(air.sum(-1) == 2),
+               "airborne_left": upright_sub_mean(air[..., 0]), "airborne_right": upright_sub_mean(air[..., 1]),
+               "double_support": upright_sub_mean(air.sum(-1) == 0), "flight": upright_sub_mean(air.sum(-1) == 2),
                "fallen": float(fallen.mean())}
         if shift:
             row["load_shift"] = upright_mean(shift)

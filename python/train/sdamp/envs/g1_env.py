@@ -129,6 +129,8 @@ class G1Env(VecEnv):
         self.feet_air_time = np.zeros((n, 2))
         """Time (s) each foot has been off the ground (0 while touching), left/right."""
         self._contact = np.zeros((n, 2))
+        self._contact_sub = np.zeros((n, self.decimation, 2))
+        """Each foot touching (0/1) at every physics substep of the last step; ``_contact`` is its last row."""
         self._kp = self.params.kp[:, None, :]
         self._kd = self.params.kd[:, None, :]
         self._effort = self.params.effort[:, None, :]
@@ -350,6 +352,7 @@ class G1Env(VecEnv):
         self.stood[ids] = False
         self.feet_air_time[ids] = 0.0
         self._contact[ids] = 0.0
+        self._contact_sub[ids] = 0.0
         ep = self.episode_length_buf.cpu().numpy().copy()
         ep[ids] = 0
         self.episode_length_buf = torch.as_tensor(ep, device=self.device)
@@ -442,8 +445,8 @@ class G1Env(VecEnv):
         self.physics.step(start, self._ctrl, self._out_state, self._out_sensor, xfrc=self._xfrc)
         self.state = np.ascontiguousarray(self._out_state[:, -1])
         foot_force = self._out_sensor[:, -1, lay.touch_adr]
-        contact_sub = (self._out_sensor[:, :, lay.touch_adr] > 1.0).astype(np.float64)  # (N, dec, 2)
-        self._contact = contact_sub[:, -1]
+        self._contact_sub = contact_sub = (self._out_sensor[:, :, lay.touch_adr] > 1.0).astype(np.float64)
+        self._contact = contact_sub[:, -1].copy()
         touching = self._contact > 0.5
         touchdown_air_time = np.where(touching & (self.feet_air_time > 0.0), self.feet_air_time + self.step_dt, 0.0)
         self.feet_air_time = np.where(touching, 0.0, self.feet_air_time + self.step_dt)
