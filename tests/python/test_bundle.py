@@ -378,7 +378,7 @@ def test_committed_policy_loads_and_passes_its_selftest_in_python_and_cpp():
     reproduce its selftest actions, and it carries the gait clock (on since iteration 4867) with
     the speed-dependent period it was trained with (segment 28 on; the values change with the
     lineage, so the oracle is the shipped env_cfg.json, the recipe the bundle was exported from:
-    0.8 s to 0.55 s between 0.5 and 3.0 m/s at iteration 17100), which the C++ loader reads alike."""
+    0.8 s to 0.55 s between 0.5 and 3.0 m/s at iteration 17500), which the C++ loader reads alike."""
     folder = ROOT / "policies" / "g1_unified"
     if not (folder / "bundle.json").is_file():
         pytest.skip(f"no {folder}/bundle.json")

@@ -253,11 +253,11 @@ def test_probes_name_bad_arguments(tmp_path, tool, bad, named):
 
 @pytest.mark.skipif(not (SHIPPED / "checkpoint.pt").is_file(), reason="no shipped policy checkpoint")
 def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
-    """The shipped policy (iteration 17100) walks at 0.5 m/s by its evaluation (policies/g1_unified/eval:
-    mean vx 0.47 m/s, double support 0.16 on python at the physics rate): the probe sees it travel forward with
+    """The shipped policy (iteration 17500) walks at 0.5 m/s by its evaluation (policies/g1_unified/eval:
+    mean vx 0.44 m/s, double support 0.23 on python at the physics rate): the probe sees it travel forward with
     alternating steps and no fall, and step at a zero command too (it marches in place). At a turn
     command of 1 rad/s it stays up and turns further left than at a zero command (this probe:
-    mean yaw rate +0.66 against +0.04 rad/s; the python evaluation: +0.66 against +0.01)."""
+    mean yaw rate +0.64 against -0.04 rad/s; the python evaluation: +0.67 against -0.02)."""
     out = subprocess.run([sys.executable, str(PROBE), str(SHIPPED), "--checkpoint", str(SHIPPED / "checkpoint.pt"),
                           "--vx", "0.0", "0.5", "--wz", "1.0", "--robots", "4", "--seconds", "4"], capture_output=True, text=True,
                          timeout=120, cwd=ROOT)
