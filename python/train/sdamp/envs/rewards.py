@@ -269,11 +269,12 @@ def gait_force(x: RewardInputs, cfg) -> np.ndarray:
 def gait_double_support(x: RewardInputs, cfg) -> np.ndarray:
     """Share (0-1) of this step's physics substeps with both feet on the ground, counted only
     while commanded to move, upright, and the clock (``gait_stance``) wants both feet down.
-    Why: ``gait_contact`` and ``gait_force`` see the feet once per policy step (50 Hz), and the
-    shipped 17100 lifts its trailing foot between two samples: its double support at 1 m/s read
-    9.7 % at 50 Hz and is 7.4 % at the physics rate (policies/g1_unified/training_log.md,
-    session 17). This term pays for the double support the clock asks for at the rate the
-    evaluation measures it. At a zero command it pays nothing (standing is not walking)."""
+    Why: ``gait_contact`` and ``gait_force`` see the feet once per policy step (50 Hz), and
+    17100 (shipped in sessions 16-17) lifts its trailing foot between two samples: its double
+    support at 1 m/s read 9.7 % at 50 Hz and is 7.4 % at the physics rate
+    (policies/g1_unified/training_log.md, session 17). This term pays for the double support the
+    clock asks for at the rate the evaluation measures it; with weight 5 from segment 38, 17500
+    has 12.1 % (session 18). At a zero command it pays nothing (standing is not walking)."""
     _need(x, "gait_double_support", "gait_phase", "contact_sub")
     both_sub = np.mean(np.all(x.contact_sub > 0.5, axis=2), axis=1)
     both_stance = np.all(gait_stance(x, cfg), axis=1)

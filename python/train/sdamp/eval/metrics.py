@@ -254,7 +254,7 @@ def gait_stats(t_s: np.ndarray, contact: np.ndarray, foot_pos_w: np.ndarray, min
     over the window's rows; support_rate_hz says the rate), else shares of samples
     (support_rate_hz = the sample rate). Decision: the physics rate, because a double support
     lasts one to three 50 Hz samples at 1 m/s and a gait locked to the control period is sampled
-    at the same instants of every step: at 1 m/s the shipped 17100 shows 9.7 % double support at
+    at the same instants of every step: at 1 m/s 17100 (shipped in sessions 16-17) shows 9.7 % double support at
     50 Hz and 7.4 % at its 200 Hz physics rate, in the same window (training_log.md, session
     17). The duty factors behind asymmetry_duty come from the same counts.
 
