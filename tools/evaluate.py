@@ -4,7 +4,7 @@ and gate statistics, in the training simulator (python) or through the C++ deplo
 Usage:
     python tools/evaluate.py --bundle DIR --backend {python,cpp,both} --suite {quick,full}
                              --seed S --out DIR [--kinds tracking,recovery,sequence,push]
-                             [--compare OTHER_OUT_DIR] [--build-dir DIR] [--no-progress]
+                             [--compare OTHER_OUT_DIR] [--build-dir DIR] [--sim-dt S] [--no-progress]
 
 Writes into --out: metrics.json (exact floats), report.md, PNG plots, rollouts.npz. With
 ``--backend both`` the two runs go to OUT/python and OUT/cpp, and OUT/report.md is the cpp report
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shutil
 import sys
@@ -41,6 +42,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--kinds", default=",".join(KINDS), help="comma-separated subset of " + ",".join(KINDS))
     p.add_argument("--compare", help="another evaluation's output directory (its metrics.json) for the difference table")
     p.add_argument("--build-dir", help="CMake build folder with g1_sim and g1_fsm (default $SDAMP_BUILD_DIR or build/)")
+    p.add_argument("--sim-dt", type=float, metavar="S",
+                   help="--backend cpp/both: g1_sim's physics step, s (default: g1_sim's own, 0.002); the bundle's "
+                        "policy period must be a whole number of steps. 0.005 is the training sim's step")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p.parse_args(argv)
 
@@ -59,6 +63,11 @@ def main(argv: list[str] | None = None) -> int:
     bad = [k for k in kinds if k not in KINDS]
     if bad or not kinds:
         return fail(f"--kinds: unknown {bad or args.kinds!r}; choose from {','.join(KINDS)}")
+    if args.sim_dt is not None:
+        if args.backend == "python":
+            return fail("--sim-dt: sets g1_sim's step; use it with --backend cpp or both")
+        if not (math.isfinite(args.sim_dt) and args.sim_dt > 0.0):
+            return fail(f"--sim-dt: {args.sim_dt} must be a finite number of seconds > 0")
     compare = None
     if args.compare:
         f = Path(args.compare) / "metrics.json" if Path(args.compare).is_dir() else Path(args.compare)
@@ -73,6 +82,12 @@ def main(argv: list[str] | None = None) -> int:
         bundle = load_bundle_json(args.bundle)
     except BundleError as e:
         return fail(str(e))
+    if args.sim_dt is not None:
+        period = float(bundle["timing"]["policy_dt_s"])
+        steps = period / args.sim_dt
+        if round(steps) < 1 or abs(steps - round(steps)) > 1e-6:
+            return fail(f"--sim-dt: {args.sim_dt} s does not divide the bundle's policy period "
+                        f"timing.policy_dt_s {period} s into whole steps")
     build_dir = Path(args.build_dir).resolve() if args.build_dir else default_build_dir()
     if args.backend in ("cpp", "both"):
         miss = missing_binaries(build_dir)
@@ -104,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.backend in ("cpp", "both"):
             od = out / "cpp" if args.backend == "both" else out
             od.mkdir(parents=True, exist_ok=True)
-            with CppBackend(args.bundle, bundle, build_dir=build_dir, log_dir=od) as be:
+            with CppBackend(args.bundle, bundle, build_dir=build_dir, log_dir=od, sim_dt_s=args.sim_dt) as be:
                 results["cpp"] = evaluate_backend(be, args.bundle, bundle, args.suite, args.seed, od, kinds, progress,
                                                   compare=results.get("python", compare))
     except CppBackendError as e:

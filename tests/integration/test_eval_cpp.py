@@ -93,3 +93,19 @@ def test_cpp_evaluation_writes_metrics_and_the_difference_table(bundle, tmp_path
     assert j["tracking"][0]["cmd_vx"] == 1.0 and j["recovery"]["prone"]["trials"] == 1
     text = (tmp_path / "cpp" / "report.md").read_text()
     assert "## Python versus C++" in text and "| recovery prone success_rate |" in text
+
+
+def test_sim_dt_sets_g1_sims_step_and_is_noted(bundle, tmp_path):
+    """CppBackend(sim_dt_s=0.005) runs g1_sim at the training sim's 5 ms step: each 20 ms sample
+    then covers 0.02 / 0.005 = 4 physics steps in sim_truth_t.support_substeps (10 at g1_sim's own
+    2 ms), and the evaluation notes the non-default step in metrics.json."""
+    d, b = bundle
+    from sdamp.eval.runner import evaluate_backend
+    sc = [short(b, "track_normal_vx+1.0_vy+0.0_wz+0.0", 1.0)]
+    with CppBackend(d, b, build_dir=BUILD, log_dir=tmp_path, port_offset=30, sim_dt_s=0.005) as be:
+        cmd = be.cmd_line["g1_sim"]
+        assert cmd[cmd.index("--dt") + 1] == "0.005"
+        r = be.run(sc[0])
+        m = evaluate_backend(be, d, b, "quick", 0, tmp_path / "cpp", progress=False, scenarios=sc)
+    assert (r.support_substeps[1:, 0] == 4).all()
+    assert "g1_sim ran with --dt 0.005 s, not its default" in m["notes"]

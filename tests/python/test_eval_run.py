@@ -121,6 +121,12 @@ def test_evaluate_refuses_bad_input_with_status_2(bundle, tmp_path):
     r = run("evaluate.py", "--bundle", str(d), "--out", str(tmp_path / "o"), "--backend", "cpp",
             "--build-dir", str(tmp_path / "no_build"))
     assert r.returncode == 2 and "g1_sim" in r.stderr
+    r = run("evaluate.py", "--bundle", str(d), "--out", str(tmp_path / "o"), "--sim-dt", "0.005")
+    assert r.returncode == 2 and "--sim-dt" in r.stderr and "--backend cpp" in r.stderr
+    r = run("evaluate.py", "--bundle", str(d), "--out", str(tmp_path / "o"), "--backend", "cpp", "--sim-dt", "-1")
+    assert r.returncode == 2 and "--sim-dt: -1.0 must be" in r.stderr
+    r = run("evaluate.py", "--bundle", str(d), "--out", str(tmp_path / "o"), "--backend", "cpp", "--sim-dt", "0.003")
+    assert r.returncode == 2 and "does not divide" in r.stderr and "timing.policy_dt_s" in r.stderr
 
 
 def test_render_refuses_bad_input_with_status_2(bundle, tmp_path):

@@ -96,6 +96,8 @@ class CppBackend:
         self.push_action = sim_control_t.PUSH
         self.model_path = Path(model_path or ASSETS_DIR / "scene.xml").resolve()
         self.policy_dt = float(bundle["timing"]["policy_dt_s"])
+        self.sim_dt_s = sim_dt_s
+        """g1_sim's --dt when given, else None (g1_sim's own default)."""
         self.log_dir = Path(log_dir) if log_dir else None
         url = lambda p: f"udpm://{GROUP}:{p + port_offset}?ttl=0"  # noqa: E731
         self.sim_url, self.fsm_url = url(SIM_PORT), url(FSM_PORT)

@@ -155,6 +155,8 @@ def evaluate_backend(backend, bundle_dir, bundle: dict, suite: str, seed: int, o
     m = aggregate(scenarios, rollouts, cfg)
     result = {"bundle": bundle_info(bundle_dir, bundle), "backend": backend.name, "suite": suite, "seed": int(seed),
               "criteria": {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}, **m, "notes": notes}
+    if getattr(backend, "sim_dt_s", None) is not None:
+        result["notes"].append(f"g1_sim ran with --dt {backend.sim_dt_s!r} s, not its default")
     if getattr(backend, "retries", 0):
         result["notes"].append(f"{backend.retries} trial(s) re-run after a stale-state fault of g1_fsm")
     report.write_metrics(out / "metrics.json", result)
