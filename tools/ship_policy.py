@@ -11,7 +11,7 @@ Writes into --out:
   ``run.py --resume <out> --out runs/<new>``;
 - the recipe that checkpoint was trained with (``sdamp.amp.runner.checkpoint_recipe``: its own
   copy, else the run dir's when no ``--set`` came after it): ``train_cfg.json``, ``env_cfg.json``,
-  ``env_bundle_info.json``; and the history up to it: ``progress.jsonl.gz``,
+  ``env_bundle_info.json``; and the history up to it: ``progress.jsonl.xz``,
   ``config_changes.jsonl``, and ``learning_curves.png`` with the per-segment table in
   ``training_segments.md`` (``tools/training_curves.py``);
 - with --eval: that ``tools/evaluate.py`` output folder as ``eval/`` (reports, metrics, plots;
@@ -26,7 +26,6 @@ recipe when the run's config changed after it.
 from __future__ import annotations
 
 import argparse
-import gzip
 import json
 import shutil
 import sys
@@ -50,7 +49,7 @@ def main(argv=None) -> int:
 
     import training_curves
     from sdamp.amp.glue import export_run
-    from sdamp.amp.runner import CONFIG_CHANGES, atomic_torch_save, change_iteration, checkpoint_recipe, latest_checkpoint, slim_state
+    from sdamp.amp.runner import CONFIG_CHANGES, SHIPPED_PROGRESS, atomic_torch_save, write_shipped_progress, change_iteration, checkpoint_recipe, latest_checkpoint, slim_state
 
     def fail(msg: str) -> int:
         print(f"ship_policy: {msg}", file=sys.stderr)
@@ -86,9 +85,8 @@ def main(argv=None) -> int:
     records, changes = training_curves.load(args.run_dir)
     records = [r for r in records if r["iteration"] <= shipped_it]
     changes = [c for c in changes if change_iteration(c) < shipped_it]
-    # gzip: about 2 kB per iteration as text, a fifth of that compressed (mtime 0: same bytes, same blob).
-    with gzip.GzipFile(args.out / "progress.jsonl.gz", "wb", compresslevel=9, mtime=0) as dst:
-        dst.write("".join(json.dumps(r) + "\n" for r in records).encode())
+    # about 2.5 kB per iteration as text, a seventh of that compressed (same records, same bytes).
+    write_shipped_progress(args.out / SHIPPED_PROGRESS, "".join(json.dumps(r) + "\n" for r in records))
     (args.out / CONFIG_CHANGES).write_text("".join(json.dumps(c) + "\n" for c in changes))
     segs = training_curves.segments(records, changes)
     training_curves.plot(records, segs, args.out / "learning_curves.png", 50)

@@ -2,7 +2,7 @@
 
     python tools/training_curves.py RUN_DIR [--out DIR] [--window 50]
 
-Reads RUN_DIR/progress.jsonl or progress.jsonl.gz (one record per iteration, written by run.py) and
+Reads RUN_DIR/progress.jsonl or progress.jsonl.xz (one record per iteration, written by run.py) and
 RUN_DIR/config_changes.jsonl (one record per ``--resume ... --set``, written by run.py; absent
 when the recipe never changed). A segment is the stretch of iterations between two such
 changes. Writes DIR/learning_curves.png (default: RUN_DIR) with the segment boundaries marked,
@@ -15,7 +15,6 @@ Exit status 2 when RUN_DIR has no progress.jsonl.
 from __future__ import annotations
 
 import argparse
-import gzip
 import json
 import sys
 from pathlib import Path
@@ -33,13 +32,15 @@ CURVES = (
 
 
 def load(run_dir: Path) -> tuple[list[dict], list[dict]]:
+    from sdamp.amp.runner import SHIPPED_PROGRESS, read_shipped_progress
+
     progress = run_dir / "progress.jsonl"
     if progress.is_file():
         text = progress.read_text()
-    elif progress.with_suffix(".jsonl.gz").is_file():  # a shipped policy folder
-        text = gzip.decompress(progress.with_suffix(".jsonl.gz").read_bytes()).decode()
+    elif (run_dir / SHIPPED_PROGRESS).is_file():  # a shipped policy folder
+        text = read_shipped_progress(run_dir / SHIPPED_PROGRESS)
     else:
-        raise FileNotFoundError(f"{progress} (or .gz) not found (is {run_dir} a run directory?)")
+        raise FileNotFoundError(f"{progress} (or {SHIPPED_PROGRESS}) not found (is {run_dir} a run directory?)")
     records = [json.loads(ln) for ln in text.splitlines() if ln.strip()]
     changes_path = run_dir / "config_changes.jsonl"
     changes = [json.loads(ln) for ln in changes_path.read_text().splitlines() if ln.strip()] if changes_path.is_file() else []

@@ -159,7 +159,8 @@ def _resume_source(args):
     checkpoint.pt, no checkpoints/) is copied into a new run dir given by --out."""
     import shutil
 
-    from sdamp.amp.runner import CHECKPOINT_DIR, CONFIG_CHANGES, RECIPE_FILES, latest_checkpoint
+    from sdamp.amp.runner import (CHECKPOINT_DIR, CONFIG_CHANGES, RECIPE_FILES, SHIPPED_PROGRESS, latest_checkpoint,
+                                  read_shipped_progress)
 
     src = args.resume
     if (src / CHECKPOINT_DIR).is_dir():
@@ -179,10 +180,8 @@ def _resume_source(args):
     for name in (*RECIPE_FILES, CONFIG_CHANGES):
         if (src / name).is_file():
             shutil.copy2(src / name, args.out / name)
-    if (src / "progress.jsonl.gz").is_file():  # the history continues in the new run dir
-        import gzip
-
-        (args.out / "progress.jsonl").write_bytes(gzip.decompress((src / "progress.jsonl.gz").read_bytes()))
+    if (src / SHIPPED_PROGRESS).is_file():  # the history continues in the new run dir
+        (args.out / "progress.jsonl").write_text(read_shipped_progress(src / SHIPPED_PROGRESS))
     dst = args.out / CHECKPOINT_DIR / f"slim_{iters}.pt"
     shutil.copy2(src / "checkpoint.pt", dst)
     return args.out, dst

@@ -151,7 +151,7 @@ def test_a_shipped_policy_folder_resumes_into_a_new_run_with_its_recipe_and_hist
     """run -> tools/ship_policy.py -> run.py --resume FOLDER --out NEW --set ...: the slim
     checkpoint's weights, the recipe (train_cfg.json with its env overrides) and the progress
     history carry over, and the --set change is recorded."""
-    import gzip
+    import lzma
 
     import torch
 
@@ -163,10 +163,10 @@ def test_a_shipped_policy_folder_resumes_into_a_new_run_with_its_recipe_and_hist
     ship = subprocess.run([sys.executable, str(ROOT / "tools" / "ship_policy.py"), str(run), "--out", str(folder)],
                           capture_output=True, text=True, timeout=SMOKE_LIMIT_S, cwd=ROOT)
     assert ship.returncode == 0, ship.stderr[-3000:]
-    for name in ("policy.onnx", "bundle.json", "checkpoint.pt", "train_cfg.json", "progress.jsonl.gz",
+    for name in ("policy.onnx", "bundle.json", "checkpoint.pt", "train_cfg.json", "progress.jsonl.xz",
                  "learning_curves.png", "training_segments.md"):
         assert (folder / name).is_file(), name
-    assert len(gzip.decompress((folder / "progress.jsonl.gz").read_bytes()).decode().splitlines()) == 3
+    assert len(lzma.decompress((folder / "progress.jsonl.xz").read_bytes()).decode().splitlines()) == 3
 
     new = tmp_path / "b"
     out, _ = _run("--resume", str(folder), "--out", str(new), "--max-iterations", "5", "--no-export",

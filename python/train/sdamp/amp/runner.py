@@ -9,6 +9,7 @@ checkpoint policy), ``save``/``load`` (RNG, replay, env state) and ``_configure_
 from __future__ import annotations
 
 import json
+import lzma
 import math
 import os
 import random
@@ -33,6 +34,20 @@ RECIPE_FILES = ("train_cfg.json", "env_cfg.json", "env_bundle_info.json")
 """What a run directory and a shipped policy folder share besides checkpoints and history: the
 train config (with its env overrides), the env as built, and the env facts the bundle is made of."""
 CONFIG_CHANGES = "config_changes.jsonl"
+SHIPPED_PROGRESS = "progress.jsonl.xz"
+"""A shipped policy folder's training history: the run's progress.jsonl up to the shipped
+iteration, xz-compressed (lzma preset 9, deterministic bytes). Decision: gzip -9 of the 17500
+iterations of the shipped lineage was 8.5 MB, over the 8 MB a tracked file may have; xz is 6.3 MB."""
+
+
+def write_shipped_progress(path: Path, text: str) -> None:
+    """Writes ``text`` (progress.jsonl lines) to ``path`` as ``SHIPPED_PROGRESS`` does."""
+    path.write_bytes(lzma.compress(text.encode(), preset=9))
+
+
+def read_shipped_progress(path: Path) -> str:
+    """The progress.jsonl text of a ``SHIPPED_PROGRESS`` file."""
+    return lzma.decompress(path.read_bytes()).decode()
 _CKPT_RE = re.compile(r"^model_(\d+)\.pt$")
 _SLIM_RE = re.compile(r"^slim_(\d+)\.pt$")
 
