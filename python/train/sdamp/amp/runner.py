@@ -48,6 +48,8 @@ def write_shipped_progress(path: Path, text: str) -> None:
 def read_shipped_progress(path: Path) -> str:
     """The progress.jsonl text of a ``SHIPPED_PROGRESS`` file."""
     return lzma.decompress(path.read_bytes()).decode()
+
+
 _CKPT_RE = re.compile(r"^model_(\d+)\.pt$")
 _SLIM_RE = re.compile(r"^slim_(\d+)\.pt$")
 
