@@ -71,19 +71,17 @@ def probe(run_dir: Path, ckpt: Path, commands: list[tuple[float, float]], robots
         env.close()
         vxs, wzs, air, fallen = np.array(vxs), np.array(wzs), np.array(air), np.array(fallen)
         up = ~fallen
-        up_sub = np.broadcast_to(up[:, :, None], air.shape[:3])
 
         def upright_mean(x) -> float:
-            """Mean of x (steps, robots) over upright robot-time; NaN when no robot was upright."""
-            return float(np.asarray(x)[up].mean()) if up.any() else float("nan")
-
-        def upright_sub_mean(x) -> float:
-            """Mean of x (steps, robots, substeps) over upright robot-time at the physics rate."""
-            return float(np.asarray(x)[up_sub].mean()) if up.any() else float("nan")
+            """Mean of x (steps, robots) or (steps, robots, substeps) over upright robot-time; NaN
+            when no robot was upright."""
+            x = np.asarray(x)
+            mask = np.broadcast_to(up.reshape(up.shape + (1,) * (x.ndim - 2)), x.shape)
+            return float(x[mask].mean()) if up.any() else float("nan")
 
         row = {"vx_cmd": vx, "wz_cmd": wz, "vx": upright_mean(vxs), "wz": upright_mean(wzs),
-               "airborne_left": upright_sub_mean(air[..., 0]), "airborne_right": upright_sub_mean(air[..., 1]),
-               "double_support": upright_sub_mean(air.sum(-1) == 0), "flight": upright_sub_mean(air.sum(-1) == 2),
+               "airborne_left": upright_mean(air[..., 0]), "airborne_right": upright_mean(air[..., 1]),
+               "double_support": upright_mean(air.sum(-1) == 0), "flight": upright_mean(air.sum(-1) == 2),
                "fallen": float(fallen.mean())}
         if shift:
             row["load_shift"] = upright_mean(shift)

@@ -49,7 +49,8 @@ def main(argv=None) -> int:
 
     import training_curves
     from sdamp.amp.glue import export_run
-    from sdamp.amp.runner import CONFIG_CHANGES, SHIPPED_PROGRESS, atomic_torch_save, write_shipped_progress, change_iteration, checkpoint_recipe, latest_checkpoint, slim_state
+    from sdamp.amp.runner import (CONFIG_CHANGES, SHIPPED_PROGRESS, atomic_torch_save, change_iteration, checkpoint_recipe,
+                                  latest_checkpoint, slim_state, write_shipped_progress)
 
     def fail(msg: str) -> int:
         print(f"ship_policy: {msg}", file=sys.stderr)

@@ -128,9 +128,9 @@ class G1Env(VecEnv):
         self.fallen_time_s = np.zeros(n)
         self.feet_air_time = np.zeros((n, 2))
         """Time (s) each foot has been off the ground (0 while touching), left/right."""
-        self._contact = np.zeros((n, 2))
         self._contact_sub = np.zeros((n, self.decimation, 2))
-        """Each foot touching (0/1) at every physics substep of the last step; ``_contact`` is its last row."""
+        """Each foot touching (0/1), left/right, at every physics substep of the last step (the
+        touch sensor of the state before each substep); its last row is the step's contact."""
         self._kp = self.params.kp[:, None, :]
         self._kd = self.params.kd[:, None, :]
         self._effort = self.params.effort[:, None, :]
@@ -351,7 +351,6 @@ class G1Env(VecEnv):
         self.stand_time_s[ids] = 0.0
         self.stood[ids] = False
         self.feet_air_time[ids] = 0.0
-        self._contact[ids] = 0.0
         self._contact_sub[ids] = 0.0
         ep = self.episode_length_buf.cpu().numpy().copy()
         ep[ids] = 0
@@ -371,7 +370,7 @@ class G1Env(VecEnv):
             fallen = is_fallen(m["gravity_b"], m["base_height"], self.cfg.rewards.fallen_gate_threshold,
                                self.cfg.rewards.fallen_height_m)
         priv = np.concatenate([
-            m["lin_vel_b"], m["base_height"][:, None], self._contact[ids], self.params.friction[ids, None],
+            m["lin_vel_b"], m["base_height"][:, None], self._contact_sub[ids, -1], self.params.friction[ids, None],
             self.push_vel[ids] * np.exp(-self.push_age_s[ids])[:, None],
         ], axis=1)
         amp = amp_features(m["qpos"], m["qvel"], m["key_b"])
@@ -445,9 +444,9 @@ class G1Env(VecEnv):
         self.physics.step(start, self._ctrl, self._out_state, self._out_sensor, xfrc=self._xfrc)
         self.state = np.ascontiguousarray(self._out_state[:, -1])
         foot_force = self._out_sensor[:, -1, lay.touch_adr]
-        self._contact_sub = contact_sub = (self._out_sensor[:, :, lay.touch_adr] > 1.0).astype(np.float64)
-        self._contact = contact_sub[:, -1].copy()
-        touching = self._contact > 0.5
+        self._contact_sub = (self._out_sensor[:, :, lay.touch_adr] > 1.0).astype(np.float64)
+        contact = self._contact_sub[:, -1]
+        touching = contact > 0.5
         touchdown_air_time = np.where(touching & (self.feet_air_time > 0.0), self.feet_air_time + self.step_dt, 0.0)
         self.feet_air_time = np.where(touching, 0.0, self.feet_air_time + self.step_dt)
 
@@ -472,9 +471,9 @@ class G1Env(VecEnv):
             base_height_target=self.base_height_target, head_height_target=self.head_height_target,
             touchdown_air_time=touchdown_air_time,
             gait_phase=self.gait_phase(ahead=1),  # the state after this step (the counter moves below)
-            contact=self._contact, foot_clearance=m["feet_z"] - self.feet_height_stand,
+            contact=contact, foot_clearance=m["feet_z"] - self.feet_height_stand,
             foot_force=foot_force, body_weight=self.body_weight, torso_up_z=m["torso_up_z"],
-            contact_sub=contact_sub,
+            contact_sub=self._contact_sub,
         )
         reward, parts = self.reward_mgr.compute(rin)
 
