@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Idempotent setup: Debian packages, the pinned .venv, the reference clips, the CMake build.
+# Idempotent setup: Debian packages, the pinned .venv, sdamp (editable), the reference clips, the CMake build.
 # A second run checks each step, does nothing where nothing changed, and says so.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -31,6 +31,8 @@ else
   say "Debian packages: all ${#APT_PACKAGES[@]} present"
 fi
 
+pip_quiet() { "$VENV/bin/pip" install -q --disable-pip-version-check "$@" 2>&1 | { grep -v "^WARNING: Location 'file:" || true; }; return "${PIPESTATUS[0]}"; }
+
 # 2. The virtual environment with exact pins.
 req_hash=$(sha256sum requirements.txt | cut -d' ' -f1)
 if [ -x "$VENV/bin/python" ] && [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$req_hash" ]; then
@@ -38,13 +40,20 @@ if [ -x "$VENV/bin/python" ] && [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$req_h
 else
   [ -x "$VENV/bin/python" ] || { say "creating .venv"; "$PYTHON" -m venv "$VENV"; }
   say "installing pinned Python packages into .venv (torch first: the CPU build)"
-  pip_quiet() { "$VENV/bin/pip" install -q --disable-pip-version-check "$@" 2>&1 | { grep -v "^WARNING: Location 'file:" || true; }; return "${PIPESTATUS[0]}"; }
   pip_quiet "$(grep '^torch==' requirements.txt)"
   pip_quiet -r requirements.txt
   echo "$req_hash" > "$STAMP"
 fi
 
-# 3. The reference clips into motions/data/ (verified by SHA-256).
+# 3. sdamp itself, editable: `import sdamp` in .venv resolves to this checkout's python/train/sdamp.
+if "$VENV/bin/python" -c 'import sys, sdamp; sys.exit(0 if sdamp.REPO_ROOT.samefile(sys.argv[1]) else 1)' "$root" 2>/dev/null; then
+  say "sdamp: installed editable from this checkout"
+else
+  say "installing sdamp editable into .venv (pyproject.toml)"
+  pip_quiet --no-deps --no-build-isolation -e "$root"
+fi
+
+# 4. The reference clips into motions/data/ (verified by SHA-256).
 src=${SDAMP_MOTIONS:-}
 [ -z "$src" ] && [ -d "$root/../shared/motions/lafan1_g1" ] && src="$root/../shared/motions/lafan1_g1"
 if [ -f tools/motions.py ]; then
@@ -55,7 +64,7 @@ if [ -f tools/motions.py ]; then
   fi
 fi
 
-# 4. The CMake build (incremental; an up-to-date tree builds nothing).
+# 5. The CMake build (incremental; an up-to-date tree builds nothing).
 if [ ! -f build/CMakeCache.txt ]; then
   say "configuring build/"
   cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPython_EXECUTABLE="$VENV/bin/python" >/dev/null

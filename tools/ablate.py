@@ -30,11 +30,9 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python" / "train"))
-sys.path.insert(0, str(ROOT / "tools"))
 
-import training_curves  # noqa: E402
-from sdamp.amp.gate import GATE_THRESHOLD  # noqa: E402
+import training_curves
+from sdamp.robot.gate import GATE_THRESHOLD
 
 GATE_37 = 1.0 - math.cos(math.radians(37.0))
 ARMS = {

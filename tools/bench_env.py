@@ -18,17 +18,14 @@ import argparse
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python" / "train"))
+import mujoco
+import numpy as np
+import torch
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-
-from sdamp.config.env_cfg import EnvCfg  # noqa: E402
-from sdamp.envs import G1Env  # noqa: E402
-from sdamp.robot import g1  # noqa: E402
+from sdamp.config.env_cfg import EnvCfg
+from sdamp.envs import G1Env
+from sdamp.robot import g1
 
 
 class RolloutCeiling:

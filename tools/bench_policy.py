@@ -15,15 +15,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _median_us(fn, iters: int, repeats: int) -> float:
@@ -40,18 +37,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--bundle", type=Path, help="bundle directory (default: a fresh fixture bundle)")
     parser.add_argument("--iters", type=int, default=20000, help="calls per timing run")
     parser.add_argument("--repeats", type=int, default=5, help="timing runs (the median is reported)")
-    parser.add_argument("--build-dir", type=Path, default=Path(os.environ.get("SDAMP_BUILD_DIR", ROOT / "build")),
-                        help="CMake build folder with cpp/policy/g1_policy_bench and cpp/python/sdamp_cpp")
+    parser.add_argument("--build-dir", type=Path, default=None,
+                        help="CMake build folder with cpp/policy/g1_policy_bench and cpp/python/sdamp_cpp "
+                             "(default $SDAMP_BUILD_DIR or build/)")
     args = parser.parse_args(argv)
     if args.iters < 1 or args.repeats < 1:
         parser.error("--iters and --repeats must be >= 1")
 
-    bench_bin = args.build_dir / "cpp" / "policy" / "g1_policy_bench"
-    sys.path.insert(0, str(args.build_dir / "cpp" / "python"))
+    from sdamp import cmake_build
+
+    build_dir = cmake_build.build_dir(args.build_dir)
+    bench_bin = build_dir / "cpp" / "policy" / "g1_policy_bench"
     try:
-        import sdamp_cpp
+        sdamp_cpp = cmake_build.cpp_module(build_dir)
     except ImportError as e:
-        print(f"bench_policy: sdamp_cpp not found in {args.build_dir}/cpp/python ({e}); build it first", file=sys.stderr)
+        print(f"bench_policy: {e}", file=sys.stderr)
         return 2
     if not bench_bin.exists():
         print(f"bench_policy: {bench_bin} missing; build target g1_policy_bench", file=sys.stderr)
@@ -62,8 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     tmp = None
     bundle = args.bundle
     if bundle is None:
-        sys.path.insert(0, str(ROOT / "tools"))
-        import make_fixture_bundle
+        import make_fixture_bundle  # tools/, this script's folder
 
         tmp = tempfile.TemporaryDirectory(prefix="bench_bundle_")
         bundle = Path(tmp.name)

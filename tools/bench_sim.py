@@ -29,11 +29,9 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-BUILD = Path(os.environ.get("SDAMP_BUILD_DIR", ROOT / "build")).resolve()
-for _p in (BUILD / "cpp" / "msgs" / "python", ROOT / "python" / "train"):
-    if str(_p) not in sys.path:
-        sys.path.insert(0, str(_p))
+from sdamp import REPO_ROOT as ROOT, cmake_build
+
+BUILD = cmake_build.build_dir()
 
 SIM_BIN = BUILD / "cpp" / "sim" / "g1_sim"
 FSM_BIN = BUILD / "cpp" / "fsm" / "g1_fsm"
@@ -129,21 +127,21 @@ def stop(proc: subprocess.Popen, timeout_s: float = 5.0) -> str:
 
 
 def operator_msg(seq: int, request_state: int = 0, estop: bool = False):
-    from g1lcm import operator_t
+    g1lcm = cmake_build.lcm_types()
 
-    m = operator_t()
+    m = g1lcm.operator_t()
     m.utime = time.monotonic_ns() // 1000
     m.seq = seq
     m.request_state = request_state
-    m.fast_mode = operator_t.FAST_NO_CHANGE
+    m.fast_mode = g1lcm.operator_t.FAST_NO_CHANGE
     m.estop = estop
     return m
 
 
 def control_msg(seq: int, action: int, impulse=(0.0, 0.0, 0.0), seed: int = 0, band_lower_m: float = 0.0):
-    from g1lcm import sim_control_t
+    g1lcm = cmake_build.lcm_types()
 
-    m = sim_control_t()
+    m = g1lcm.sim_control_t()
     m.utime = time.monotonic_ns() // 1000
     m.seq = seq
     m.action = action
@@ -163,10 +161,10 @@ def parse_rtf(stderr: str) -> tuple[float, float]:
 
 def stand_command(seq: int):
     """g1.py's STAND gains at the default pose, motor order (the robot's LCM order)."""
-    from g1lcm import low_cmd_t
+    g1lcm = cmake_build.lcm_types()
     from sdamp.robot import g1
 
-    c = low_cmd_t()
+    c = g1lcm.low_cmd_t()
     c.seq = seq
     c.q_des = [float(x) for x in g1.DEFAULT_JOINT_POS]
     c.dq_des = [0.0] * 29
@@ -179,11 +177,11 @@ def stand_command(seq: int):
 def bench_alone(sim_s: float, dt: float, port: int) -> float:
     """--freerun on the band holding one STAND command (no command timeout): the physics of the
     attached run's band phase without the LCM round trip and g1_fsm."""
-    from g1lcm import sim_truth_t
+    g1lcm = cmake_build.lcm_types()
 
     url = lcm_url(port)
     bus = Bus(url)
-    bus.listen("G1_SIM_TRUTH", sim_truth_t)
+    bus.listen("G1_SIM_TRUTH", g1lcm.sim_truth_t)
     proc = start_plant(url, "--freerun", "--scenario", "band", "--dt", str(dt), "--duration", str(sim_s),
                        "--command-timeout", "1e9")
     bus.wait(lambda: bus.last("G1_SIM_TRUTH") is not None, 10.0)
@@ -195,28 +193,28 @@ def bench_alone(sim_s: float, dt: float, port: int) -> float:
 
 
 def bench_with_fsm(sim_s: float, dt: float, port: int, bundle: Path, band_off: bool) -> float:
-    from g1lcm import fsm_status_t, operator_t, sim_control_t, sim_truth_t
+    g1lcm = cmake_build.lcm_types()
 
     url = lcm_url(port)
     bus = Bus(url)
-    bus.listen("G1_FSM_STATUS", fsm_status_t)
-    bus.listen("G1_SIM_TRUTH", sim_truth_t)
+    bus.listen("G1_FSM_STATUS", g1lcm.fsm_status_t)
+    bus.listen("G1_SIM_TRUTH", g1lcm.sim_truth_t)
     settle_s = 6.0 if band_off else 0.0
     plant = start_plant(url, "--lockstep", "--scenario", "band", "--dt", str(dt),
                         "--duration", str(sim_s + settle_s))
     fsm = start_fsm(url, bundle)
     try:
         ok = bus.wait(lambda: (bus.last("G1_FSM_STATUS") is not None
-                               and bus.last("G1_FSM_STATUS").state == fsm_status_t.PASSIVE
+                               and bus.last("G1_FSM_STATUS").state == g1lcm.fsm_status_t.PASSIVE
                                and bus.last("G1_FSM_STATUS").last_low_state_seq >= 0), 20.0)
         if not ok:
             raise RuntimeError("g1_fsm did not reach PASSIVE with the plant: " + stop(fsm))
-        bus.publish("G1_OPERATOR", operator_msg(1, operator_t.STATE_STAND))
+        bus.publish("G1_OPERATOR", operator_msg(1, g1lcm.operator_t.STATE_STAND))
         if band_off:
-            bus.wait(lambda: (bus.last("G1_SIM_TRUTH") or sim_truth_t()).sim_time_s > 3.5, 60.0)
-            bus.publish("G1_SIM_CONTROL", control_msg(1, sim_control_t.BAND_LOWER, band_lower_m=0.1))
+            bus.wait(lambda: (bus.last("G1_SIM_TRUTH") or g1lcm.sim_truth_t()).sim_time_s > 3.5, 60.0)
+            bus.publish("G1_SIM_CONTROL", control_msg(1, g1lcm.sim_control_t.BAND_LOWER, band_lower_m=0.1))
             bus.wait(lambda: bus.last("G1_SIM_TRUTH").sim_time_s > 4.5, 60.0)
-            bus.publish("G1_SIM_CONTROL", control_msg(2, sim_control_t.BAND_OFF))
+            bus.publish("G1_SIM_CONTROL", control_msg(2, g1lcm.sim_control_t.BAND_OFF))
         bus.msgs["G1_SIM_TRUTH"].clear()
         _, err = plant.communicate(timeout=600)
         if plant.returncode != 0:

@@ -22,7 +22,6 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python" / "train"))
 os.environ.setdefault("MUJOCO_GL", "osmesa")  # before mujoco is imported: CPU rendering
 
 SHIPPED = ROOT / "policies" / "g1_unified"
@@ -66,8 +65,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--meshes", help=f"STL folder for the video (default {DEFAULT_MESHES} if present)")
     p.add_argument("--build-dir", help="build folder with g1_sim and g1_fsm (default $SDAMP_BUILD_DIR or build/)")
     a = p.parse_args(argv)
-    from sdamp.eval.backend_cpp import default_build_dir, missing_binaries
-    build_dir = Path(a.build_dir).resolve() if a.build_dir else default_build_dir()
+    from sdamp.cmake_build import build_dir as find_build_dir
+    from sdamp.eval.backend_cpp import missing_binaries
+    build_dir = find_build_dir(a.build_dir)
     miss = missing_binaries(build_dir)
     if miss:
         return fail("the deploy stack is not built: " + ", ".join(miss) + " (run `make build`)")
@@ -86,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     from sdamp.eval.runner import bundle_info, derived, trial_metrics
     from sdamp.eval.suites import demo_scenario, steady_windows
     from sdamp.eval.video import record_poses, write_video
+    from sdamp.robot import standing as ST
 
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -106,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     except CppBackendError as e:
         print(f"demo: {e}", file=sys.stderr)
         return 1
-    cfg = M.CriteriaCfg()
+    cfg = ST.CriteriaCfg()
     t = trial_metrics(scenario, rollout, cfg)
     d = derived(rollout, cfg)
     phases = []

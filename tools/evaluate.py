@@ -27,7 +27,6 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python" / "train"))
 
 KINDS = ("tracking", "recovery", "sequence", "push")
 
@@ -76,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, json.JSONDecodeError) as e:
             return fail(f"--compare {f}: cannot read metrics.json ({e})")
 
-    from sdamp.eval.backend_cpp import CppBackendError, default_build_dir, missing_binaries
+    from sdamp.cmake_build import build_dir as find_build_dir
+    from sdamp.eval.backend_cpp import CppBackendError, missing_binaries
     from sdamp.eval.policy import BundleError, load_bundle_json
     try:
         bundle = load_bundle_json(args.bundle)
@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         if round(steps) < 1 or abs(steps - round(steps)) > 1e-6:
             return fail(f"--sim-dt: {args.sim_dt} s does not divide the bundle's policy period "
                         f"timing.policy_dt_s {period} s into whole steps")
-    build_dir = Path(args.build_dir).resolve() if args.build_dir else default_build_dir()
+    build_dir = find_build_dir(args.build_dir)
     if args.backend in ("cpp", "both"):
         miss = missing_binaries(build_dir)
         if miss:

@@ -16,13 +16,11 @@ import argparse
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python" / "train"))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from sdamp.config.env_cfg import ResetCfg, SimCfg  # noqa: E402
-from sdamp.envs import resets  # noqa: E402
-from sdamp.envs.sim import ModelLayoutError, load_training_model  # noqa: E402
+from sdamp.config.env_cfg import ResetCfg, SimCfg
+from sdamp.envs import resets
+from sdamp.envs.sim import ModelLayoutError, load_training_model
 
 
 def main(argv=None) -> int:

@@ -18,13 +18,10 @@ import argparse
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python" / "train"))
+import numpy as np
+import torch
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-
-from sdamp.export import BundleError, ObsTermSpec, g1_bundle_spec, write_bundle  # noqa: E402
+from sdamp.export import BundleError, ObsTermSpec, g1_bundle_spec, write_bundle
 
 HIDDEN = (64, 64)
 LAST_LAYER_GAIN = 0.01

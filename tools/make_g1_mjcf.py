@@ -38,9 +38,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python" / "train"))
 
-from sdamp.robot import g1  # noqa: E402
+from sdamp.robot import g1
 
 DEFAULT_URDF = ROOT.parent / "shared" / "robots" / "g1_29dof" / "g1_29dof_rev_1_0.urdf"
 ASSET_DIR = ROOT / "assets" / "g1"

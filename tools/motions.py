@@ -16,18 +16,16 @@ import os
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python" / "train"))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-import sdamp  # noqa: E402
-from sdamp.motions.dataset import CLIP_NAMES, DATASET_URL  # noqa: E402
-from sdamp.motions.features import FEATURE_DIM, GATE_THRESHOLD  # noqa: E402
-from sdamp.motions.fetch import FetchError, fetch  # noqa: E402
-from sdamp.motions.library import MotionLibrary, load_clip  # noqa: E402
-from sdamp.motions.loader import MotionFormatError  # noqa: E402
-from sdamp.motions.model import MODEL_PATH, ModelError, load_model, model_info  # noqa: E402
-from sdamp.motions.resample import POLICY_RATE_HZ  # noqa: E402
+import sdamp
+from sdamp.motions.dataset import CLIP_NAMES, DATASET_URL
+from sdamp.motions.features import FEATURE_DIM, GATE_THRESHOLD
+from sdamp.motions.fetch import FetchError, fetch
+from sdamp.motions.library import MotionLibrary, load_clip
+from sdamp.motions.loader import MotionFormatError
+from sdamp.motions.model import MODEL_PATH, ModelError, load_model, model_info
+from sdamp.motions.resample import POLICY_RATE_HZ
 
 
 def _clip_files(paths: list[str]) -> list[Path]:

@@ -30,9 +30,6 @@ import argparse
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python" / "train"))
-
 
 def probe(run_dir: Path, ckpt: Path, commands: list[tuple[float, float]], robots: int, seconds: float) -> list[dict]:
     """One row per (vx, wz) command of ``commands`` (m/s, rad/s; vy is 0): the measures of the

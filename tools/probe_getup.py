@@ -5,14 +5,14 @@
 Getting up is learned backwards from the recovery clip's reference-state starts: first from
 frames just before the clip stands again, then from further back. The probe starts robots from
 fallen frames of the recovery clip (fallen by the env's definition), binned by how long the clip
-itself still takes to stand from that frame (``sdamp.eval.metrics.seconds_to_stand``), and from the
+itself still takes to stand from that frame (``sdamp.robot.standing.seconds_to_stand``), and from the
 fallen cache (states the env drops the robot into, lying still), binned into the randomly dropped
 states and the flat ones lying prone, supine or on a flank. Each start runs RUN_DIR's env
 recipe with the actor's mean action at a zero command for ``--seconds``, no pushes, no noise,
 no long-down limit. Per start bin it prints:
 
 - ``stood``: share of robots standing for 2 s within the horizon (pelvis >= 0.65 m, tilt <= 25
-  deg: the evaluation's criterion, ``sdamp.eval.metrics.time_to_stand``), and their median time;
+  deg: the evaluation's criterion, ``sdamp.robot.standing.time_to_stand``), and their median time;
 - ``host``: share passing HoST's criterion (pelvis ever above 0.7 m, never below 0.5 m after);
 - ``max height``: mean over robots of the highest pelvis height reached, m;
 - ``up at end``: share not fallen (the env's definition) at the last step.
@@ -27,8 +27,6 @@ import argparse
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python" / "train"))
 
 CLIP_BINS_S = ((0.0, 0.5), (0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, float("inf")))
 """Start bins by the clip's own remaining time to stand from the start frame, s: (lo, hi]."""
@@ -52,7 +50,8 @@ def probe(run_dir: Path, ckpt: Path, robots: int, seconds: float, seed: int) -> 
     import numpy as np
 
     from sdamp.envs.g1_env import G1Env
-    from sdamp.eval.metrics import host_success, tilt_rad, time_to_stand
+    from sdamp.eval.metrics import tilt_rad
+    from sdamp.robot.standing import host_success, time_to_stand
     from sdamp.eval.probe import act, load_actor, probe_env_cfg
     from sdamp.motions.dataset import RECOVERY_CLIP
 

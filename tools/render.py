@@ -23,7 +23,6 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python" / "train"))
 os.environ.setdefault("MUJOCO_GL", "osmesa")  # before mujoco is imported: CPU rendering
 
 

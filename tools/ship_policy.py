@@ -1,13 +1,13 @@
 """Assemble a shipped policy folder (policies/g1_unified) from a training run.
 
     python tools/ship_policy.py RUN_DIR [--out policies/g1_unified] [--checkpoint FILE]
-                                [--eval EVAL_OUT_DIR] [--ablations ABLATIONS_MD]
+                                [--eval EVAL_OUT_DIR] [--ablations ABLATIONS_MD] [--replace]
 
 Writes into --out:
 - ``policy.onnx`` + ``bundle.json``: the newest checkpoint of RUN_DIR (or --checkpoint) exported
   as ``run.py export`` does (the bundle contract, docs/bundle.md);
 - ``checkpoint.pt``: the slim checkpoint of that same iteration (weights, normalizers, counters,
-  no optimizer moments or replay; a few MB), so a later session can continue with
+  no optimizer moments or replay; a few MB), so a later run can continue with
   ``run.py --resume <out> --out runs/<new>``;
 - the recipe that checkpoint was trained with (``sdamp.amp.runner.checkpoint_recipe``: its own
   copy, else the run dir's when no ``--set`` came after it): ``train_cfg.json``, ``env_cfg.json``,
@@ -19,8 +19,24 @@ Writes into --out:
 
 A training run may keep going while this runs: the checkpoint is chosen once and everything
 exported comes from it. The hand-written ``training_log.md`` in --out is never touched.
-Exit status 2 on a missing run dir, checkpoint or eval folder, and on a checkpoint that carries no
-recipe when the run's config changed after it.
+
+The ship rule: a ship commits one policy directory's binaries (``BINARIES``: policy.onnx,
+checkpoint.pt, progress.jsonl.xz, bundle.json) once; every commit of them stays in the clone of
+everyone after. Candidates are shipped into the ignored ``runs/`` (``--out runs/<name>``) and
+evaluated there; only the one chosen goes into ``policies/`` and is committed. So everything is
+first written to a staging folder next to --out, and the ship is refused (exit 2, nothing
+written) when a binary differs from the version of that file committed in git (``git show
+HEAD:<path>`` in the repository that holds --out, ``git -C <dir> rev-parse --show-toplevel``),
+unless ``--replace`` is given. Writing the committed bytes again is allowed, and a bundle.json
+that differs only in its ``provenance`` (the same policy exported again: time, commit, checkpoint
+path) keeps its committed bytes. A file HEAD does not have (a new directory, one under the ignored
+runs/) is never a conflict, and a --out that no git repository holds (no ``.git`` above it) is not
+checked. When --out has a ``.git`` above it but git cannot answer (git not installed, or ``git
+rev-parse`` fails), the ship is refused unless ``--replace`` is given (without git, --replace also
+needs ``GIT_PYTHON_REFRESH=quiet``: rsl-rl imports GitPython, which refuses to load).
+
+Exit status 2 on a missing run dir, checkpoint or eval folder, on a checkpoint that carries no
+recipe when the run's config changed after it, and on a refusal by the ship rule.
 """
 
 from __future__ import annotations
@@ -32,18 +48,96 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python" / "train"))
-sys.path.insert(0, str(ROOT / "tools"))
+
+
+BINARIES = ("policy.onnx", "checkpoint.pt", "progress.jsonl.xz", "bundle.json")
+"""The files of a policy folder that a ship commits once (the ship rule, module docstring)."""
+REPLACE_HELP = ("replace binaries (policy.onnx, checkpoint.pt, progress.jsonl.xz, bundle.json) that differ from "
+                "their committed versions in git HEAD; without it such a ship is refused (exit 2) and nothing is "
+                "written. Ship candidates into the ignored runs/ instead. A --out that no git repository holds "
+                "is never checked; one with a .git above it needs git to check it (refused without --replace)")
+
+
+def git_work_tree(path: Path) -> tuple[Path | None, str | None]:
+    """(root of the git work tree that holds ``path``, None); (None, None) when no repository
+    holds it; (None, why) when one seems to (a ``.git`` above it) but git cannot say (not
+    installed, or ``git rev-parse`` fails). ``path`` need not exist yet."""
+    import subprocess
+
+    d = path.resolve()
+    while not d.is_dir():
+        d = d.parent
+    try:
+        r = subprocess.run(["git", "-C", str(d), "rev-parse", "--show-toplevel"], capture_output=True, text=True)
+    except FileNotFoundError:
+        r = None
+    if r is not None and r.returncode == 0:
+        return Path(r.stdout.strip()).resolve(), None
+    if not any((p / ".git").exists() for p in (d, *d.parents)):
+        return None, None
+    return None, "git is not installed" if r is None else f"git rev-parse failed ({r.stderr.strip()})"
+
+
+def committed_bytes(top: Path, path: Path) -> bytes | None:
+    """The bytes of ``path`` in commit HEAD of the work tree rooted at ``top``; None when HEAD has
+    no such file (or there is no commit yet)."""
+    import subprocess
+
+    rel = path.resolve().relative_to(top).as_posix()
+    r = subprocess.run(["git", "-C", str(top), "show", f"HEAD:{rel}"], capture_output=True)
+    return r.stdout if r.returncode == 0 else None
+
+
+def same_policy_bundle(a: bytes, b: bytes) -> bool:
+    """True when two bundle.json texts differ at most in ``provenance`` (when, from which commit
+    and from which checkpoint path they were written): the same policy exported again."""
+    try:
+        da, db = json.loads(a), json.loads(b)
+    except ValueError:
+        return False
+    if not isinstance(da, dict) or not isinstance(db, dict):
+        return False
+    da.pop("provenance", None)
+    db.pop("provenance", None)
+    return da == db
+
+
+def ship_conflicts(out: Path, staged: Path, top: Path) -> tuple[list[Path], dict[str, bytes]]:
+    """The ship rule on the ``BINARIES`` in ``staged``, bound for ``out`` in the work tree rooted
+    at ``top``: (the paths in ``out`` whose committed version differs, {name: committed bytes} of
+    the bundle.json to keep because only its provenance differs)."""
+    conflicts, keep = [], {}
+    for name in BINARIES:
+        if not (staged / name).is_file():
+            continue
+        old = committed_bytes(top, out / name)
+        new = (staged / name).read_bytes()
+        if old is None or new == old:
+            continue
+        if name == "bundle.json" and same_policy_bundle(new, old):
+            keep[name] = old
+        else:
+            conflicts.append(out / name)
+    return conflicts, keep
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                epilog="The ship rule: a ship commits one policy directory's binaries once; "
+                                       "candidates live in the ignored runs/ (see --replace).")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
-    p.add_argument("--out", type=Path, default=ROOT / "policies" / "g1_unified")
+    p.add_argument("--out", type=Path, default=ROOT / "policies" / "g1_unified",
+                   help="policy folder to write (default: policies/g1_unified; a candidate: runs/<name>)")
     p.add_argument("--checkpoint", type=Path, default=None, help="checkpoint to ship (default: the run's newest)")
     p.add_argument("--eval", type=Path, default=None, help="tools/evaluate.py output folder to include as eval/")
     p.add_argument("--ablations", type=Path, default=None, help="tools/ablate.py table to include as ablations.md")
+    p.add_argument("--replace", action="store_true", help=REPLACE_HELP)
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
+    top, why = (None, None) if args.replace else git_work_tree(args.out)
+    if why is not None:  # checked first: the imports below need git too (rsl-rl imports GitPython)
+        print(f"ship_policy: --out: {args.out} has a .git above it but {why}, so its committed binaries cannot be "
+              f"checked (the ship rule); install git, or pass --replace to write them anyway", file=sys.stderr)
+        return 2
 
     import torch
 
@@ -76,25 +170,43 @@ def main(argv=None) -> int:
         recipe = checkpoint_recipe(args.run_dir, loaded, ckpt)  # the recipe it was trained with
     except ValueError as e:
         return fail(str(e))
-    args.out.mkdir(parents=True, exist_ok=True)
-    atomic_torch_save(loaded if loaded.get("slim") else slim_state(loaded), args.out / "checkpoint.pt")
-    del loaded
-    export_run(args.run_dir, args.out, ckpt=ckpt)
-    for name, text in recipe.items():
-        (args.out / name).write_text(text)
-    # The history up to the shipped iteration (a run that goes on has written more).
-    records, changes = training_curves.load(args.run_dir)
-    records = [r for r in records if r["iteration"] <= shipped_it]
-    changes = [c for c in changes if change_iteration(c) < shipped_it]
-    # about 2.5 kB per iteration as text, a seventh of that compressed (same records, same bytes).
-    write_shipped_progress(args.out / SHIPPED_PROGRESS, "".join(json.dumps(r) + "\n" for r in records))
-    (args.out / CONFIG_CHANGES).write_text("".join(json.dumps(c) + "\n" for c in changes))
-    segs = training_curves.segments(records, changes)
-    training_curves.plot(records, segs, args.out / "learning_curves.png", 50)
-    (args.out / "training_segments.md").write_text(
-        f"Generated by `python tools/training_curves.py` from progress.jsonl and config_changes.jsonl "
-        f"(shipped checkpoint: {ckpt.name}, iteration {shipped_it}). Means over the last 50 iterations of each segment.\n\n"
-        + training_curves.table(records, segs, 50) + "\n")
+    import tempfile
+
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    # Staged next to --out (one file system: each file is moved in by a rename) and checked
+    # against the ship rule before anything in --out changes.
+    with tempfile.TemporaryDirectory(prefix=f".{args.out.name}.ship-", dir=args.out.parent) as tmp:
+        stage = Path(tmp)
+        atomic_torch_save(loaded if loaded.get("slim") else slim_state(loaded), stage / "checkpoint.pt")
+        del loaded
+        export_run(args.run_dir, stage, ckpt=ckpt)
+        for name, text in recipe.items():
+            (stage / name).write_text(text)
+        # The history up to the shipped iteration (a run that goes on has written more).
+        records, changes = training_curves.load(args.run_dir)
+        records = [r for r in records if r["iteration"] <= shipped_it]
+        changes = [c for c in changes if change_iteration(c) < shipped_it]
+        # about 2.5 kB per iteration as text, a seventh of that compressed (same records, same bytes).
+        write_shipped_progress(stage / SHIPPED_PROGRESS, "".join(json.dumps(r) + "\n" for r in records))
+        (stage / CONFIG_CHANGES).write_text("".join(json.dumps(c) + "\n" for c in changes))
+        segs = training_curves.segments(records, changes)
+        training_curves.plot(records, segs, stage / "learning_curves.png", 50)
+        (stage / "training_segments.md").write_text(
+            f"Generated by `python tools/training_curves.py` from progress.jsonl and config_changes.jsonl "
+            f"(shipped checkpoint: {ckpt.name}, iteration {shipped_it}). Means over the last 50 iterations of each segment.\n\n"
+            + training_curves.table(records, segs, 50) + "\n")
+        if top is not None:
+            conflicts, keep = ship_conflicts(args.out, stage, top)
+            if conflicts:
+                named = "; ".join(f"{c} differs from its committed version (git HEAD:{c.resolve().relative_to(top).as_posix()})"
+                                  for c in conflicts)
+                return fail(f"{named}. A ship commits a policy directory's binaries once: ship candidates into "
+                            f"runs/ (--out runs/<name>), or pass --replace to replace the committed policy")
+            for name, data in keep.items():
+                (stage / name).write_bytes(data)
+        args.out.mkdir(exist_ok=True)
+        for f in sorted(stage.iterdir()):
+            f.replace(args.out / f.name)
     if args.eval is not None:
         dst = args.out / "eval"
         if dst.exists():

@@ -19,7 +19,6 @@ import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python" / "train"))
 
 CURVES = (
     ("env/Env/fallen_frac", "fallen share"),
@@ -48,8 +47,8 @@ def load(run_dir: Path) -> tuple[list[dict], list[dict]]:
 
 
 def segments(records: list[dict], changes: list[dict]) -> list[tuple[int, int, dict]]:
-    """(first, last iteration, the --set of its start) per segment. A change that never trained on
-    the lineage is folded into the next one: a later change at the same iteration, or at an
+    """(first, last iteration, the --set of its start) per segment. A change that no kept record
+    trained under is folded into the next one: a later change at the same iteration, or at an
     earlier one (a resume from an older checkpoint after the newer ones were moved away, which
     also cut progress.jsonl back). Folded sets stay in the next one's, under its own: every
     ``--set`` persists in the run's train_cfg.json, so the union is the recipe that trained."""

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "g1_obs_terms.h"
 #include "sha256.h"
 
 namespace g1::common {
@@ -216,9 +217,9 @@ void ParseObservation(const json& j, Bundle::Observation& obs) {
 }  // namespace
 
 int KnownObsTermDim(const std::string& name) {
-  if (name == "base_ang_vel" || name == "projected_gravity" || name == "velocity_commands") return 3;
-  if (name == "joint_pos_rel" || name == "joint_vel" || name == "last_action") return kNumJoints;
-  if (name == "gait_phase") return 2;
+  for (const KnownObsTerm& term : kKnownObsTerms) {
+    if (name == term.name) return term.dim;
+  }
   return -1;
 }
 

@@ -54,9 +54,8 @@ struct ObsTerm {
   double period_speed_hi_mps = 0.0;
 };
 
-// Returns the per-frame dim of a known term name ("base_ang_vel" 3, "projected_gravity" 3,
-// "velocity_commands" 3, "joint_pos_rel" 29, "joint_vel" 29, "last_action" 29, "gait_phase" 2),
-// or -1.
+// Returns the per-frame dim of a known term name (kKnownObsTerms of the generated
+// g1_obs_terms.h, the schema's TERM_DIMS), or -1.
 int KnownObsTermDim(const std::string& name);
 
 struct Range {

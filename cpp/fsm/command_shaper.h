@@ -4,14 +4,16 @@
 
 #include "bundle.h"
 #include "fsm_types.h"
+#include "g1_deploy_defaults.h"
 
 namespace g1::fsm {
 
-// Largest change of the command per second: m/s^2, m/s^2, rad/s^2.
+// Largest change of the command per second: m/s^2, m/s^2, rad/s^2. Defaults: the generated
+// g1_deploy_defaults.h (sdamp.robot.deploy.FSM_RATE_LIMIT).
 struct RateLimit {
-  float vx = 1.0f;
-  float vy = 0.5f;
-  float wz = 1.0f;
+  float vx = common::kFsmRateLimitVx;
+  float vy = common::kFsmRateLimitVy;
+  float wz = common::kFsmRateLimitWz;
 };
 
 float ClampToRange(float v, const common::Range& r);

@@ -22,6 +22,7 @@
 #include "bundle.h"
 #include "command_shaper.h"
 #include "fsm_types.h"
+#include "g1_deploy_defaults.h"
 #include "operator_input.h"
 #include "policy.h"
 #include "states.h"
@@ -30,7 +31,7 @@
 namespace g1::fsm {
 
 struct FsmOptions {
-  int64_t stale_limit_us = 50000;   // no low state for longer -> DAMP
+  int64_t stale_limit_us = common::kFsmStaleLimitUs;  // no low state for longer -> DAMP
   // Optional: in POLICY / FAST, not upright again within this many seconds -> DAMP.
   std::optional<double> upright_timeout_s;
   float upright_gz = -0.8f;         // upright: projected gravity z <= this (tilt <= 36.9 deg)

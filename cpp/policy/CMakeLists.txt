@@ -5,6 +5,7 @@ find_package(ONNX REQUIRED)
 
 add_library(g1_policy STATIC
   onnx_model.cc
+  onnx_ops.cc
   policy_runner.cc
   observation_builder.cc
 )

@@ -1,5 +1,5 @@
 # g1_sim: MuJoCo plant of the G1 on LCM. Never links ONNX or the policy code: of cpp/common it
-# takes only the motor table header (g1_motor_table, an INTERFACE target without code).
+# takes only the generated headers (g1_generated_headers, an INTERFACE target without code).
 # MuJoCo: Debian's libmujoco-dev (find_package(mujoco)), or SDAMP_MUJOCO_DIR (a folder with
 # include/mujoco/mujoco.h and libmujoco.so* in lib/ or at its top, as the pip wheel ships it).
 if(SDAMP_MUJOCO_DIR)
@@ -28,8 +28,8 @@ add_library(g1_sim_core STATIC
   plant.cc
 )
 target_include_directories(g1_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(g1_sim_core PUBLIC g1_sim_mujoco)
+target_link_libraries(g1_sim_core PUBLIC g1_sim_mujoco g1_generated_headers)
 
 add_executable(g1_sim sim_main.cc)
 target_compile_definitions(g1_sim PRIVATE SDAMP_SOURCE_DIR="${G1_SIM_ROOT}")
-target_link_libraries(g1_sim PRIVATE g1_sim_core g1_msgs g1_motor_table)
+target_link_libraries(g1_sim PRIVATE g1_sim_core g1_msgs g1_generated_headers)

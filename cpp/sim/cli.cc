@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 
@@ -16,6 +17,13 @@ bool ParseDouble(const std::string& s, double* out) {
   if (errno != 0 || end != s.c_str() + s.size() || !std::isfinite(v)) return false;
   *out = v;
   return true;
+}
+
+// A default for the help text: shortest form, 6 significant digits (0.002, 500).
+std::string Number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
 }
 
 bool ParseU64(const std::string& s, uint64_t* out) {
@@ -43,34 +51,36 @@ const char* ScenarioName(Scenario s) {
 }
 
 std::string HelpText() {
+  const SimArgs d;
   return R"(g1_sim: MuJoCo plant of the Unitree G1 29-DoF on LCM (stands in for the robot).
 
 usage: g1_sim [--model FILE] [--dt S] [--lockstep | --realtime | --freerun] [--lcm-url URL]
               [--scenario NAME] [--seed S] [--duration S] [--headless] [--help] [options]
 
   --model FILE         MJCF scene (default assets/g1/scene.xml)
-  --dt S               physics substep, s (default 0.002; replaces the MJCF timestep)
+  --dt S               physics substep, s (default )" + Number(d.plant.dt_s) + R"(; replaces the MJCF timestep)
   --realtime           pace to the wall clock, publish low_state at --state-rate (default mode)
   --lockstep           publish one low_state per control period; advance one period when the
                        low_cmd answering it arrives (cmd.seq == that low_state's seq; others are
                        ignored): deterministic
   --freerun            wait for a first low_cmd, then advance as fast as possible, one low_state
                        per control period, applying the latest command (benchmark of the plant)
-  --control-period S   lockstep/freerun: simulated time per low_state, s (default 0.02)
-  --state-rate HZ      realtime: low_state and sim_truth rate, Hz (default 500)
+  --control-period S   lockstep/freerun: simulated time per low_state, s (default )" + Number(d.control_period_s) + R"()
+  --state-rate HZ      realtime: low_state and sim_truth rate, Hz (default )" + Number(d.state_rate_hz) + R"()
   --resend S           lockstep: re-publish the last low_state after S wall seconds without a
-                       command (default 0.1)
+                       command (default )" + Number(d.resend_s) + R"()
   --lcm-url URL        LCM provider URL (default: LCM's default)
   --scenario NAME      start as: stand (default), prone, supine, side (on the right flank for
                        an even --seed, the left for an odd one), fallen (random, --seed), band
                        (standing pose hanging from the elastic band)
   --seed S             seed of the fallen pose, flank of side, seed of sensor noise (default 0)
   --duration S         stop after S simulated seconds (default 0: run until stopped)
-  --command-timeout S  a command older than S simulated seconds makes the motors limp (0.05)
+  --command-timeout S  a command older than S simulated seconds makes the motors limp ()" +
+         Number(d.plant.command_timeout_s) + R"()
   --latency S          measurement latency of low_state, s, whole substeps (default 0)
   --noise-q STD        Gaussian noise on q, rad (default 0); also --noise-dq (rad/s),
                        --noise-gyro (rad/s), --noise-acc (m/s^2)
-  --push-impulse NS    keyboard push magnitude, N s (default 20)
+  --push-impulse NS    keyboard push magnitude, N s (default )" + Number(d.push_impulse_ns) + R"()
   --no-keyboard        do not read the terminal
   --headless           no viewer (this build has none: always headless)
   --list-motors        print the motor order (motor index, joint name, effort range) and exit

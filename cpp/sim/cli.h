@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "g1_deploy_defaults.h"
 #include "plant.h"
 
 namespace g1::sim {
@@ -20,7 +21,8 @@ struct SimArgs {
   Scenario scenario = Scenario::kStand;
   uint64_t seed = 0;
   double duration_s = 0.0;                // simulated seconds; 0 = until stopped
-  double control_period_s = 0.02;         // lockstep/freerun: simulated time per low_state
+  // lockstep/freerun: simulated time per low_state
+  double control_period_s = common::kSimControlPeriodS;
   double state_rate_hz = 500.0;           // realtime: low_state publish rate
   double resend_s = 0.1;                  // lockstep: re-publish the last state after this wall time
   double push_impulse_ns = 20.0;          // keyboard pushes, N s

@@ -16,6 +16,7 @@
 
 #include <mujoco/mujoco.h>
 
+#include "g1_deploy_defaults.h"
 #include "motor_pd.h"
 
 namespace g1::sim {
@@ -113,8 +114,8 @@ struct BandOptions {
 };
 
 struct PlantOptions {
-  double dt_s = 0.002;               // physics substep, replaces the MJCF timestep
-  double command_timeout_s = 0.05;   // older command (simulated time) -> limp
+  double dt_s = common::kSimDtS;  // physics substep, replaces the MJCF timestep
+  double command_timeout_s = common::kSimCommandTimeoutS;  // older command (simulated time) -> limp
   double latency_s = 0.0;            // measurement delay, rounded to whole substeps
   NoiseOptions noise;
   uint64_t seed = 0;                 // noise generator

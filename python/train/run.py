@@ -28,7 +28,6 @@ import signal
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 # Before torch is imported: idle OpenMP threads sleep instead of spinning, so the learner's
 # intra-op threads do not steal the cores of the physics pool during rollouts (measured 1.1x).
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
@@ -135,9 +134,10 @@ def _build_cfg(args):
     # Check the env overrides now, before anything is written into the run directory.
     from sdamp.amp.glue import apply_env_overrides
     from sdamp.config.env_cfg import EnvCfg
+    from sdamp.envs import check_env_cfg
 
     try:
-        apply_env_overrides(EnvCfg(), cfg.env).validate()
+        check_env_cfg(apply_env_overrides(EnvCfg(), cfg.env))
     except ValueError as e:  # ConfigError names the field
         raise UsageError(f"{'--set' if args.parsed_overrides else 'train_cfg.json'}: {e}") from None
     return cfg
@@ -146,8 +146,8 @@ def _build_cfg(args):
 def _env_overrides_line(env_overrides: dict, new_overrides: dict) -> str:
     """One line naming every env override a resumed run trains with: those kept from the run's
     train_cfg.json (earlier --set values persist across resumes) and, marked "(new)", this call's.
-    Decision: printed on every resume, because a kept override is easy to forget (session 16's
-    first starts trained with an old stance share that no command line showed)."""
+    Decision: printed on every resume, because a kept override is easy to forget: it lives in
+    train_cfg.json and on no command line of the resume."""
     if not env_overrides:
         return "env overrides in effect: none (EnvCfg defaults)"
     parts = [f"{k}={json.dumps(v)}" + (" (new)" if f"env.{k}" in new_overrides else "") for k, v in env_overrides.items()]

@@ -14,6 +14,7 @@ import time
 import pytest
 
 import bench_sim as harness
+from sdamp.cmake_build import lcm_types
 
 pytestmark = [
     pytest.mark.skipif(not harness.in_netns(),
@@ -30,7 +31,8 @@ def bundle(fixture_bundle_dir):
 
 def test_fsm_stands_the_simulated_robot_estop_and_plant_loss(bundle):
     assert harness.SIM_BIN.exists(), f"{harness.SIM_BIN} not built"
-    from g1lcm import fsm_status_t, operator_t, sim_control_t, sim_truth_t
+    T = lcm_types()
+    fsm_status_t, operator_t, sim_control_t, sim_truth_t = T.fsm_status_t, T.operator_t, T.sim_control_t, T.sim_truth_t
 
     url = harness.lcm_url(7901)
     bus = harness.Bus(url)

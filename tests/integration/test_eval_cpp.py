@@ -8,9 +8,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sdamp.eval.backend_cpp import CppBackend, default_build_dir, missing_binaries
+from sdamp.cmake_build import build_dir
+from sdamp.eval.backend_cpp import CppBackend, missing_binaries
 
-BUILD = default_build_dir()
+BUILD = build_dir()
 MISSING = missing_binaries(BUILD)
 pytestmark = [
     pytest.mark.skipif(bool(MISSING), reason="not built: " + ", ".join(MISSING)),
@@ -60,11 +61,11 @@ def test_the_same_trial_twice_is_bit_identical(bundle, backend):
 
 @pytest.mark.parametrize("start,seed", [("random", 1234567), ("side", 0), ("side", 1)])
 def test_g1_sim_start_pose_is_the_python_backends(bundle, backend, start, seed):
-    # g1_sim's RESET_FALLEN(seed) / RESET_SIDE(seed) and sdamp.eval.startpose draw the same pose.
+    # g1_sim's RESET_FALLEN(seed) / RESET_SIDE(seed) and sdamp.envs.startpose draw the same pose.
     import mujoco
 
     from sdamp import ASSETS_DIR
-    from sdamp.eval.startpose import set_start_pose
+    from sdamp.envs.startpose import set_start_pose
     backend._to_passive()
     backend._tick({}, [(backend.reset_action[start], (0.0, 0.0, 0.0), seed)])
     m = mujoco.MjModel.from_xml_path(str(ASSETS_DIR / "scene.xml"))

@@ -24,15 +24,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sdamp.cmake_build import build_dir, lcm_types
+
 ROOT = Path(__file__).resolve().parents[2]
-BUILD = Path(os.environ.get("SDAMP_BUILD_DIR", ROOT / "build")).resolve()
+BUILD = build_dir()
 FSM_BIN = Path(os.environ.get("SDAMP_G1_FSM", BUILD / "cpp" / "fsm" / "g1_fsm"))
 
 lcm = pytest.importorskip("lcm", reason="the lcm Python package is a pinned requirement")
-from g1lcm import fsm_status_t, low_cmd_t, low_state_t, operator_t  # noqa: E402
+_T = lcm_types()
+fsm_status_t, low_cmd_t, low_state_t, operator_t = _T.fsm_status_t, _T.low_cmd_t, _T.low_state_t, _T.operator_t
 
-PASSIVE, STAND, POLICY, FAST, DAMP = 1, 2, 3, 4, 5
-FAULT_STALE, FAULT_NAN_STATE, FAULT_ESTOP = 1, 2, 16
+S = fsm_status_t
+PASSIVE, STAND, POLICY, FAST, DAMP = S.PASSIVE, S.STAND, S.POLICY, S.FAST, S.DAMP
+FAULT_STALE, FAULT_NAN_STATE, FAULT_ESTOP = S.FAULT_STALE_STATE, S.FAULT_NAN_STATE, S.FAULT_ESTOP
 POSE_OFFSET_RAD = 0.05   # the robot stands this far from default_pos in every joint
 RATE_VX = 1.0            # m/s^2, docs/fsm.md
 PERIOD_US = 20000

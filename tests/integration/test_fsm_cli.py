@@ -14,8 +14,10 @@ from pathlib import Path
 
 import pytest
 
+from sdamp.cmake_build import build_dir
+
 ROOT = Path(__file__).resolve().parents[2]
-BUILD = Path(os.environ.get("SDAMP_BUILD_DIR", ROOT / "build")).resolve()
+BUILD = build_dir()
 FSM_BIN = Path(os.environ.get("SDAMP_G1_FSM", BUILD / "cpp" / "fsm" / "g1_fsm"))
 
 

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import bench_sim as harness
+from sdamp.cmake_build import lcm_types
 from sdamp.robot import g1
 
 pytestmark = pytest.mark.skipif(not harness.in_netns(),
@@ -28,9 +29,7 @@ PORTS = iter(range(7820, 7900))
 def msgs():
     assert harness.SIM_BIN.exists(), f"{harness.SIM_BIN} not built (set SDAMP_BUILD_DIR)"
     assert SCENE.exists(), f"{SCENE} missing"
-    import g1lcm
-
-    return g1lcm
+    return lcm_types()
 
 
 def stand_cmd(msgs, seq: int, tau_ff=None, kp=None):

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from sdamp.amp.glue import build_env, motion_sample_fn
-from sdamp.amp.gate import route_rec
+from sdamp.robot.gate import route_rec
 from sdamp.config.train_cfg import smoke
 
 

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from amp_toy_env import ToyEnv, toy_interface, toy_train_cfg
-from sdamp.amp.gate import route_rec, v_hat
+from sdamp.robot.gate import route_rec, v_hat
 from sdamp.amp.runner import AmpRunner
 
 

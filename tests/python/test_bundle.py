@@ -18,10 +18,12 @@ import torch
 
 import make_fixture_bundle
 import make_motor_table
-import sdamp_cpp
+from sdamp.cmake_build import cpp_module
 from sdamp.export import BundleError, ObsTermSpec, g1_bundle_spec, load_bundle, write_bundle
 from sdamp.export import bundle as bundle_mod
 from sdamp.robot import g1
+
+sdamp_cpp = cpp_module()
 
 ROOT = Path(__file__).resolve().parents[2]
 SUPPORTED_OPS = {"Gemm", "MatMul", "Add", "Sub", "Mul", "Div", "Relu", "Elu", "LeakyRelu", "Tanh", "Sigmoid",
@@ -374,11 +376,11 @@ def test_fixture_is_deterministic_in_its_seed(fixture_dir, tmp_path):
 
 
 def test_committed_policy_loads_and_passes_its_selftest_in_python_and_cpp():
-    """The shipped bundle (docs/bundle.md) loads in both loaders, onnxruntime and the C++ runner
-    reproduce its selftest actions, and it carries the gait clock (on since iteration 4867) with
-    the speed-dependent period it was trained with (segment 28 on; the values change with the
-    lineage, so the oracle is the shipped env_cfg.json, the recipe the bundle was exported from:
-    0.8 s to 0.55 s between 0.5 and 3.0 m/s at iteration 17500), which the C++ loader reads alike."""
+    """The committed bundle in policies/g1_unified (docs/bundle.md) loads in both loaders,
+    onnxruntime and the C++ runner reproduce its selftest actions, and it carries the gait clock
+    with the speed-dependent period it was trained with, which the C++ loader reads alike. The
+    oracle for the period is the folder's env_cfg.json, the recipe the bundle was exported from,
+    so the test holds for whatever values a ship brings."""
     folder = ROOT / "policies" / "g1_unified"
     if not (folder / "bundle.json").is_file():
         pytest.skip(f"no {folder}/bundle.json")

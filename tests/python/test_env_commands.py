@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sdamp.config.env_cfg import CommandCfg, ConfigError, EnvCfg, ObsTermCfg
+from sdamp.envs import check_env_cfg
 from sdamp.envs.commands import CommandManager
 
 
@@ -120,7 +121,7 @@ def test_curriculum_is_gated_on_tracking_and_restorable():
 
 def _expect(cfg: EnvCfg, field: str):
     with pytest.raises(ConfigError, match=field.replace("[", r"\[").replace("]", r"\]")):
-        cfg.validate()
+        check_env_cfg(cfg)
 
 
 def test_bad_config_fails_naming_the_field():

@@ -46,7 +46,7 @@ def test_fallen_reset_is_lying_and_cache_is_generated(fallen_cache):
 
 
 def test_lying_poses_have_the_hand_derived_gravity_and_the_evaluation_convention():
-    from sdamp.eval.startpose import axis_angle
+    from sdamp.envs.startpose import axis_angle
 
     rng = np.random.default_rng(0)
     pose = np.repeat(np.arange(len(LYING_POSES)), 5)
@@ -57,7 +57,7 @@ def test_lying_poses_have_the_hand_derived_gravity_and_the_evaluation_convention
     want = {"prone": (1, 0, 0), "supine": (-1, 0, 0), "left": (0, 1, 0), "right": (0, -1, 0)}
     for i, name in enumerate(LYING_POSES):
         np.testing.assert_allclose(g[pose == i], np.tile(want[name], (5, 1)), atol=1e-12)
-    # at yaw 0 prone and supine are the evaluation's start quaternions (sdamp.eval.startpose)
+    # at yaw 0 prone and supine are the evaluation's start quaternions (sdamp.envs.startpose)
     q = lying_quat(np.array([0, 1]), np.zeros(2), 0.0, rng)
     np.testing.assert_allclose(q[0], axis_angle(0, 1, 0, 0.5 * np.pi), atol=1e-12)
     np.testing.assert_allclose(q[1], axis_angle(0, 1, 0, -0.5 * np.pi), atol=1e-12)

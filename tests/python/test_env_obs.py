@@ -115,11 +115,12 @@ def test_term_specs_match_bundle_doc(env):
 
 
 def _cpp_module():
+    from sdamp.cmake_build import cpp_module
+
     try:
-        import sdamp_cpp
+        return cpp_module()
     except ImportError:
         return None
-    return sdamp_cpp
 
 
 def _cpp_parity(env, tmp_path, dim: int) -> float:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sdamp.eval import metrics as M
+from sdamp.robot import standing as ST
 
 DT = 0.02
 
@@ -33,7 +34,7 @@ def test_projected_gravity_and_tilt_lying_on_the_back():
 
 def test_gate_signal_matches_the_training_gate():
     torch = pytest.importorskip("torch")
-    from sdamp.amp.gate import gate_signal, route_rec
+    from sdamp.robot.gate import gate_signal, route_rec
     gz = np.linspace(-1.0, 1.0, 101)
     np.testing.assert_allclose(M.gate_signal(gz), gate_signal(torch.from_numpy(gz)).numpy(), atol=0)
     stats = M.gate_stats([M.gate_signal(gz)], 0.6)
@@ -78,14 +79,14 @@ def stand_up_profile(t_up: float, n: int = 600):
 
 def test_time_to_stand_is_the_start_of_the_hold():
     t, h, tilt = stand_up_profile(3.2)
-    assert M.time_to_stand(t, h, tilt) == pytest.approx(3.2)
+    assert ST.time_to_stand(t, h, tilt) == pytest.approx(3.2)
 
 
 def test_a_stand_that_ends_after_the_horizon_fails_and_one_just_inside_succeeds():
     t, h, tilt = stand_up_profile(8.02, n=520)
-    assert M.time_to_stand(t, h, tilt) is None            # hold would end at 10.02 s > 10 s
+    assert ST.time_to_stand(t, h, tilt) is None            # hold would end at 10.02 s > 10 s
     t, h, tilt = stand_up_profile(8.0, n=520)
-    assert M.time_to_stand(t, h, tilt) == pytest.approx(8.0)  # hold [8.0, 10.0] inside
+    assert ST.time_to_stand(t, h, tilt) == pytest.approx(8.0)  # hold [8.0, 10.0] inside
 
 
 def test_too_short_a_stand_does_not_count_but_a_later_one_does():
@@ -94,27 +95,27 @@ def test_too_short_a_stand_does_not_count_but_a_later_one_does():
     h[(t >= 1.0) & (t < 2.5)] = 0.75   # 1.5 s: too short
     h[t >= 4.0] = 0.75
     tilt = np.zeros(600)
-    assert M.time_to_stand(t, h, tilt) == pytest.approx(4.0)
+    assert ST.time_to_stand(t, h, tilt) == pytest.approx(4.0)
 
 
 def test_tilted_above_25_deg_is_not_standing():
     t, h, _ = stand_up_profile(1.0)
     tilt = np.full_like(t, math.radians(26))
-    assert M.time_to_stand(t, h, tilt) is None
+    assert ST.time_to_stand(t, h, tilt) is None
     tilt = np.full_like(t, math.radians(24.9))
-    assert M.time_to_stand(t, h, tilt) == pytest.approx(1.0)
+    assert ST.time_to_stand(t, h, tilt) == pytest.approx(1.0)
 
 
 def test_time_to_stand_from_a_later_start():
     t, h, tilt = stand_up_profile(7.0, n=1000)
-    assert M.time_to_stand(t, h, tilt, start_s=5.0) == pytest.approx(2.0)
+    assert ST.time_to_stand(t, h, tilt, start_s=5.0) == pytest.approx(2.0)
 
 
 def test_host_criterion():
-    assert M.host_success(np.array([0.1, 0.4, 0.71, 0.6, 0.5, 0.72]))       # never below 0.5 after 0.71
-    assert not M.host_success(np.array([0.1, 0.71, 0.49, 0.75]))            # dips below 0.5 afterwards
-    assert not M.host_success(np.array([0.1, 0.69, 0.7, 0.7]))              # never strictly above 0.7
-    assert M.host_success(np.array([0.45, 0.72]))                           # below 0.5 before is fine
+    assert ST.host_success(np.array([0.1, 0.4, 0.71, 0.6, 0.5, 0.72]))       # never below 0.5 after 0.71
+    assert not ST.host_success(np.array([0.1, 0.71, 0.49, 0.75]))            # dips below 0.5 afterwards
+    assert not ST.host_success(np.array([0.1, 0.69, 0.7, 0.7]))              # never strictly above 0.7
+    assert ST.host_success(np.array([0.45, 0.72]))                           # below 0.5 before is fine
 
 
 def test_summary_of_times_uses_numpy_percentiles_of_the_successes():
@@ -257,7 +258,7 @@ def test_gate_stats_histogram_and_shares():
 
 
 def test_fallen_by_height_or_gate():
-    f = M.fallen_mask(np.array([0.75, 0.40, 0.75]), np.array([0.1, 0.1, 0.61]))
+    f = ST.fallen_mask(np.array([0.75, 0.40, 0.75]), np.array([0.1, 0.1, 0.61]))
     np.testing.assert_array_equal(f, [False, True, True])
     assert M.first_fall_time(np.array([0.0, 0.02, 0.04]), f) == 0.02
     assert M.first_fall_time(np.array([0.0, 0.02, 0.04]), np.zeros(3, bool)) is None

@@ -17,7 +17,7 @@ from sdamp.envs.observations import LowState as EnvLowState
 from sdamp.envs.observations import ObservationBuilder as EnvObservationBuilder
 from sdamp.eval import metrics as M
 from sdamp.eval.policy import LowState, ObservationBuilder, load_bundle_json
-from sdamp.eval.startpose import Mt19937_64, set_start_pose
+from sdamp.envs.startpose import Mt19937_64, set_start_pose
 from sdamp.eval.suites import RAMP_RATE, SUITES, build_suite, scenario_by_name, trial_seed
 from sdamp.robot import g1
 

@@ -353,7 +353,8 @@ def test_seconds_to_stand_hand_derived():
     So: 2 1 0 0 4 3 2 1 0."""
     from dataclasses import replace
 
-    from sdamp.eval.metrics import CriteriaCfg, seconds_to_stand, tilt_rad
+    from sdamp.eval.metrics import tilt_rad
+    from sdamp.robot.standing import CriteriaCfg, seconds_to_stand
 
     def to_stand(qpos, rate_hz, hold_s):
         cfg = replace(CriteriaCfg(), stand_height_m=0.65, stand_tilt_deg=25.0, stand_hold_s=hold_s)

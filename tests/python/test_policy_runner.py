@@ -11,9 +11,11 @@ import torch
 from onnx import TensorProto, helper, numpy_helper
 
 import make_fixture_bundle
-import sdamp_cpp
+from sdamp.cmake_build import build_dir, cpp_module
 from sdamp.export import ObsTermSpec, g1_bundle_spec, load_bundle, write_bundle
 from sdamp.robot import g1
+
+sdamp_cpp = cpp_module()
 
 N_PARITY = 1000
 
@@ -252,13 +254,10 @@ def test_fixture_action_on_the_standing_observation_is_small(bundles):
 def test_bench_binary_exits_2_naming_the_bad_field(bundles, tmp_path):
     """g1_policy_bench turns a BundleError into exit status 2 (as g1_fsm does)."""
     import json
-    import os
     import shutil
     import subprocess
-    from pathlib import Path
 
-    root = Path(__file__).resolve().parents[2]
-    binary = Path(os.environ.get("SDAMP_BUILD_DIR", root / "build")) / "cpp" / "policy" / "g1_policy_bench"
+    binary = build_dir() / "cpp" / "policy" / "g1_policy_bench"
     bad = tmp_path / "bad"
     shutil.copytree(bundles["fixture"], bad)
     doc = json.loads((bad / "bundle.json").read_text())

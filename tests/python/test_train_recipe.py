@@ -253,7 +253,7 @@ def test_probes_name_bad_arguments(tmp_path, tool, bad, named):
 
 @pytest.mark.skipif(not (SHIPPED / "checkpoint.pt").is_file(), reason="no shipped policy checkpoint")
 def test_probe_gait_sees_the_shipped_policy_step_forward_at_a_walking_command():
-    """The shipped policy (iteration 17500) walks at 0.5 m/s by its evaluation (policies/g1_unified/eval:
+    """The committed policy walks at 0.5 m/s by its evaluation (policies/g1_unified/eval:
     mean vx 0.44 m/s, double support 0.23 on python at the physics rate): the probe sees it travel forward with
     alternating steps and no fall, and step at a zero command too (it marches in place). At a turn
     command of 1 rad/s it stays up and turns further left than at a zero command (this probe:

@@ -21,11 +21,12 @@ def test_segments_split_at_each_change_and_fold_a_restart_at_the_same_iteration(
 
 
 def test_a_resume_from_an_older_checkpoint_drops_the_abandoned_branch():
-    # Session 16: from 16750 a branch ran to 16764 with stance 0.6 left over, a second start ran
-    # from 16764, both were moved away and training resumed from 16750. progress.jsonl was cut back
-    # to 16750 by that resume, so the lineage is 16751-17100 in two segments, not a stray
-    # 16751-16764 row; the abandoned sets persist in train_cfg.json, so they stay in the union of
-    # the segment that replaced them, under its own values (each row lists its start's --set).
+    # A branch from a checkpoint ran on with a stance share left over, a second start ran from the
+    # branch's last checkpoint, both were moved away and training resumed from the first
+    # checkpoint. That resume cut progress.jsonl back to it, so the records after it form two
+    # segments, not a stray row for the branch; the abandoned sets persist in train_cfg.json, so
+    # they stay in the union of the segment that replaced them, under its own values (each row
+    # lists its start's --set).
     records = [{"iteration": i} for i in range(16701, 17101)]
     changes = [_change(16403, w=4.0), _change(16750, stance=0.6), _change(16764, stance=0.6, back=0.15),
                _change(16750, stance=0.55, back=0.15), _change(17014, top=0.4)]

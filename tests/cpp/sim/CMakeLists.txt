@@ -7,7 +7,7 @@ add_executable(g1_sim_tests
   plant_test.cc
 )
 target_compile_definitions(g1_sim_tests PRIVATE SDAMP_SOURCE_DIR="${G1_SIM_TEST_ROOT}")
-target_link_libraries(g1_sim_tests PRIVATE g1_sim_core g1_motor_table GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(g1_sim_tests PRIVATE g1_sim_core g1_generated_headers GTest::gtest_main nlohmann_json::nlohmann_json)
 
 # The stand test reads its gains from a fixture bundle written from g1.py by the project's tool.
 if(Python_EXECUTABLE)

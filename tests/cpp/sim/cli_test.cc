@@ -2,19 +2,38 @@
 
 #include <gtest/gtest.h>
 
+#include <sstream>
+#include <string>
+
 namespace g1::sim {
 namespace {
 
 ParseResult Parse(std::vector<std::string> a) { return ParseArgs(a); }
 
-TEST(Cli, DefaultsAreRealtimeTwoMillisecondStep) {
+TEST(Cli, DefaultsAreRealtimeAndTheGeneratedDeployDefaults) {
   const ParseResult r = Parse({});
   ASSERT_TRUE(r.ok);
   EXPECT_EQ(r.args.mode, Mode::kRealtime);
-  EXPECT_DOUBLE_EQ(r.args.plant.dt_s, 0.002);
-  EXPECT_DOUBLE_EQ(r.args.control_period_s, 0.02);
+  EXPECT_EQ(r.args.plant.dt_s, common::kSimDtS);
+  EXPECT_EQ(r.args.control_period_s, common::kSimControlPeriodS);
   EXPECT_DOUBLE_EQ(r.args.state_rate_hz, 500.0);
-  EXPECT_DOUBLE_EQ(r.args.plant.command_timeout_s, 0.05);
+  EXPECT_EQ(r.args.plant.command_timeout_s, common::kSimCommandTimeoutS);
+}
+
+TEST(Cli, HelpStatesTheDefaults) {
+  auto text = [](double v) {
+    std::ostringstream s;
+    s << v;  // default stream format: 6 significant digits, shortest (0.002, 500)
+    return s.str();
+  };
+  const SimArgs d;
+  const std::string help = HelpText();
+  for (const std::string& needle : {"physics substep, s (default " + text(d.plant.dt_s) + ";",
+                                    "per low_state, s (default " + text(d.control_period_s) + ")",
+                                    "motors limp (" + text(d.plant.command_timeout_s) + ")",
+                                    "Hz (default " + text(d.state_rate_hz) + ")"}) {
+    EXPECT_NE(help.find(needle), std::string::npos) << needle << "\n" << help;
+  }
 }
 
 TEST(Cli, ParsesEveryDocumentedFlag) {

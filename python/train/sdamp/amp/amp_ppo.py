@@ -30,7 +30,7 @@ from rsl_rl.utils import resolve_class, resolve_obs_groups
 
 from sdamp.amp.critic_optim import ActorCriticOptimizer
 from sdamp.amp.discriminator import Discriminator
-from sdamp.amp.gate import route_rec, v_hat as compute_v_hat
+from sdamp.robot.gate import route_rec, v_hat as compute_v_hat
 from sdamp.amp.interface import AmpInterface
 from sdamp.amp.replay import TransitionReplay
 

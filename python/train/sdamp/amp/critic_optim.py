@@ -1,12 +1,11 @@
 """The PPO optimizer with the critic on its own, fixed learning rate.
 
 rsl-rl-lib 5.5.1 trains actor and critic with one Adam, and its KL-adaptive schedule writes the
-actor's learning rate into every parameter group. In the clock lineage (iterations 4867-9000) the
-schedule held that rate at 1e-5 to 5e-5, so the critic, which has no KL to respect, learned at the
-actor's floor. Measured at iteration 9000 (64 robots x 64 steps): returns 308-338 with a spread
-(std) of 228-245 across states, value error (rms) 33-36. ``PpoCfg.critic_learning_rate`` gives
-the critic its own Adam at a fixed rate while the actor keeps rsl-rl's schedule; what it changes
-is measured in policies/g1_unified/training_log.md (segment 12).
+actor's learning rate into every parameter group. The schedule can hold that rate at its floor
+(1e-5 to 5e-5 in training with the gait clock), and then the critic, which has no KL to respect,
+learns at the actor's floor too. ``PpoCfg.critic_learning_rate`` gives the critic its own Adam
+at a fixed rate while the actor keeps rsl-rl's schedule; what it changes is measured in
+policies/g1_unified/training_log.md.
 
 ``ActorCriticOptimizer`` looks like the one optimizer rsl-rl expects: ``param_groups`` are the
 actor's (what the schedule writes), ``zero_grad``/``step`` act on both, and ``state_dict`` is the

@@ -141,14 +141,14 @@ def build_env(cfg, rank: int = 0, device: str = "cpu"):
     Returns (env, amp_interface, env_cfg).
     """
     from sdamp.config.env_cfg import EnvCfg
-    from sdamp.envs import G1Env
+    from sdamp.envs import G1Env, check_env_cfg
     from sdamp.motions.library import MotionLibrary
 
     env_cfg = apply_env_overrides(EnvCfg(), getattr(cfg, "env", {}) or {})
     env_cfg.sim.num_envs = int(cfg.runner.num_envs)
     env_cfg.sim.num_threads = int(cfg.runner.threads)
     env_cfg.sim.seed = int(cfg.runner.seed) + rank
-    env_cfg.validate()
+    check_env_cfg(env_cfg)
     library = MotionLibrary()
     env = G1Env(env_cfg, motion_library=library)
     return env, make_amp_interface(env, library, cfg.amp, device), env_cfg

@@ -36,8 +36,9 @@ train config (with its env overrides), the env as built, and the env facts the b
 CONFIG_CHANGES = "config_changes.jsonl"
 SHIPPED_PROGRESS = "progress.jsonl.xz"
 """A shipped policy folder's training history: the run's progress.jsonl up to the shipped
-iteration, xz-compressed (lzma preset 9, deterministic bytes). Decision: gzip -9 of the 17500
-iterations of the shipped lineage was 8.5 MB, over the 8 MB a tracked file may have; xz is 6.3 MB."""
+iteration, xz-compressed (lzma preset 9, deterministic bytes). Decision: xz, not gzip, because a
+tracked file may have at most 8 MB and xz keeps a progress record in about 360 bytes where gzip -9
+needs about 490 (policies/g1_unified/training_log.md)."""
 
 
 def write_shipped_progress(path: Path, text: str) -> None:

@@ -10,7 +10,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from sdamp.amp.gate import GATE_THRESHOLD
+from sdamp.robot.gate import GATE_THRESHOLD
 from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
 
 
@@ -22,8 +22,8 @@ class PolicyCfg:
     critic_hidden_dims: tuple[int, ...] = (512, 256, 128)
     activation: str = "elu"
     init_noise_std: float = 0.5
-    """1.0 (run A, docs/training.md) kept every robot on the floor flailing: joint_acc and
-    action_rate costs dominated the task reward and D saturated on the joint velocities."""
+    """At 1.0 every robot stays on the floor flailing: joint_acc and action_rate costs dominate
+    the task reward and D saturates on the joint velocities (docs/training.md)."""
     obs_normalization: bool = True
 
 
@@ -95,7 +95,8 @@ class AmpCfg:
     expert_max_self_penetration_m: float | None = None
     """Show the discriminators only expert transitions whose two frames overlap the robot's own
     collision geoms by at most this many metres (``sdamp.amp.glue.expert_transition_frames``:
-    why); None: every transition, as the paper does. Segment 23 on: 0.005, the start filter's
+    why); None: every transition, as the paper does. The committed policy's recipe
+    (policies/g1_unified/train_cfg.json) sets 0.005, the start filter's
     ``env.resets.rsi_max_self_penetration_m``."""
     rec_clip: str = RECOVERY_CLIP
     walk_clip: str = WALK_CLIP
@@ -149,14 +150,14 @@ def full() -> TrainCfg:
     - The fall curriculum on (``sdamp.envs.fall_curriculum``): at level 0 a fallen robot's
       episode ends after 1.5 s and 10 % of episodes start fallen; it moves towards the paper's
       mix (40 % fallen starts) and a 10 s limit as the robots that start upright stay up. With
-      the paper's mix and 10 s from the start, 93 % of robot time was spent on the floor (run B,
-      5.6 M steps: the policy learned to sit, not to stand); with 1.5 s, 60-67 % (run C).
+      the paper's mix and 10 s from the start, 93 % of robot time is spent on the floor (over
+      5.6 M steps the policy learns to sit, not to stand); with 1.5 s, 60-67 %.
     - ``disc_update_interval`` 2: both discriminators saturated (accuracy 1.00) within 50
       iterations at 1; training them every other iteration is also 1.2x faster end to end.
     - ``torch_threads`` 2 with OMP_WAIT_POLICY=PASSIVE (set by run.py): 1.1x faster end to end.
     - Forward and yaw tracking weights 2.0 and 1.0 (defaults 1.0 and 0.5) and the stepping term
-      ``feet_air_time`` at 5.0 (default off): after 8.8 M steps the policy stood but never
-      stepped at any command; standing still was a local optimum (segments 5 and 6).
+      ``feet_air_time`` at 5.0 (default off): without them the policy stands but does not step
+      at any command after 8.8 M steps; standing still is a local optimum.
     """
     cfg = TrainCfg(preset="full")
     cfg.env = {

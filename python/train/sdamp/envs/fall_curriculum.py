@@ -7,11 +7,11 @@ standing or locomotion-clip start), falls per robot and second, as an exponentia
 compared every ``update_interval_steps`` policy steps with ``falls_per_s_to_advance`` /
 ``falls_per_s_to_retreat``. A rate, not the fallen share: the share grows with the limit itself
 (a robot that cannot get up lies for the whole limit), so at a higher level the same policy
-would look worse and be sent back (measured: the first version of this curriculum, on the fallen
-share, went up and down between levels 0 and 0.1 for that reason).
+would look worse and be sent back (measured: a curriculum on the fallen share goes up and down
+between levels 0 and 0.1 for that reason).
 
-Why (policies/g1_unified/training_log.md): with the paper's mix and a 10 s limit, 93 % of robot
-time was spent on the floor and in 5.6 M steps the policy learned to sit, not to stand. A fallen
+Why: with the paper's mix and a 10 s limit from the start, 93 % of robot time is spent on the
+floor and in 5.6 M steps the policy learns to sit, not to stand (docs/env.md). A fallen
 start only teaches getting up when the policy can also stand at the end of it.
 """
 
@@ -89,6 +89,6 @@ class FallCurriculum:
             if k not in state:
                 raise KeyError(f"fall curriculum state: missing {k!r}")
         self.level = float(state["level"])
-        # A state of the first version (fallen-share EMA) restarts the rate measurement.
+        # A state without "fall_rate_ema" (one that held a fallen-share EMA) restarts the rate measurement.
         self.fall_rate_ema = float(state.get("fall_rate_ema", float("nan")))
         self._steps = int(state["steps"])

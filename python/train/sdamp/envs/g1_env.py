@@ -15,21 +15,22 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from sdamp.amp.gate import gate_signal as _gate_signal
 from sdamp.config.env_cfg import EnvCfg
 from sdamp.envs import resets as R
 from sdamp.envs.assist import GetUpAssist
+from sdamp.envs.cfg_check import check_env_cfg
 from sdamp.envs.commands import CommandManager
 from sdamp.envs.fall_curriculum import FALLEN_KINDS, UPRIGHT_KINDS, FallCurriculum
 from sdamp.envs.kinematics import BatchedFK
 from sdamp.envs.observations import LowState, ObservationBuilder, clock_advance
 from sdamp.envs.rewards import RewardInputs, RewardManager, is_fallen
 from sdamp.envs.sim import BatchedPhysics, load_training_model, make_robot_models, randomize_params
-from sdamp.eval.metrics import CriteriaCfg, seconds_to_stand, standing, tilt_rad
 from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
 from sdamp.motions.features import GRAVITY_Z_INDEX, KEY_BODIES, amp_features
 from sdamp.motions.quat import projected_gravity, quat_mul, quat_rotate_inverse
 from sdamp.robot import g1
+from sdamp.robot.gate import gate_signal as _gate_signal
+from sdamp.robot.standing import CriteriaCfg, seconds_to_stand, standing, tilt_of_gravity_z
 
 GATE_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.2, 2.0)
 """Edges of the |g_z + 1| histogram written to extras["log"] (last bin closed)."""
@@ -56,7 +57,7 @@ class G1Env(VecEnv):
     task_reward_dt_scaled = False
 
     def __init__(self, cfg: EnvCfg | None = None, motion_library=None):
-        self.cfg = cfg = (cfg or EnvCfg()).validate()
+        self.cfg = cfg = check_env_cfg(cfg or EnvCfg())
         sc = cfg.sim
         self.num_envs = n = sc.num_envs
         self.num_actions = g1.NUM_JOINTS
@@ -223,11 +224,11 @@ class G1Env(VecEnv):
 
     def recovery_clip_to_stand(self) -> tuple[np.ndarray, np.ndarray]:
         """(fallen (M,) bool by the rewards' definition, seconds to stand (M,)) of each frame of
-        the recovery clip; standing is the evaluation's test (``sdamp.eval.metrics.seconds_to_stand``)."""
+        the recovery clip; standing is the evaluation's test (``sdamp.robot.standing.seconds_to_stand``)."""
         c, rw = self._library()[RECOVERY_CLIP], self.cfg.rewards
         quat = c.qpos[:, 3:7] / np.linalg.norm(c.qpos[:, 3:7], axis=1, keepdims=True)
         fallen = is_fallen(projected_gravity(quat), c.qpos[:, 2], rw.fallen_gate_threshold, rw.fallen_height_m)
-        return fallen, seconds_to_stand(c.qpos[:, 2], tilt_rad(quat), c.rate_hz)
+        return fallen, seconds_to_stand(c.qpos[:, 2], tilt_of_gravity_z(projected_gravity(quat)[:, 2]), c.rate_hz)
 
     def clip_floor_lift(self, name: str) -> np.ndarray:
         """(M,) m: how far each frame of clip ``name`` must be raised so that no collision geom of
@@ -235,8 +236,7 @@ class G1Env(VecEnv):
         starts add it to ``resets.clip_height_offset_m``, and the expert features of the
         discriminators are raised by it too (``sdamp.amp.glue.lifted_expert_features``). Why: the
         retargeted recovery clip puts the robot up to 116 mm into the floor (78 % of its fallen
-        frames more than 5 mm), and MuJoCo pushes such a start out with a kick (training_log.md,
-        session 6)."""
+        frames more than 5 mm), and MuJoCo pushes such a start out with a kick."""
         return self._clip_contacts(name)[0]
 
     def clip_self_penetration(self, name: str) -> np.ndarray:
@@ -486,7 +486,7 @@ class G1Env(VecEnv):
         reward = np.where(bad, 0.0, reward)
         self.fallen_time_s = np.where(fallen, self.fallen_time_s + self.step_dt, 0.0)
         self.since_fallen_s = np.where(fallen, 0.0, self.since_fallen_s + self.step_dt)
-        up = standing(m["base_height"], tilt_rad(m["quat"]), self._stand_criteria)
+        up = standing(m["base_height"], tilt_of_gravity_z(m["gravity_b"][:, 2]), self._stand_criteria)
         self.stand_time_s = np.where(up, self.stand_time_s + self.step_dt, 0.0)
         self.stood |= self.stand_time_s >= self.cfg.assist.stand_hold_s - 1e-9
         ep = self.episode_length_buf.cpu().numpy() + 1

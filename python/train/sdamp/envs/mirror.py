@@ -9,8 +9,9 @@ read from the compiled model at qpos0 (``joint_mirror``), never typed in. The ga
 leg runs half a cycle ahead of the right, so a mirror shifts its phase by 1/2: (sin, cos) ->
 (-sin, -cos).
 
-Decision (session 11): the policy turned left at +0.37 rad/s under a +1 rad/s command but right
-at +0.02 under -1 (policies/g1_unified/training_log.md); the paper has no symmetry term. The
+Decision: without a symmetry term a policy can learn to turn one way only (one turned left at
++0.37 rad/s under a +1 rad/s command but +0.02 under -1, the evaluations in
+policies/g1_unified/training_log.md); the paper has no symmetry term. The
 mirror loss of Mittal et al. 2024 ("Symmetry Considerations for Learning Task Symmetric Robot
 Policies"), which rsl-rl-lib ships, asks the actor's mean action on a mirrored observation to be
 the mirror of its mean action, without changing the task or the data. Only the policy group is

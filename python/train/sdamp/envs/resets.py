@@ -16,9 +16,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from sdamp.amp.gate import GATE_THRESHOLD, gate_signal
 from sdamp.envs.sim import BatchedPhysics, Layout
+from sdamp.envs.startpose import place_on_floor
 from sdamp.motions.quat import projected_gravity, quat_mul
+from sdamp.robot.gate import GATE_THRESHOLD, gate_signal
 
 FALLEN_CACHE_VERSION = 2
 """2: the cache records its ``flat_fraction`` (version 1 had only random-orientation drops)."""
@@ -120,8 +121,6 @@ def _start_states(model: mujoco.MjModel, layout: Layout, count: int, rng: np.ran
     noise = np.where(flat[:, None], flat_joint_noise_rad, joint_noise_rad)
     qpos[:, layout.qpos_adr] = np.clip(qpos[:, layout.qpos_adr] + rng.uniform(-1.0, 1.0, (count, len(lo))) * noise, lo, hi)
     if nf:
-        from sdamp.eval.startpose import place_on_floor
-
         data = mujoco.MjData(model)
         for i in np.flatnonzero(flat):
             data.qpos[:] = qpos[i]
@@ -142,12 +141,12 @@ def generate_fallen_states(model: mujoco.MjModel, layout: Layout, count: int, rn
     states that are fallen (|g_z + 1| > min_gate) and at rest (every |qvel| < max_speed) are kept,
     each kind until its count.
 
-    Decision (cache version 2): random drops settle mostly with limbs splayed and the trunk
-    propped; a robot lying flat with its limbs near the default pose (laid down, or after a slow
-    fall, and the evaluation's prone and supine starts) was rare in the cache, and the policy
-    trained on version 1 (iteration 13277) got up from none of the evaluation's 100 flat prone
+    Decision (``flat_fraction``, cache version 2): random drops settle mostly with limbs splayed
+    and the trunk propped; a robot lying flat with its limbs near the default pose (laid down, or
+    after a slow fall, and the evaluation's prone and supine starts) is rare among them, and a
+    policy trained on random drops only got up from none of the evaluation's 100 flat prone
     starts: it pushed its trunk up until the pelvis stood upright on the floor, legs stretched back
-    behind it, and stayed (policies/g1_unified/training_log.md, session 11).
+    behind it, and stayed (docs/env.md).
 
     Returns a dict with qpos (count, nq), qvel (count, nv), gravity_b (count, 3), flat (count,)
     bool, and the number of prone (g_x > 0.5: chest down), supine (g_x < -0.5) and side

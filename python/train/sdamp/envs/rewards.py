@@ -23,7 +23,7 @@ from typing import Callable
 
 import numpy as np
 
-from sdamp.amp.gate import gate_signal
+from sdamp.robot.gate import gate_signal
 from sdamp.envs.observations import speed_ramp
 
 
@@ -141,8 +141,8 @@ def recovery_upright(x: RewardInputs, cfg) -> np.ndarray:
 def recovery_upright_lifted(x: RewardInputs, cfg) -> np.ndarray:
     """While fallen: uprightness (1 - g_z) / 2 times the pelvis height as a fraction of standing,
     clipped to [0, 1]. ``recovery_upright`` pays its most to a robot whose pelvis is upright on the
-    floor, a local optimum every lineage found (docs/training.md, run B sat up; tools/probe_getup.py
-    at iteration 10100: robots rest with the pelvis 0.15 m high, |g_z + 1| < 0.2). This one pays
+    floor, a local optimum that training on it finds (docs/training.md: the policy sits up;
+    tools/probe_getup.py: robots rest with the pelvis 0.15 m high, |g_z + 1| < 0.2). This one pays
     that a fifth, and uprightness in proportion to how far up the pelvis is."""
     up = 0.5 * (1.0 - x.gravity_b[:, 2])
     return up * np.clip(x.base_height / x.base_height_target, 0.0, 1.0) * x.fallen
@@ -150,10 +150,10 @@ def recovery_upright_lifted(x: RewardInputs, cfg) -> np.ndarray:
 
 def recovery_torso_up(x: RewardInputs, cfg) -> np.ndarray:
     """While fallen: the torso's uprightness (1 + z_torso . z_world) / 2 times the head height as a
-    fraction of standing, clipped to [0, 1]. Both read the torso, not the pelvis: at iteration
-    10300 (tools/probe_getup.py) robots lay with the torso 76 deg from vertical and the waist at
-    its pitch, roll and yaw limits, which props the pelvis up to 35 deg, so the pelvis-based
-    ``recovery_upright`` and ``recovery_upright_lifted`` paid a pose that is lying. Sitting up for
+    fraction of standing, clipped to [0, 1]. Both read the torso, not the pelvis: a robot can lie
+    with the torso 76 deg from vertical and the waist at its pitch, roll and yaw limits, which
+    props the pelvis up to 35 deg (tools/probe_getup.py shows such robots), so the pelvis-based
+    ``recovery_upright`` and ``recovery_upright_lifted`` pay a pose that is lying. Sitting up for
     real (torso upright, head at about half its standing height) pays half; that lying pose 0.15."""
     _need(x, "recovery_torso_up", "torso_up_z")
     up = 0.5 * (1.0 + x.torso_up_z)
@@ -162,9 +162,9 @@ def recovery_torso_up(x: RewardInputs, cfg) -> np.ndarray:
 
 def lin_vel_z(x: RewardInputs, cfg) -> np.ndarray:
     """v_z^2 of the pelvis in its own frame, (m/s)^2, while upright (cost; legged_gym's term).
-    Upright only: a robot getting up must move up. At iteration 10800 robots rising from the
-    recovery clip's last frames shot up to 0.84-0.87 m (standing: 0.76 m) in 0.4 s, about
-    1.2 m/s upwards, and fell within a second (training_log.md, session 6)."""
+    Upright only: a robot getting up must move up. Without this cost robots rising from the
+    recovery clip's last frames shoot up to 0.84-0.87 m (standing: 0.76 m) in 0.4 s, about
+    1.2 m/s upwards, and fall within a second (tools/probe_getup.py traces them)."""
     return x.base_lin_vel_b[:, 2] ** 2 * ~x.fallen
 
 
@@ -206,7 +206,7 @@ def feet_air_time(x: RewardInputs, cfg) -> np.ndarray:
     """Sum over the feet touching down at this step of min(air time, cap), s; only while upright
     and commanded to move (|v_cmd_xy| > 0.1 m/s or |wz_cmd| > 0.1 rad/s), else 0. Every step
     pays, a long one more, standing pays nothing: the incentive to leave the standing-still
-    optimum (policies/g1_unified/training_log.md, segment 6). No offset (unlike legged_gym's
+    optimum (``sdamp.config.train_cfg.full``: why). No offset (unlike legged_gym's
     air_time - 0.5): from a robot that stands, the first steps are short, and an offset would make
     them cost."""
     _need(x, "feet_air_time", "touchdown_air_time")
@@ -229,9 +229,9 @@ def stance_fraction(commands: np.ndarray, cfg) -> np.ndarray:
     ``gait_stance_speeds_mps[1]``, linear between; ``gait_stance_fraction`` at every speed when
     ``gait_stance_fraction_fast`` is None (the default). Below 0.5 both feet are off the ground
     for part of each step: a flight phase. Decision: with a fixed 0.55 the clock asks for a walk
-    at every speed (10 % double support, no flight), and the shipped 13277 walked at 1.44 m/s
-    under a 3.0 m/s command; the retargeted run clip stands each foot 26-29 % of its 0.78 s
-    cycle at 1.8-2.5 m/s (policies/g1_unified/training_log.md, session 11)."""
+    at every speed (10 % double support, no flight), and a policy trained with it walks at
+    about 1.44 m/s under a 3.0 m/s command; the retargeted run clip stands each foot 26-29 % of
+    its 0.78 s cycle at 1.8-2.5 m/s (measured from its foot heights; docs/env.md)."""
     f = np.full(commands.shape[0], float(cfg.gait_stance_fraction))
     if cfg.gait_stance_fraction_fast is None:
         return f
@@ -269,12 +269,12 @@ def gait_force(x: RewardInputs, cfg) -> np.ndarray:
 def gait_double_support(x: RewardInputs, cfg) -> np.ndarray:
     """Share (0-1) of this step's physics substeps with both feet on the ground, counted only
     while commanded to move, upright, and the clock (``gait_stance``) wants both feet down.
-    Why: ``gait_contact`` and ``gait_force`` see the feet once per policy step (50 Hz), and
-    17100 (shipped in sessions 16-17) lifts its trailing foot between two samples: its double
-    support at 1 m/s read 9.7 % at 50 Hz and is 7.4 % at the physics rate
-    (policies/g1_unified/training_log.md, session 17). This term pays for the double support the
-    clock asks for at the rate the evaluation measures it; with weight 5 from segment 38, 17500
-    has 12.1 % (session 18). At a zero command it pays nothing (standing is not walking)."""
+    Why: ``gait_contact`` and ``gait_force`` see the feet once per policy step (50 Hz), and a
+    policy trained on them can lift its trailing foot between two samples (double support at
+    1 m/s: 9.7 % read at 50 Hz, 7.4 % at the physics rate; policies/g1_unified/training_log.md).
+    This term pays for the double support the clock asks for at the rate the evaluation measures
+    it (``sdamp.eval.metrics.gait_stats``). At a zero command it pays nothing (standing is not
+    walking)."""
     _need(x, "gait_double_support", "gait_phase", "contact_sub")
     both_sub = np.mean(np.all(x.contact_sub > 0.5, axis=2), axis=1)
     both_stance = np.all(gait_stance(x, cfg), axis=1)

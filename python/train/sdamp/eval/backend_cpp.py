@@ -29,15 +29,13 @@ from __future__ import annotations
 import os
 import select
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from sdamp import ASSETS_DIR, REPO_ROOT
-from sdamp.eval.fsm_states import default_build_dir
+from sdamp import ASSETS_DIR, REPO_ROOT, cmake_build
 from sdamp.eval.rollout import MODE_FAST, MODE_NORMAL, Rollout
 from sdamp.eval.suites import Scenario
 
@@ -77,19 +75,17 @@ class CppBackend:
                  sim_dt_s: float | None = None, port_offset: int = 0):
         self.bundle = bundle
         self.bundle_dir = Path(bundle_dir).resolve()
-        self.build_dir = Path(build_dir).resolve() if build_dir else default_build_dir()
+        self.build_dir = cmake_build.build_dir(build_dir)
         miss = missing_binaries(self.build_dir)
         if miss:
             raise CppBackendError("cpp backend: not built: " + ", ".join(miss) + " (run `make build`)")
-        py = str(self.build_dir / "cpp" / "msgs" / "python")
-        if py not in sys.path:
-            sys.path.insert(0, py)
         import lcm
-        from g1lcm import fsm_status_t, low_cmd_t, low_state_t, operator_t, sim_control_t, sim_truth_t
-        self.T = {"status": fsm_status_t, "cmd": low_cmd_t, "state": low_state_t, "op": operator_t,
-                  "ctl": sim_control_t, "truth": sim_truth_t}
+        g1lcm = cmake_build.lcm_types(self.build_dir)
+        sim_control_t = g1lcm.sim_control_t
+        self.T = {"status": g1lcm.fsm_status_t, "cmd": g1lcm.low_cmd_t, "state": g1lcm.low_state_t,
+                  "op": g1lcm.operator_t, "ctl": sim_control_t, "truth": g1lcm.sim_truth_t}
         # FSM states, fault bits and plant actions: the constants of the LCM types (cpp/msgs).
-        self.S = fsm_status_t
+        self.S = g1lcm.fsm_status_t
         self.reset_action = {"stand": sim_control_t.RESET_STAND, "prone": sim_control_t.RESET_PRONE,
                              "supine": sim_control_t.RESET_SUPINE, "random": sim_control_t.RESET_FALLEN,
                              "side": sim_control_t.RESET_SIDE}

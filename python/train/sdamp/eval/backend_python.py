@@ -12,7 +12,7 @@ clamped to the active mode's range of the bundle.
 Before the policy starts, as the cpp backend does through g1_fsm: a standing start holds the
 default pose with the bundle's stand gains for Scenario.settle_s; a fallen start lies limp
 (kp 0, kd of the bundle's damping, like PASSIVE) for Scenario.settle_s with its settle pushes.
-Start poses are g1_sim's (sdamp.eval.startpose).
+Start poses are g1_sim's (sdamp.envs.startpose).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from sdamp import ASSETS_DIR
 from sdamp.eval.policy import LowState, ObservationBuilder, OnnxPolicy
 from sdamp.eval import fsm_states
 from sdamp.eval.rollout import MODE_FAST, MODE_NORMAL, Rollout
-from sdamp.eval.startpose import set_start_pose
+from sdamp.envs.startpose import set_start_pose
 from sdamp.eval.suites import Scenario
 from sdamp.robot import g1
 

@@ -1,34 +1,38 @@
 """g1_fsm's state codes as the evaluation records them (``Rollout.fsm_state``).
 
-The one source is the LCM type ``cpp/msgs/fsm_status_t.lcm``; its constants are read from the
-Python type lcm-gen writes into the build folder ($SDAMP_BUILD_DIR, default build/), which
-``make setup`` always builds.
+The one source is the LCM type ``cpp/msgs/fsm_status_t.lcm``: its ``const`` declarations are read
+from that file (a source file of the repository, so a Python-only evaluation needs no CMake
+build); ``tests/python/test_eval_policy.py`` checks them against the type lcm-gen builds.
 """
 
 from __future__ import annotations
 
-import os
-import sys
+import re
 from pathlib import Path
 
 from sdamp import REPO_ROOT
 
+LCM_FILE = REPO_ROOT / "cpp" / "msgs" / "fsm_status_t.lcm"
 
-def default_build_dir() -> Path:
-    """$SDAMP_BUILD_DIR or build/ of the repository."""
-    return Path(os.environ.get("SDAMP_BUILD_DIR", REPO_ROOT / "build")).resolve()
-
-
-def _fsm_status_t():
-    py = default_build_dir() / "cpp" / "msgs" / "python"
-    if not (py / "g1lcm" / "fsm_status_t.py").is_file():
-        raise ImportError(f"sdamp.eval: the lcm-gen Python types are not built ({py / 'g1lcm'}); run `make build`")
-    if str(py) not in sys.path:
-        sys.path.insert(0, str(py))
-    from g1lcm import fsm_status_t
-    return fsm_status_t
+_CONST = re.compile(r"\bconst\s+\w+\s+([^;]+);")
+_ITEM = re.compile(r"^\s*([A-Z_][A-Z0-9_]*)\s*=\s*(-?\d+)\s*$")
 
 
-_T = _fsm_status_t()
-PASSIVE, STAND, POLICY, FAST, DAMP = _T.PASSIVE, _T.STAND, _T.POLICY, _T.FAST, _T.DAMP
+def lcm_constants(path: Path = LCM_FILE) -> dict[str, int]:
+    """Every integer ``const`` of an LCM type file, by name (``{"PASSIVE": 1, ...}``).
+
+    Raises ValueError naming the file and the declaration it cannot read."""
+    text = re.sub(r"//[^\n]*", "", path.read_text())
+    out: dict[str, int] = {}
+    for decl in _CONST.findall(text):
+        for item in decl.split(","):
+            m = _ITEM.match(item)
+            if not m:
+                raise ValueError(f"{path}: cannot read the constant {item.strip()!r}")
+            out[m.group(1)] = int(m.group(2))
+    return out
+
+
+_C = lcm_constants()
+PASSIVE, STAND, POLICY, FAST, DAMP = _C["PASSIVE"], _C["STAND"], _C["POLICY"], _C["FAST"], _C["DAMP"]
 NAMES = {PASSIVE: "PASSIVE", STAND: "STAND", POLICY: "POLICY", FAST: "FAST", DAMP: "DAMP"}

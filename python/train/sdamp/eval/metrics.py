@@ -9,39 +9,11 @@ cannot be computed (no successful trial, fewer than two touchdowns) are ``None``
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
 import numpy as np
 
-from sdamp.amp import gate as _gate
 from sdamp.motions import quat as _quat
-
-
-@dataclass(frozen=True)
-class CriteriaCfg:
-    """Thresholds of the evaluation (issue 7), in one place.
-
-    Attributes:
-        settle_s: time after a command change excluded from the tracking error, s.
-        stand_height_m: standing means pelvis height >= this, m.
-        stand_tilt_deg: ... and tilt from vertical <= this, deg.
-        stand_hold_s: ... held continuously for this long, s.
-        stand_horizon_s: ... with the hold completed within this time from the start, s.
-        host_high_m: HoST's criterion: the base height ever above this, m ...
-        host_low_m: ... and never below this afterwards, m.
-        fall_height_m: fallen when the pelvis is below this, m ...
-        gate_threshold: ... or when the gate is on the recovery branch, |g_z + 1| > this (paper: 0.6).
-    """
-
-    settle_s: float = 1.5
-    stand_height_m: float = 0.65
-    stand_tilt_deg: float = 25.0
-    stand_hold_s: float = 2.0
-    stand_horizon_s: float = 10.0
-    host_high_m: float = 0.7
-    host_low_m: float = 0.5
-    fall_height_m: float = 0.45
-    gate_threshold: float = _gate.GATE_THRESHOLD
+from sdamp.robot import gate as _gate
+from sdamp.robot.standing import tilt_of_gravity_z
 
 
 def quat_rotate_inverse(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -64,25 +36,12 @@ def projected_gravity(quat_wxyz: np.ndarray) -> np.ndarray:
 
 def tilt_rad(quat_wxyz: np.ndarray) -> np.ndarray:
     """Angle between the body z axis and the world z axis, rad, in [0, pi]. Shape: (T,)."""
-    return np.arccos(np.clip(-projected_gravity(quat_wxyz)[:, 2], -1.0, 1.0))
+    return tilt_of_gravity_z(projected_gravity(quat_wxyz)[:, 2])
 
 
 def gate_signal(gravity_z: np.ndarray) -> np.ndarray:
-    """|g_z + 1| (the paper's gate input, ``sdamp.amp.gate.gate_signal``) as float64. Shape: (T,)."""
+    """|g_z + 1| (the paper's gate input, ``sdamp.robot.gate.gate_signal``) as float64. Shape: (T,)."""
     return _gate.gate_signal(np.asarray(gravity_z, dtype=np.float64))
-
-
-def fallen_mask(height_m: np.ndarray, gate: np.ndarray, cfg: CriteriaCfg = CriteriaCfg()) -> np.ndarray:
-    """True where the robot is fallen: pelvis below ``fall_height_m`` or gate on the rec branch.
-
-    Args:
-        height_m: pelvis height, m. Shape: (T,).
-        gate: |g_z + 1|. Shape: (T,).
-
-    Returns:
-        Bool. Shape: (T,).
-    """
-    return (np.asarray(height_m) < cfg.fall_height_m) | (np.asarray(gate) > cfg.gate_threshold)
 
 
 def first_fall_time(t_s: np.ndarray, fallen: np.ndarray, after_s: float = -math.inf) -> float | None:
@@ -124,77 +83,6 @@ def window_tracking_error(t_s: np.ndarray, vel_b: np.ndarray, ang_vel_b: np.ndar
             "mean_wz_rps": float(ang_vel_b[m, 2].mean()), "samples": int(m.sum())}
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Maximal runs of True as (start, end_exclusive) index pairs."""
-    m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
-    d = np.diff(m.astype(np.int8))
-    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
-
-
-def standing(height_m: np.ndarray, tilt: np.ndarray, cfg: CriteriaCfg = CriteriaCfg()) -> np.ndarray:
-    """True where the robot stands: pelvis height >= stand_height_m and tilt <= stand_tilt_deg.
-    Shapes: (T,), (T,) rad -> (T,) bool."""
-    return (np.asarray(height_m) >= cfg.stand_height_m) & (np.asarray(tilt) <= math.radians(cfg.stand_tilt_deg))
-
-
-def seconds_to_stand(height_m: np.ndarray, tilt: np.ndarray, rate_hz: float,
-                     cfg: CriteriaCfg = CriteriaCfg()) -> np.ndarray:
-    """For each frame of a clip, how long the clip itself takes from that frame to stand, s.
-
-    A frame stands for good when it and the frames after it are ``standing`` for
-    stand_hold_s x rate_hz frames (or to the clip's end). That is one frame less than
-    ``time_to_stand``'s hold, whose samples span stand_hold_s: 20 ms at 50 Hz, kept so that the
-    window counts of resets.rsi_recovery_window_s stay as measured. Returns, per frame, the time to
-    the first frame at or after it that stands for good: 0 where the frame does, inf where the clip
-    never does again. Shapes: (M,) m, (M,) rad -> (M,) s.
-    """
-    ok = standing(height_m, tilt, cfg)
-    m = ok.size
-    hold = int(np.ceil(cfg.stand_hold_s * rate_hz - 1e-9))
-    good = np.zeros(m, dtype=bool)
-    for a, b in _runs(ok):
-        good[a:b if b == m else max(a, b - hold + 1)] = True
-    idx = np.append(np.flatnonzero(good), -1)  # -1: no good frame after this one
-    nxt = idx[np.searchsorted(idx[:-1], np.arange(m))]
-    return np.where(nxt >= 0, (nxt - np.arange(m)) / rate_hz, np.inf)
-
-
-def time_to_stand(t_s: np.ndarray, height_m: np.ndarray, tilt: np.ndarray,
-                  cfg: CriteriaCfg = CriteriaCfg(), start_s: float | None = None) -> float | None:
-    """Time from ``start_s`` until the robot stands for good, s, or None (not a success).
-
-    Standing: pelvis height >= stand_height_m and tilt <= stand_tilt_deg. Success: standing at
-    every sample of [t_a, t_a + stand_hold_s] for some t_a with t_a + stand_hold_s <=
-    start_s + stand_horizon_s. Returns t_a - start_s of the first such t_a.
-
-    Args:
-        t_s: times, s. Shape: (T,).
-        height_m: pelvis height, m. Shape: (T,).
-        tilt: tilt from vertical, rad. Shape: (T,).
-        start_s: the trial's start, s (default: t_s[0]).
-    """
-    t_s = np.asarray(t_s, dtype=np.float64)
-    if start_s is None:
-        start_s = float(t_s[0])
-    ok = standing(height_m, tilt, cfg) & (t_s >= start_s - 1e-9)
-    eps = 1e-9
-    for a, b in _runs(ok):
-        t_a = t_s[a]
-        if t_a + cfg.stand_hold_s > start_s + cfg.stand_horizon_s + eps:
-            return None
-        if t_s[b - 1] - t_a >= cfg.stand_hold_s - eps:
-            return float(t_a - start_s)
-    return None
-
-
-def host_success(height_m: np.ndarray, cfg: CriteriaCfg = CriteriaCfg()) -> bool:
-    """HoST's standing-up success: the base height is ever above host_high_m and never below
-    host_low_m after the first time it is. Shape of height_m: (T,), m."""
-    h = np.asarray(height_m)
-    above = np.flatnonzero(h > cfg.host_high_m)
-    return bool(above.size) and bool(np.all(h[above[0]:] >= cfg.host_low_m))
-
-
 def summarize_times(times: list[float | None]) -> dict:
     """success_rate, median_time_s, p90_time_s over trials (None = failed trial).
 
@@ -213,13 +101,12 @@ def summarize_times(times: list[float | None]) -> dict:
 
 MIN_AIR_S = 0.08
 """A touchdown counts as a step only after this long off the ground (from the foot's last contact
-sample to the touchdown sample). Decision: at 50 Hz a stance foot of 16750 running 3 m/s lost
-contact for one or two samples (a rising edge 0.04 or 0.06 s after the last contact), the left
-foot 11 times and the right 6 in one window, each gap splitting a stance into two "strides"
-(cadence 343 steps/min where the 0.55 s clock steps 218); a real swing lasts far longer (0.3 s
-and more at every speed the policy is commanded), so 0.08 s rejects the gaps and keeps every step.
-The support and flight fractions stay per sample, unfiltered (policies/g1_unified/training_log.md,
-session 16)."""
+sample to the touchdown sample). Decision: at 50 Hz a stance foot running 3 m/s can lose
+contact for one or two samples (a rising edge 0.04 or 0.06 s after the last contact), and each
+gap would split a stance into two "strides" (a cadence of 343 steps/min where the 0.55 s clock
+steps 218); a real swing lasts far longer (0.3 s and more at every speed the policy is
+commanded), so 0.08 s rejects the gaps and keeps every step. The support and flight fractions
+are counted without this filter (``gait_stats``)."""
 
 
 def touchdowns(contact: np.ndarray, t_s: np.ndarray | None = None, min_air_s: float = 0.0) -> np.ndarray:
@@ -254,9 +141,10 @@ def gait_stats(t_s: np.ndarray, contact: np.ndarray, foot_pos_w: np.ndarray, min
     over the window's rows; support_rate_hz says the rate), else shares of samples
     (support_rate_hz = the sample rate). Decision: the physics rate, because a double support
     lasts one to three 50 Hz samples at 1 m/s and a gait locked to the control period is sampled
-    at the same instants of every step: at 1 m/s 17100 (shipped in sessions 16-17) shows 9.7 % double support at
-    50 Hz and 7.4 % at its 200 Hz physics rate, in the same window (training_log.md, session
-    17). The duty factors behind asymmetry_duty come from the same counts.
+    at the same instants of every step: a policy walking at 1 m/s read 9.7 % double support at
+    50 Hz and 7.4 % at its 200 Hz physics rate, in the same window
+    (policies/g1_unified/training_log.md). The duty factors behind asymmetry_duty come from the
+    same counts.
 
     Per foot, a stride spans two consecutive touchdowns (rises after at least ``min_air_s`` in
     the air, ``touchdowns``, in the samples):

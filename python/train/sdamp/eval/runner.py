@@ -10,22 +10,23 @@ import numpy as np
 from sdamp.eval import metrics as M
 from sdamp.eval.rollout import Rollout
 from sdamp.eval.suites import START_POSES, Scenario
+from sdamp.robot import standing as ST
 
 
-def derived(r: Rollout, cfg: M.CriteriaCfg) -> dict:
+def derived(r: Rollout, cfg: ST.CriteriaCfg) -> dict:
     """Per-sample signals of a rollout: height (m), tilt (rad), gate |g_z + 1|, fallen, v_b (m/s)."""
     g = M.projected_gravity(r.base_quat_wxyz)
     gate = M.gate_signal(g[:, 2])
     h = r.base_pos_w[:, 2]
     return {"height": h, "tilt": np.arccos(np.clip(-g[:, 2], -1.0, 1.0)), "gate": gate,
-            "fallen": M.fallen_mask(h, gate, cfg), "vel_b": M.quat_rotate_inverse(r.base_quat_wxyz, r.base_lin_vel_w)}
+            "fallen": ST.fallen_mask(h, gate, cfg), "vel_b": M.quat_rotate_inverse(r.base_quat_wxyz, r.base_lin_vel_w)}
 
 
 def _round_none(x):
     return None if x is None else float(x)
 
 
-def trial_metrics(s: Scenario, r: Rollout, cfg: M.CriteriaCfg) -> dict:
+def trial_metrics(s: Scenario, r: Rollout, cfg: ST.CriteriaCfg) -> dict:
     """The per-trial results of one scenario (kind-specific), JSON-ready."""
     d = derived(r, cfg)
     out: dict = {"name": s.name, "kind": s.kind, "start": s.start}
@@ -40,10 +41,10 @@ def trial_metrics(s: Scenario, r: Rollout, cfg: M.CriteriaCfg) -> dict:
         sl = r.slice(w.t0_s + cfg.settle_s, w.t1_s)
         out["gait"] = M.gait_stats(sl.t_s, sl.foot_contact, sl.foot_pos_w, support_substeps=sl.support_substeps) if fall is None else None
     elif s.kind == "recovery":
-        out["time_to_stand_s"] = M.time_to_stand(r.t_s, d["height"], d["tilt"], cfg)
-        out["host_success"] = M.host_success(d["height"][r.t_s <= cfg.stand_horizon_s + 1e-9], cfg)
+        out["time_to_stand_s"] = ST.time_to_stand(r.t_s, d["height"], d["tilt"], cfg)
+        out["host_success"] = ST.host_success(d["height"][r.t_s <= cfg.stand_horizon_s + 1e-9], cfg)
     elif s.kind in ("sequence", "demo"):
-        tts = M.time_to_stand(r.t_s, d["height"], d["tilt"], cfg)
+        tts = ST.time_to_stand(r.t_s, d["height"], d["tilt"], cfg)
         fall = None if tts is None else M.first_fall_time(r.t_s, d["fallen"], after_s=tts)
         out.update({"time_to_stand_s": tts, "fall_time_s": fall, "success": tts is not None and fall is None})
         out["max_speed_mps"] = float(np.max(d["vel_b"][:, 0])) if len(r.t_s) else None
@@ -53,7 +54,7 @@ def trial_metrics(s: Scenario, r: Rollout, cfg: M.CriteriaCfg) -> dict:
         fall = M.first_fall_time(r.t_s, d["fallen"], after_s=p.t_s)
         rec = None
         if fall is not None:
-            rec = M.time_to_stand(r.t_s, d["height"], d["tilt"], cfg, start_s=fall)
+            rec = ST.time_to_stand(r.t_s, d["height"], d["tilt"], cfg, start_s=fall)
         out.update({"impulse_ns": float(np.linalg.norm(p.impulse_w)),
                     "direction_deg": float(math.degrees(math.atan2(p.impulse_w[1], p.impulse_w[0]))),
                     "walking_before_push": before is None, "fell": fall is not None,
@@ -62,7 +63,7 @@ def trial_metrics(s: Scenario, r: Rollout, cfg: M.CriteriaCfg) -> dict:
     return out
 
 
-def aggregate(scenarios: list[Scenario], rollouts: list[Rollout], cfg: M.CriteriaCfg) -> dict:
+def aggregate(scenarios: list[Scenario], rollouts: list[Rollout], cfg: ST.CriteriaCfg) -> dict:
     """metrics.json's result sections from all trials: tracking, recovery, sequences, push,
     gait, gate, plus ``trials`` (every per-trial record)."""
     trials = [trial_metrics(s, r, cfg) for s, r in zip(scenarios, rollouts)]
@@ -129,7 +130,7 @@ def bundle_info(bundle_dir, bundle: dict) -> dict:
 
 
 def evaluate_backend(backend, bundle_dir, bundle: dict, suite: str, seed: int, out, kinds=None,
-                     progress: bool = True, cfg: M.CriteriaCfg = M.CriteriaCfg(), compare: dict | None = None,
+                     progress: bool = True, cfg: ST.CriteriaCfg = ST.CriteriaCfg(), compare: dict | None = None,
                      scenarios: list[Scenario] | None = None) -> dict:
     """Runs ``suite`` on ``backend`` and writes metrics.json, report.md, rollouts.npz and the
     plots into ``out``. Returns the metrics.

@@ -28,8 +28,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from sdamp.amp import gate as _gate
-from sdamp.amp.gate import GATE_THRESHOLD
+from sdamp.robot import gate as _gate
+from sdamp.robot.gate import GATE_THRESHOLD
 from sdamp.motions.model import body_ids
 from sdamp.motions.quat import projected_gravity, quat_rotate_inverse
 from sdamp.robot import g1

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 import sdamp
-from sdamp.amp.gate import gate_signal
+from sdamp.robot.gate import gate_signal
 from sdamp.motions.dataset import CLIP_NAMES, clip_filename
 from sdamp.motions.features import (FEATURE_DIM, FEATURE_LAYOUT, KEY_BODIES, feature_names, amp_features,
                                     key_body_pos_b)

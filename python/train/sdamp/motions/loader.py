@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sdamp.amp.gate import GATE_THRESHOLD, gate_signal
+from sdamp.robot.gate import GATE_THRESHOLD, gate_signal
 from sdamp.motions.dataset import COLUMN_NAMES, DATASET_JOINT_NAMES, NUM_COLUMNS, SOURCE_FPS
 from sdamp.motions.model import ModelInfo
 from sdamp.motions.quat import make_continuous, projected_gravity, quat_conjugate, quat_log, quat_mul, xyzw_to_wxyz

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from sdamp.amp.expert import ExpertSampler
-from sdamp.amp.gate import gate_signal, route_rec, tilt_deg_of_threshold, v_hat
+from sdamp.robot.gate import gate_signal, route_rec, tilt_deg_of_threshold, v_hat
 
 
 def test_gate_routes_strictly_above_threshold():
