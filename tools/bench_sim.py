@@ -1,4 +1,4 @@
-"""Real-time factor of g1_sim at a 2 ms physics step: the plant alone (--freerun) and in lockstep
+"""Real-time factor of g1_sim at its default physics step: the plant alone (--freerun) and in lockstep
 with g1_fsm --sync attached (the end-to-end loop), side by side; the last line is the lockstep
 real-time factor with g1_fsm (goal >= 5x).
 
@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 from sdamp import REPO_ROOT as ROOT, cmake_build
+from sdamp.robot import deploy
 
 BUILD = cmake_build.build_dir()
 
@@ -229,7 +230,7 @@ def bench_with_fsm(sim_s: float, dt: float, port: int, bundle: Path, band_off: b
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sim-seconds", type=float, default=20.0, help="simulated seconds per run")
-    parser.add_argument("--dt", type=float, default=0.002, help="physics step, s")
+    parser.add_argument("--dt", type=float, default=deploy.SIM_DT_S, help="physics step, s (default: g1_sim's)")
     parser.add_argument("--repeats", type=int, default=3, help="runs per configuration; the best is kept")
     parser.add_argument("--policy", type=Path, default=None,
                         help="policy bundle for g1_fsm (default: a fixture bundle)")

@@ -123,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
                "notice": notice, "trial": t, "phases": phases, "gate": gate}
     report.write_metrics(out / "metrics.json", metrics)
     report.save_rollouts(out / "rollouts.npz", [rollout])
-    timeline = report.plot_timeline(rollout, out / "timeline.png", cfg.gate_threshold,
+    timeline = report.plot_timeline(rollout, out / "timeline.png", cfg,
                                     f"{scenario.name}: {a.start} -> stand -> walk 1 m/s -> fast, run 2.5 m/s -> walk -> stop")
     video = None
     if not a.no_video:
@@ -133,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         write_video(poses, video, fps_of(bundle, fps), meshes, 320, 240, False, ROOT)
     lines = [f"# make demo: `{bundle['name']}` through g1_sim + g1_fsm", "", notice, "",
              "| metric | value |", "|---|---|",
-             f"| stood up (0.65 m, 25 deg, 2 s) | {report._fmt(t['time_to_stand_s'] is not None)} |",
+             f"| stood up ({report.stand_rule(cfg, short=True)}) | {report._fmt(t['time_to_stand_s'] is not None)} |",
              f"| time to stand (s) | {report._fmt(t['time_to_stand_s'])} |",
              f"| fell after standing at (s) | {report._fmt(t['fall_time_s'])} |",
              f"| sequence success | {report._fmt(t['success'])} |",

@@ -26,6 +26,8 @@ import shutil
 import sys
 from pathlib import Path
 
+from sdamp.robot import deploy
+
 ROOT = Path(__file__).resolve().parents[1]
 
 KINDS = ("tracking", "recovery", "sequence", "push")
@@ -42,8 +44,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--compare", help="another evaluation's output directory (its metrics.json) for the difference table")
     p.add_argument("--build-dir", help="CMake build folder with g1_sim and g1_fsm (default $SDAMP_BUILD_DIR or build/)")
     p.add_argument("--sim-dt", type=float, metavar="S",
-                   help="--backend cpp/both: g1_sim's physics step, s (default: g1_sim's own, 0.002); the bundle's "
-                        "policy period must be a whole number of steps. 0.005 is the training sim's step")
+                   help=f"--backend cpp/both: g1_sim's physics step, s (default: g1_sim's own, {deploy.SIM_DT_S!r}); "
+                        "the bundle's policy period must be a whole number of steps. The bundle's timing.sim_dt_s "
+                        "is the training sim's step")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p.parse_args(argv)
 

@@ -489,7 +489,7 @@ class Builder:
         base = self.urdf.root()
         if base != g1.BASE_BODY:
             raise GeneratorError(f"{self.urdf.path}: root link is {base!r}, expected {g1.BASE_BODY!r}")
-        pelvis = ET.SubElement(world, "body", name=base, pos=fmt([0, 0, g1.DEFAULT_BASE_HEIGHT_GUESS]))
+        pelvis = ET.SubElement(world, "body", name=base, pos=fmt([0, 0, 0]))  # generate() sets the stand height
         ET.SubElement(pelvis, "freejoint", name="floating_base_joint")
         self.add_link(pelvis, base)
         if self.hinge_order != list(g1.JOINT_NAMES):

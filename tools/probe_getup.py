@@ -11,9 +11,10 @@ states and the flat ones lying prone, supine or on a flank. Each start runs RUN_
 recipe with the actor's mean action at a zero command for ``--seconds``, no pushes, no noise,
 no long-down limit. Per start bin it prints:
 
-- ``stood``: share of robots standing for 2 s within the horizon (pelvis >= 0.65 m, tilt <= 25
-  deg: the evaluation's criterion, ``sdamp.robot.standing.time_to_stand``), and their median time;
-- ``host``: share passing HoST's criterion (pelvis ever above 0.7 m, never below 0.5 m after);
+- ``stood``: share of robots that stand up within the horizon by the evaluation's criterion
+  (``sdamp.robot.standing.time_to_stand`` with ``CriteriaCfg``'s height, tilt and hold), and
+  their median time;
+- ``host``: share passing HoST's criterion (``sdamp.robot.standing.host_success``);
 - ``max height``: mean over robots of the highest pelvis height reached, m;
 - ``up at end``: share not fallen (the env's definition) at the last step.
 
@@ -120,15 +121,20 @@ def probe(run_dir: Path, ckpt: Path, robots: int, seconds: float, seed: int) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
+    from sdamp.robot.standing import CriteriaCfg
+
+    crit = CriteriaCfg()
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     p.add_argument("--checkpoint", type=Path, default=None, help="default: the run's newest checkpoint")
     p.add_argument("--robots", type=int, default=16, help="robots per start bin")
-    p.add_argument("--seconds", type=float, default=10.0, help="horizon of each start (the evaluation's: 10 s)")
+    p.add_argument("--seconds", type=float, default=crit.stand_horizon_s,
+                   help=f"horizon of each start (default: the evaluation's, {crit.stand_horizon_s:g} s)")
     p.add_argument("--seed", type=int, default=0, help="picks the start frames")
     args = p.parse_args(argv)
-    if not args.seconds >= 2.0:
-        p.error(f"--seconds: {args.seconds} must be >= 2 (standing is counted once held for 2 s)")
+    if not args.seconds >= crit.stand_hold_s:
+        p.error(f"--seconds: {args.seconds} must be >= {crit.stand_hold_s:g} "
+                f"(standing is counted once held for {crit.stand_hold_s:g} s)")
     from sdamp.eval.probe import checked_run_and_checkpoint
 
     ckpt = checked_run_and_checkpoint(p, args)

@@ -28,9 +28,6 @@ namespace {
 
 using RowMajorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-// ---------------------------------------------------------------------------------------------
-// Kernels
-
 void Transpose(const float* src, int64_t rows, int64_t cols, float* dst) {
   for (int64_t r = 0; r < rows; ++r) {
     for (int64_t c = 0; c < cols; ++c) dst[c * rows + r] = src[r * cols + c];
@@ -190,13 +187,16 @@ void Execute(Step& s) {
 
 namespace {
 
-// ---------------------------------------------------------------------------------------------
-// Node preparation
-
 // The node being prepared. A handler reads its inputs and attributes through these helpers,
 // creates the output with NewOutput and, for an operator evaluated at run time, fills step and
 // data_inputs (the step is computed at load instead when every data input is constant).
 struct NodeCtx {
+  NodeCtx(OnnxModel::Impl& model, const onnx::NodeProto& n, int index)
+      : m(model),
+        node(n),
+        where("node " + std::to_string(index) + (n.name().empty() ? "" : " '" + n.name() + "'") +
+              " (" + n.op_type() + ")") {}
+
   OnnxModel::Impl& m;
   const onnx::NodeProto& node;
   std::string where;  // "node 3 'name' (Gemm)": the prefix of every message
@@ -746,9 +746,7 @@ PrepareFn FindPrepare(const std::string& op_type) {
 
 void PrepareNode(OnnxModel::Impl& m, const onnx::NodeProto& node, int index) {
   const std::string& op = node.op_type();
-  NodeCtx ctx{m, node,
-              "node " + std::to_string(index) +
-                  (node.name().empty() ? "" : " '" + node.name() + "'") + " (" + op + ")"};
+  NodeCtx ctx(m, node, index);
   if (!(node.domain().empty() || node.domain() == "ai.onnx")) {
     m.Fail(ctx.where + ": unsupported operator " + node.domain() + ":" + op);
   }

@@ -10,6 +10,7 @@ import pytest
 
 from sdamp.cmake_build import build_dir
 from sdamp.eval.backend_cpp import CppBackend, missing_binaries
+from sdamp.robot import deploy
 
 BUILD = build_dir()
 MISSING = missing_binaries(BUILD)
@@ -45,7 +46,8 @@ def test_standing_start_runs_in_policy_from_the_keyframe_height(bundle, backend)
     assert len(r.t_s) == 75 and r.t_s[1] == pytest.approx(0.02)
     assert r.fsm_state[0] == 3                        # POLICY from t = 0
     assert 4 in r.fsm_state                           # fast mode entered as the scenario asks
-    assert abs(r.base_pos_w[0, 2] - 0.757) < 0.03     # stood at the keyframe height when POLICY began
+    stand_z = backend.fk_model.key("stand").qpos[2]   # the model g1_sim runs: its stand keyframe
+    assert abs(r.base_pos_w[0, 2] - stand_z) < 0.03   # stood at the keyframe height when POLICY began
     assert r.foot_contact[0].all()
     # The foot sites by forward kinematics are under the hips, near the floor.
     assert np.all(np.abs(r.foot_pos_w[0, :, 2]) < 0.06)
@@ -97,16 +99,18 @@ def test_cpp_evaluation_writes_metrics_and_the_difference_table(bundle, tmp_path
 
 
 def test_sim_dt_sets_g1_sims_step_and_is_noted(bundle, tmp_path):
-    """CppBackend(sim_dt_s=0.005) runs g1_sim at the training sim's 5 ms step: each 20 ms sample
-    then covers 0.02 / 0.005 = 4 physics steps in sim_truth_t.support_substeps (10 at g1_sim's own
-    2 ms), and the evaluation notes the non-default step in metrics.json."""
+    """CppBackend(sim_dt_s=the bundle's timing.sim_dt_s) runs g1_sim at the training sim's step:
+    each policy-period sample then covers timing.decimation physics steps in
+    sim_truth_t.support_substeps, and the evaluation notes the non-default step in metrics.json."""
     d, b = bundle
     from sdamp.eval.runner import evaluate_backend
+    sim_dt, decimation = b["timing"]["sim_dt_s"], b["timing"]["decimation"]
+    assert sim_dt != deploy.SIM_DT_S  # not g1_sim's own step
     sc = [short(b, "track_normal_vx+1.0_vy+0.0_wz+0.0", 1.0)]
-    with CppBackend(d, b, build_dir=BUILD, log_dir=tmp_path, port_offset=30, sim_dt_s=0.005) as be:
+    with CppBackend(d, b, build_dir=BUILD, log_dir=tmp_path, port_offset=30, sim_dt_s=sim_dt) as be:
         cmd = be.cmd_line["g1_sim"]
-        assert cmd[cmd.index("--dt") + 1] == "0.005"
+        assert cmd[cmd.index("--dt") + 1] == repr(sim_dt)
         r = be.run(sc[0])
         m = evaluate_backend(be, d, b, "quick", 0, tmp_path / "cpp", progress=False, scenarios=sc)
-    assert (r.support_substeps[1:, 0] == 4).all()
-    assert "g1_sim ran with --dt 0.005 s, not its default" in m["notes"]
+    assert (r.support_substeps[1:, 0] == decimation).all()
+    assert f"g1_sim ran with --dt {sim_dt!r} s, not its default" in m["notes"]

@@ -3,7 +3,8 @@
 The robot side publishes G1_LOW_STATE at 500 Hz from a thread (a still robot at the bundle's
 default pose plus a known offset) and records G1_LOW_CMD and G1_FSM_STATUS. Oracles are the
 bundle's own numbers (gains and limits mapped through motor_index), the transition table of
-docs/fsm.md, the 50 ms watchdog and the 1 m/s^2 command rate limit.
+docs/fsm.md, the stale-state watchdog and the command rate limit (sdamp.robot.deploy, the
+source of g1_fsm's defaults).
 
 Run inside the private network namespace: scripts/netns.sh .venv/bin/python -m pytest tests/integration
 The binary: $SDAMP_G1_FSM, else $SDAMP_BUILD_DIR/cpp/fsm/g1_fsm (default build/).
@@ -25,6 +26,7 @@ import numpy as np
 import pytest
 
 from sdamp.cmake_build import build_dir, lcm_types
+from sdamp.robot import deploy
 
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = build_dir()
@@ -38,7 +40,8 @@ S = fsm_status_t
 PASSIVE, STAND, POLICY, FAST, DAMP = S.PASSIVE, S.STAND, S.POLICY, S.FAST, S.DAMP
 FAULT_STALE, FAULT_NAN_STATE, FAULT_ESTOP = S.FAULT_STALE_STATE, S.FAULT_NAN_STATE, S.FAULT_ESTOP
 POSE_OFFSET_RAD = 0.05   # the robot stands this far from default_pos in every joint
-RATE_VX = 1.0            # m/s^2, docs/fsm.md
+RATE_VX = deploy.FSM_RATE_LIMIT[0]       # m/s^2
+STALE_US = deploy.FSM_STALE_LIMIT_US     # no low state for longer -> DAMP
 PERIOD_US = 20000
 _ports = itertools.count(7711)
 TIMING: dict[str, object] = {}
@@ -300,7 +303,7 @@ def test_walks_passive_stand_policy_fast_policy(rig):
     assert ramp.state == FAST and ramp.fast_mode
     back = robot.wait_status(lambda m: m.state == POLICY, since, timeout=4.0)
     assert not back.fast_mode
-    assert 1.0 - 0.02 - 1e-6 <= back.cmd_vx <= 1.0 + 1e-6
+    assert 1.0 - RATE_VX * PERIOD_US * 1e-6 - 1e-6 <= back.cmd_vx <= 1.0 + 1e-6
     with robot.cond:
         seen = [m for m in robot.statuses[i_fast:] if m.seq <= back.seq]
     vx = np.array([m.cmd_vx for m in seen])
@@ -355,9 +358,9 @@ def test_silent_robot_damps_within_100_ms(rig):
     detect_ms = (s.utime - t_last) / 1000.0
     TIMING["stale_to_damp_ms"] = detect_ms
     print(f"g1_fsm: last low state -> DAMP status {detect_ms:.1f} ms, age {s.low_state_age_us} us")
-    assert 50.0 < detect_ms <= 100.0
+    assert STALE_US / 1000.0 < detect_ms <= 100.0
     assert s.fault_bits & FAULT_STALE
-    assert 50000 < s.low_state_age_us <= 100000
+    assert STALE_US < s.low_state_age_us <= 100000
     c = robot.cmd_after(s)
     np.testing.assert_array_equal(c.kp, np.zeros(29))
     np.testing.assert_array_equal(np.float32(c.kd), motor_order(b, b["damping"]["kd"]))
@@ -473,7 +476,7 @@ def test_sync_mode_answers_each_low_state_once_and_is_deterministic(rig):
     since = robot.mark()
     s = robot.wait_status(lambda m: m.state == DAMP, since, timeout=1.0)
     TIMING["sync_stale_to_damp_ms"] = (s.utime - t_last) / 1000.0
-    assert 50.0 < (s.utime - t_last) / 1000.0 <= 100.0
+    assert STALE_US / 1000.0 < (s.utime - t_last) / 1000.0 <= 100.0
 
 
 @pytest.mark.parametrize("rig", [("--sync",)], indirect=True)

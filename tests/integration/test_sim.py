@@ -15,13 +15,13 @@ import pytest
 
 import bench_sim as harness
 from sdamp.cmake_build import lcm_types
-from sdamp.robot import g1
+from sdamp.robot import deploy, g1
 
 pytestmark = pytest.mark.skipif(not harness.in_netns(),
                                 reason="LCM tests run inside scripts/netns.sh (private network namespace)")
 
 SCENE = harness.ROOT / "assets" / "g1" / "scene.xml"
-SUBSTEPS = 10  # physics steps per 0.02 s control period at g1_sim's default --dt 0.002 s
+SUBSTEPS = round(deploy.SIM_CONTROL_PERIOD_S / deploy.SIM_DT_S)  # per control period, g1_sim's defaults
 PORTS = iter(range(7820, 7900))
 
 
@@ -187,11 +187,13 @@ def test_two_lockstep_runs_are_bit_identical(msgs):
 
 
 def test_stale_command_makes_the_motors_limp(msgs):
-    """--control-period 0.06: the command taken at a period's start is 58 ms old at the sampled
-    substep (> 50 ms timeout), so the state reports zero torque; with 0.04 it is 38 ms old."""
+    """The command taken at a period's start is (period - dt) old at the sampled substep: with a
+    period of g1_sim's command timeout + 5 dt it is 4 substeps over the timeout, so the state
+    reports zero torque; with timeout - 5 dt it is 6 substeps under."""
     tau_ff = [1.0] * 29
-    for period, limp in (("0.06", True), ("0.04", False)):
-        ls = Lockstep(msgs, "--control-period", period, "--scenario", "band")
+    dt, timeout = deploy.SIM_DT_S, deploy.SIM_COMMAND_TIMEOUT_S
+    for period, limp in ((timeout + 5 * dt, True), (timeout - 5 * dt, False)):
+        ls = Lockstep(msgs, "--control-period", f"{period:.9g}", "--scenario", "band")
         try:
             s, _ = ls.next_state()
             ls.bus.publish("G1_LOW_CMD", stand_cmd(msgs, s.seq, tau_ff=tau_ff, kp=np.zeros(29)))
@@ -318,7 +320,7 @@ def test_realtime_paces_to_the_wall_clock_and_publishes_at_500_hz(msgs):
     bus = harness.Bus(url)
     bus.listen("G1_LOW_STATE", msgs.low_state_t)
     t0 = time.monotonic()
-    proc = harness.start_plant(url, "--realtime", "--duration", "1.0", "--scenario", "band")
+    proc = harness.start_plant(url, "--realtime", "--state-rate", "500", "--duration", "1.0", "--scenario", "band")
     bus.wait(lambda: proc.poll() is not None, 20.0)
     bus.spin(0.1)
     wall = time.monotonic() - t0

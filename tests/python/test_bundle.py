@@ -1,5 +1,6 @@
 """Policy bundle: the exporter (sdamp.export), the Python validator, and the C++ loader through
-sdamp_cpp agree; the generated C++ motor table equals its generator's output."""
+sdamp_cpp agree; the generated C++ headers (motor table, deploy defaults, observation terms) equal
+their generator's output."""
 
 from __future__ import annotations
 
@@ -16,12 +17,12 @@ import onnxruntime as ort
 import pytest
 import torch
 
+import make_cpp_headers
 import make_fixture_bundle
-import make_motor_table
 from sdamp.cmake_build import cpp_module
 from sdamp.export import BundleError, ObsTermSpec, g1_bundle_spec, load_bundle, write_bundle
 from sdamp.export import bundle as bundle_mod
-from sdamp.robot import g1
+from sdamp.robot import deploy, g1
 
 sdamp_cpp = cpp_module()
 
@@ -47,10 +48,22 @@ def _copy_with(src: Path, dst: Path, mutate=None, onnx_bytes: bytes | None = Non
     return dst
 
 
-def test_motor_table_header_equals_generator_output():
-    committed = (ROOT / "cpp" / "common" / "g1_motor_table.h").read_text()
-    assert committed == make_motor_table.render()
-    assert f'"{g1.JOINT_NAMES[0]}",' in committed and f'"{g1.JOINT_NAMES[28]}",' in committed
+def test_generated_headers_equal_generator_output(tmp_path):
+    """cpp/common's headers of Python facts (motor table, deploy defaults, observation terms) are
+    committed as tools/make_cpp_headers.py writes them; --check finds one that is not."""
+    headers = make_cpp_headers.render_all()
+    assert set(headers) == {"g1_motor_table.h", "g1_deploy_defaults.h", "g1_obs_terms.h"}
+    for name, text in headers.items():
+        assert (ROOT / "cpp" / "common" / name).read_text() == text, f"cpp/common/{name}: run tools/make_cpp_headers.py"
+    assert make_cpp_headers.main(["--check"]) == 0
+    table, defaults, terms = (headers[n] for n in ("g1_motor_table.h", "g1_deploy_defaults.h", "g1_obs_terms.h"))
+    assert f'"{g1.JOINT_NAMES[0]}",' in table and f'"{g1.JOINT_NAMES[28]}",' in table
+    assert f"kFsmStaleLimitUs = {deploy.FSM_STALE_LIMIT_US};" in defaults
+    assert f"kSimDtS = {deploy.SIM_DT_S!r};" in defaults and f"kFsmRateLimitVy = {deploy.FSM_RATE_LIMIT[1]!r}f;" in defaults
+    assert all(f'{{"{n}", {d}}},' in terms for n, d in bundle_mod.TERM_DIMS.items())
+    assert make_cpp_headers.main(["--out-dir", str(tmp_path)]) == 0
+    (tmp_path / "g1_deploy_defaults.h").write_text(defaults.replace("50000", "40000"))
+    assert make_cpp_headers.main(["--check", "--out-dir", str(tmp_path)]) == 1
 
 
 def test_term_dims_match_the_env_registry():

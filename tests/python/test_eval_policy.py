@@ -19,7 +19,7 @@ from sdamp.eval import metrics as M
 from sdamp.eval.policy import LowState, ObservationBuilder, load_bundle_json
 from sdamp.envs.startpose import Mt19937_64, set_start_pose
 from sdamp.eval.suites import RAMP_RATE, SUITES, build_suite, scenario_by_name, trial_seed
-from sdamp.robot import g1
+from sdamp.robot import deploy, g1
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -158,6 +158,8 @@ def test_command_ramps_at_the_documented_rates_and_windows_start_after_the_ramp(
     assert s.command_at(2.0)[0] == pytest.approx(RAMP_RATE[0] * 1.0)
     assert s.command_at(10.0)[0] == 3.0 and s.command_at(0.0)[3] is True
     assert s.windows[0].t0_s == pytest.approx(1.0 + 3.0 / RAMP_RATE[0])
+    # Below g1_fsm's rate limit on every axis: the FSM's shaper passes the ramp through.
+    assert all(0.0 < r < limit for r, limit in zip(RAMP_RATE, deploy.FSM_RATE_LIMIT))
 
 
 def test_unknown_scenario_names_the_examples():

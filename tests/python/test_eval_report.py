@@ -1,11 +1,13 @@
-"""Report helpers: the python-versus-cpp table and exact-float metrics files."""
+"""Report helpers: the python-versus-cpp table, exact-float metrics files and the criteria text."""
 
+import dataclasses
 import json
 import math
 
 import pytest
 
 from sdamp.eval import report
+from sdamp.robot import standing as ST
 
 
 def metrics(err, rate, share):
@@ -29,3 +31,14 @@ def test_metrics_file_round_trips_exact_floats_and_refuses_nan(tmp_path):
     assert j["v"] == x and j["t"] == 1 / 3
     with pytest.raises(ValueError):
         report.write_metrics(tmp_path / "n.json", {"v": math.nan})
+
+
+def test_criteria_text_is_written_from_the_criteria_values():
+    cfg = ST.CriteriaCfg(stand_height_m=0.6, stand_tilt_deg=30.0, stand_hold_s=1.5, stand_horizon_s=8.0,
+                         host_high_m=0.72, host_low_m=0.48)
+    assert report.stand_rule(cfg) == "pelvis >= 0.6 m and tilt <= 30 deg held 1.5 s, within 8 s"
+    assert report.stand_rule(cfg, short=True) == "0.6 m, 30 deg, 1.5 s"
+    assert report.host_rule(cfg) == "height ever > 0.72 m, never < 0.48 m after"
+    assert report.host_rule(cfg, short=True) == "0.72 m / 0.48 m"
+    assert report.criteria({"criteria": dataclasses.asdict(cfg)}) == cfg
+    assert report.criteria({}) == ST.CriteriaCfg()

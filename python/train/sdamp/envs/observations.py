@@ -11,6 +11,7 @@ from typing import Callable
 
 import numpy as np
 
+from sdamp.export.bundle import TERM_DIMS
 from sdamp.motions.quat import projected_gravity as _projected_gravity
 from sdamp.robot import g1
 
@@ -117,15 +118,11 @@ class ObsTerm:
 
 
 OBS_TERMS: dict[str, ObsTerm] = {
-    "base_ang_vel": ObsTerm(base_ang_vel, 3),
-    "projected_gravity": ObsTerm(projected_gravity, 3),
-    "velocity_commands": ObsTerm(velocity_commands, 3),
-    "joint_pos_rel": ObsTerm(joint_pos_rel, g1.NUM_JOINTS),
-    "joint_vel": ObsTerm(joint_vel, g1.NUM_JOINTS),
-    "last_action": ObsTerm(last_action, g1.NUM_JOINTS),
-    "gait_phase": ObsTerm(gait_phase, 2),
+    fn.__name__: ObsTerm(fn, TERM_DIMS[fn.__name__])
+    for fn in (base_ang_vel, projected_gravity, velocity_commands, joint_pos_rel, joint_vel, last_action, gait_phase)
 }
-"""Registry: term name (docs/bundle.md) -> function and dimension."""
+"""Registry: term name (the function's name, a term of the bundle schema) -> function and
+dimension (the schema's ``sdamp.export.TERM_DIMS``)."""
 
 
 class ObservationBuilder:

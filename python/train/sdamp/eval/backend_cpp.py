@@ -20,7 +20,8 @@ t = 0 is the tick whose low state g1_fsm answered in POLICY for the first time. 
 comes from G1_SIM_TRUTH; foot positions from MuJoCo forward kinematics of the truth base pose and
 the low state's joint angles on the same model file; the command given to the policy, the mode
 and the FSM state from G1_FSM_STATUS. A trial during which g1_fsm faulted for a stale state (the
-machine stalled this process for more than g1_fsm's 50 ms watchdog) is started over, up to
+machine stalled this process for longer than g1_fsm's stale-state limit,
+``sdamp.robot.deploy.FSM_STALE_LIMIT_US``) is started over, up to
 MAX_ATTEMPTS times; ``retries`` counts them and the report says how many.
 """
 
@@ -38,6 +39,7 @@ import numpy as np
 from sdamp import ASSETS_DIR, REPO_ROOT, cmake_build
 from sdamp.eval.rollout import MODE_FAST, MODE_NORMAL, Rollout
 from sdamp.eval.suites import Scenario
+from sdamp.robot import deploy
 
 SIM_PORT = 7667
 FSM_PORT = 7668
@@ -291,7 +293,8 @@ class CppBackend:
                 return r
             self.retries += 1
         raise CppBackendError(f"cpp backend: {scenario.name}: g1_fsm faulted on a stale low state {MAX_ATTEMPTS} times "
-                              "(this process was stalled > 50 ms each time; is the machine overloaded?)")
+                              f"(this process was stalled > {deploy.FSM_STALE_LIMIT_US / 1000:g} ms each time; "
+                              "is the machine overloaded?)")
 
     def _run_once(self, s: Scenario, on_step=None) -> Rollout | None:
         if not self._prepare(s):

@@ -13,7 +13,7 @@ import numpy as np
 from sdamp.eval import fsm_states
 from sdamp.eval import metrics as M
 from sdamp.eval.rollout import Rollout
-
+from sdamp.robot import standing as ST
 
 
 def write_metrics(path: Path, metrics: dict) -> None:
@@ -37,6 +37,26 @@ def _plt():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
+
+
+def criteria(metrics: dict) -> ST.CriteriaCfg:
+    """The criteria an evaluation was judged by (its metrics' ``criteria``; default: CriteriaCfg())."""
+    return ST.CriteriaCfg(**metrics.get("criteria", {}))
+
+
+def stand_rule(cfg: ST.CriteriaCfg, short: bool = False) -> str:
+    """The standing-up success of ``cfg`` in words (``short``: height, tilt and hold only)."""
+    if short:
+        return f"{cfg.stand_height_m:g} m, {cfg.stand_tilt_deg:g} deg, {cfg.stand_hold_s:g} s"
+    return (f"pelvis >= {cfg.stand_height_m:g} m and tilt <= {cfg.stand_tilt_deg:g} deg held {cfg.stand_hold_s:g} s, "
+            f"within {cfg.stand_horizon_s:g} s")
+
+
+def host_rule(cfg: ST.CriteriaCfg, short: bool = False) -> str:
+    """HoST's standing-up success of ``cfg`` in words (``short``: the two heights only)."""
+    if short:
+        return f"{cfg.host_high_m:g} m / {cfg.host_low_m:g} m"
+    return f"height ever > {cfg.host_high_m:g} m, never < {cfg.host_low_m:g} m after"
 
 
 def _fmt(x, nd=3) -> str:
@@ -70,7 +90,7 @@ def plot_tracking(metrics: dict, out: Path) -> Path:
     ax[0].set_xlabel("commanded vx (m/s)")
     ax[0].set_ylabel("measured vx, body frame (m/s)")
     ax[0].legend(fontsize=8)
-    ax[0].set_title("forward tracking (after 1.5 s settle)")
+    ax[0].set_title(f"forward tracking (after {criteria(metrics).settle_s:g} s settle)")
     ax[1].set_xlabel("commanded vx (m/s)")
     ax[1].set_ylabel("mean |v_xy - cmd| (m/s)")
     ax[1].set_title("tracking error (x = fell)")
@@ -84,6 +104,7 @@ def plot_tracking(metrics: dict, out: Path) -> Path:
 def plot_time_to_stand(metrics: dict, out: Path) -> Path:
     """Distribution of the time to stand per start pose, and success rates (ours and HoST's)."""
     plt = _plt()
+    cfg = criteria(metrics)
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     poses = list(metrics["recovery"])
     data = [[x for x in metrics["recovery"][p]["times_s"] if x is not None] for p in poses]
@@ -93,11 +114,11 @@ def plot_time_to_stand(metrics: dict, out: Path) -> Path:
             ax[0].boxplot([d], positions=[i], widths=0.5)
     ax[0].set_xticks(range(len(poses)), poses)
     ax[0].set_ylabel("time to stand (s)")
-    ax[0].set_ylim(0, 10)
+    ax[0].set_ylim(0, cfg.stand_horizon_s)
     ax[0].set_title("time to stand (successful trials)")
     x = np.arange(len(poses))
-    ax[1].bar(x - 0.2, [metrics["recovery"][p]["success_rate"] for p in poses], 0.4, label="ours (0.65 m, 25 deg, 2 s)")
-    ax[1].bar(x + 0.2, [metrics["recovery"][p]["host_success_rate"] for p in poses], 0.4, label="HoST (0.7 m / 0.5 m)")
+    ax[1].bar(x - 0.2, [metrics["recovery"][p]["success_rate"] for p in poses], 0.4, label=f"ours ({stand_rule(cfg, short=True)})")
+    ax[1].bar(x + 0.2, [metrics["recovery"][p]["host_success_rate"] for p in poses], 0.4, label=f"HoST ({host_rule(cfg, short=True)})")
     ax[1].set_xticks(x, poses)
     ax[1].set_ylim(0, 1.05)
     ax[1].set_ylabel("success rate")
@@ -171,9 +192,11 @@ def plot_gate(metrics: dict, out: Path) -> Path:
     return p
 
 
-def plot_timeline(r: Rollout, out_file: Path, threshold: float, title: str = "") -> Path:
-    """Sequence timeline: command and measured forward speed, pelvis height, gate branch, FSM state."""
+def plot_timeline(r: Rollout, out_file: Path, cfg: ST.CriteriaCfg, title: str = "") -> Path:
+    """Sequence timeline: command and measured forward speed, pelvis height (with cfg's standing
+    height), gate branch (cfg's threshold), FSM state."""
     plt = _plt()
+    threshold = cfg.gate_threshold
     g = M.projected_gravity(r.base_quat_wxyz)
     gate = M.gate_signal(g[:, 2])
     vb = M.quat_rotate_inverse(r.base_quat_wxyz, r.base_lin_vel_w)
@@ -184,7 +207,7 @@ def plot_timeline(r: Rollout, out_file: Path, threshold: float, title: str = "")
     ax[0].set_ylabel("m/s")
     ax[0].legend(fontsize=8, loc="upper left")
     ax[1].plot(r.t_s, r.base_pos_w[:, 2], "tab:green")
-    ax[1].axhline(0.65, color="gray", ls=":", lw=1)
+    ax[1].axhline(cfg.stand_height_m, color="gray", ls=":", lw=1)
     ax[1].set_ylabel("pelvis height (m)")
     ax[2].plot(r.t_s, gate, "tab:purple", lw=1)
     ax[2].axhline(threshold, color="red", ls="--", lw=1)
@@ -237,7 +260,7 @@ def make_plots(metrics: dict, rollouts: list[Rollout], out: Path) -> list[Path]:
     for pose in ("supine", "prone"):
         r = next((r for n, r in by.items() if n.startswith(f"sequence_{pose}") or n == f"demo_{pose}"), None)
         if r is not None:
-            paths.append(plot_timeline(r, out / f"sequence_{pose}.png", metrics["gate"]["threshold"],
+            paths.append(plot_timeline(r, out / f"sequence_{pose}.png", criteria(metrics),
                                        f"{r.name}: supine/prone -> stand -> walk 1 m/s -> fast -> run 2.5 m/s -> walk -> stop"))
     return paths
 
@@ -279,12 +302,14 @@ def write_report(out: Path, metrics: dict, plots: list[Path], compare: dict | No
     """report.md: headline tables of every section, links to the plots, and the python-vs-cpp
     table when ``compare`` (the other backend's metrics) is given."""
     b = metrics["bundle"]
+    cfg = criteria(metrics)
     L = [f"# Evaluation of `{b['name']}`", "",
          f"bundle `{b['path']}` (source: {b['source']}, onnx sha256 {b['onnx_sha256'][:12]}...), "
          f"backend `{metrics['backend']}`, suite `{metrics['suite']}`, seed {metrics['seed']}", ""]
     if metrics.get("notes"):
         L += ["Notes:", ""] + [f"- {n}" for n in metrics["notes"]] + [""]
-    L += ["## Velocity tracking", "", "Error: mean body-frame |v_xy - cmd| after a 1.5 s settle in each command window.", "",
+    L += ["## Velocity tracking", "",
+          f"Error: mean body-frame |v_xy - cmd| after a {cfg.settle_s:g} s settle in each command window.", "",
           "| mode | cmd vx | cmd vy | cmd wz | err (m/s) | yaw err (rad/s) | mean vx (m/s) | mean vy (m/s) | mean wz (rad/s) | survived | fell at (s) |",
           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for t in metrics["tracking"]:
@@ -292,12 +317,13 @@ def write_report(out: Path, metrics: dict, plots: list[Path], compare: dict | No
                  f"{_fmt(t['err_wz_rps'])} | {_fmt(t['mean_vx_mps'])} | {_fmt(t.get('mean_vy_mps'))} | "
                  f"{_fmt(t.get('mean_wz_rps'))} | {_fmt(t['survived'])} | {_fmt(t.get('fall_time_s'), 2)} |")
     L += ["", "## Getting up", "",
-          "Success: pelvis >= 0.65 m and tilt <= 25 deg held 2 s, within 10 s. HoST: height ever > 0.7 m, never < 0.5 m after.", "",
+          f"Success: {stand_rule(cfg)}. HoST: {host_rule(cfg)}.", "",
           "| start | trials | success | median time (s) | p90 time (s) | HoST success |", "|---|---|---|---|---|---|"]
     for p, s in metrics["recovery"].items():
         L.append(f"| {p} | {s['trials']} | {_fmt(s['success_rate'])} | {_fmt(s['median_time_s'])} | {_fmt(s['p90_time_s'])} | {_fmt(s['host_success_rate'])} |")
     sq = metrics["sequences"]
-    L += ["", "## Sequences", "", "supine/prone -> stand -> walk 1 m/s -> fast -> run 2.5 m/s -> walk -> stop; success = stood up within 10 s, no fall after.", "",
+    L += ["", "## Sequences", "", "supine/prone -> stand -> walk 1 m/s -> fast -> run 2.5 m/s -> walk -> stop; "
+          f"success = stood up within {cfg.stand_horizon_s:g} s, no fall after.", "",
           "| start | trials | success |", "|---|---|---|"]
     for p, s in sq.get("per_start", {}).items():
         L.append(f"| {p} | {s['trials']} | {_fmt(s['success_rate'])} |")

@@ -39,6 +39,14 @@ class Rollout:
             previous sample and this one (row 0: whatever preceded the first sample; nothing on
             the python backend): [steps, steps with the left foot in contact, with the right,
             with both]. Shape: (T, 4), int; None where a backend cannot give it.
+        joint_pos: joint angles, motor order (``g1.JOINT_NAMES``), the plant's truth (no sensor
+            noise or latency), rad. Shape: (T, 29); None where a backend cannot give it.
+        joint_vel: joint velocities, motor order, truth, rad/s. Shape: (T, 29); None likewise.
+        joint_tau: motor torques applied at the sample's instant (the PD's output after the
+            effort clamp), motor order, N m. Shape: (T, 29); None likewise.
+        nonfoot_force_max_n: the largest normal force of a floor contact on any robot body but
+            the two ankle-roll (foot) links, over the physics steps since the previous sample, N.
+            Shape: (T,); None likewise.
     """
 
     name: str
@@ -55,6 +63,10 @@ class Rollout:
     fsm_state: np.ndarray
     events: list = field(default_factory=list)
     support_substeps: np.ndarray | None = None
+    joint_pos: np.ndarray | None = None
+    joint_vel: np.ndarray | None = None
+    joint_tau: np.ndarray | None = None
+    nonfoot_force_max_n: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.t_s)
@@ -62,6 +74,7 @@ class Rollout:
             "base_pos_w": (n, 3), "base_quat_wxyz": (n, 4), "base_lin_vel_w": (n, 3),
             "base_ang_vel_b": (n, 3), "foot_contact": (n, 2), "foot_pos_w": (n, 2, 3),
             "cmd": (n, 3), "cmd_requested": (n, 3), "mode": (n,), "fsm_state": (n,), "support_substeps": (n, 4),
+            "joint_pos": (n, 29), "joint_vel": (n, 29), "joint_tau": (n, 29), "nonfoot_force_max_n": (n,),
         }
         for f in fields(self):
             if f.name in shapes and getattr(self, f.name) is not None:

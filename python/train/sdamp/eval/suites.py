@@ -17,6 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sdamp.robot import deploy
+from sdamp.robot.standing import CriteriaCfg
+
 EVAL_STREAM = 0x5DA3E7A1
 START_POSES = ("supine", "prone", "side", "random")
 KIND_IDS = {"tracking": 1, "recovery": 2, "sequence": 3, "push": 4, "demo": 5}
@@ -25,8 +28,9 @@ KIND_IDS = {"tracking": 1, "recovery": 2, "sequence": 3, "push": 4, "demo": 5}
 @dataclass(frozen=True)
 class CommandStep:
     """From t_s on, the operator moves the set point to (vx, vy, wz) (m/s, m/s, rad/s, body
-    frame) at the rates RAMP_RATE (below g1_fsm's rate limit, so both backends give the policy
-    the same command), in fast mode or not (the mode switches at t_s)."""
+    frame) at the rates RAMP_RATE (below g1_fsm's rate limit, so g1_fsm passes the ramp through
+    unchanged and both backends give the policy the same command), in fast mode or not (the mode
+    switches at t_s)."""
 
     t_s: float
     vx: float
@@ -35,7 +39,10 @@ class CommandStep:
     fast: bool = False
 
 
-RAMP_RATE = (0.8, 0.4, 0.8)  # m/s^2, m/s^2, rad/s^2; g1_fsm's default limits are 1.0, 0.5, 1.0
+RAMP_SHARE = 0.8
+"""The operator's ramps run at this share of g1_fsm's rate limit (``deploy.FSM_RATE_LIMIT``)."""
+RAMP_RATE = tuple(RAMP_SHARE * r for r in deploy.FSM_RATE_LIMIT)
+"""Rates of the set point's ramps (vx, vy, wz): m/s^2, m/s^2, rad/s^2."""
 
 
 def ramp_time_s(a: tuple[float, float, float], b: tuple[float, float, float]) -> float:
@@ -112,8 +119,9 @@ class Scenario:
 class SuiteCfg:
     """Sizes of a suite. See docs/eval.md for the reasoning.
 
-    recovery_duration_s is the 10 s horizon plus a few policy steps, so a 2 s hold that ends at
-    exactly 10 s is still seen (metrics.time_to_stand applies the horizon itself).
+    recovery_duration_s is the criteria's stand_horizon_s plus RECOVERY_MARGIN_S (a few policy
+    steps), so a hold that ends exactly at the horizon is still seen (standing.time_to_stand
+    applies the horizon itself).
     """
 
     name: str
@@ -126,13 +134,16 @@ class SuiteCfg:
     push_repeats: int
 
 
+RECOVERY_MARGIN_S = 0.1
+_RECOVERY_S = CriteriaCfg().stand_horizon_s + RECOVERY_MARGIN_S
+
 SUITES = {
     "quick": SuiteCfg("quick", track_window_s=5.0, recovery_trials=10,
-                      recovery_duration_s=10.1, sequence_trials=1,
+                      recovery_duration_s=_RECOVERY_S, sequence_trials=1,
                       push_impulses_ns=(10.0, 20.0, 30.0, 40.0), push_directions_deg=(0.0, 90.0),
                       push_repeats=1),
     "full": SuiteCfg("full", track_window_s=10.0, recovery_trials=100,
-                     recovery_duration_s=10.1, sequence_trials=5,
+                     recovery_duration_s=_RECOVERY_S, sequence_trials=5,
                      push_impulses_ns=(10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 80.0, 100.0),
                      push_directions_deg=(0.0, 90.0, 180.0, 270.0), push_repeats=2),
 }

@@ -55,8 +55,9 @@ TERM_DIMS: dict[str, int] = {
     "last_action": g1.NUM_JOINTS,
     "gait_phase": 2,
 }
-"""Observation terms of the schema (docs/bundle.md) and their per-frame dims; the C++ builder's
-registry (cpp/common KnownObsTermDim) and sdamp.envs.observations.OBS_TERMS hold the same."""
+"""Observation terms of the schema (docs/bundle.md) and their per-frame dims, the one place they
+are typed: sdamp.envs.observations.OBS_TERMS takes its dims from here, and tools/make_cpp_headers.py
+writes them into cpp/common/g1_obs_terms.h for the C++ registry (KnownObsTermDim)."""
 
 HISTORY_LAYOUTS = ("frame_major", "term_major")
 CLOCK_TERM = "gait_phase"
