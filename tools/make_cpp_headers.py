@@ -1,7 +1,7 @@
 """Generates the C++ headers of Python facts in cpp/common/ (the C++ side never retypes them).
 
-- ``g1_motor_table.h`` from ``sdamp/robot/g1.py``: the joint names in motor order (``g1.JOINT_NAMES``)
-  and the per-motor effort limits;
+- ``g1_motor_table.h`` from ``sdamp/robot/g1.py``: the joint names in motor order (``g1.JOINT_NAMES``),
+  the per-motor effort limits and the two foot links (``g1.FEET_BODIES``);
 - ``g1_deploy_defaults.h`` from ``sdamp/robot/deploy.py``: g1_fsm's command rate limits and
   stale-state limit, g1_sim's physics step, control period and command timeout;
 - ``g1_obs_terms.h`` from ``sdamp/export/bundle.py``: the observation terms of the bundle schema
@@ -48,9 +48,11 @@ def render_motor_table() -> str:
     """g1_motor_table.h (deterministic: same g1.py, same bytes)."""
     names = "\n".join(f'    "{n}",' for n in g1.JOINT_NAMES)
     efforts = "\n".join(f"    {_double(e)},  // {n}" for e, n in zip(g1.EFFORT_LIMIT, g1.JOINT_NAMES))
+    feet = "\n".join(f'    "{n}",' for n in g1.FEET_BODIES)
     return _preamble(_SOURCE["g1"]) + f"""//
 // Unitree G1 29-DoF motor table: motor i (slot i of every LCM joint array) drives joint
-// kMotorJointNames[i]; kMotorEffortLimit[i] is its peak torque in N m.
+// kMotorJointNames[i]; kMotorEffortLimit[i] is its peak torque in N m. kFootBodyNames: the
+// foot links, left then right (g1_sim tells foot contacts from the others by these bodies).
 #pragma once
 
 namespace g1::common {{
@@ -63,6 +65,12 @@ inline constexpr const char* kMotorJointNames[kNumMotors] = {{
 
 inline constexpr double kMotorEffortLimit[kNumMotors] = {{
 {efforts}
+}};
+
+inline constexpr int kNumFeet = {len(g1.FEET_BODIES)};
+
+inline constexpr const char* kFootBodyNames[kNumFeet] = {{
+{feet}
 }};
 
 }}  // namespace g1::common

@@ -21,6 +21,7 @@ import numpy as np
 from sdamp.config.env_cfg import ResetCfg, SimCfg
 from sdamp.envs import resets
 from sdamp.envs.sim import ModelLayoutError, load_training_model
+from sdamp.robot.seeds import check_training_seed
 
 
 def main(argv=None) -> int:
@@ -30,10 +31,15 @@ def main(argv=None) -> int:
     p.add_argument("--scene", default=SimCfg().scene_path, help="scene MJCF (default %(default)s)")
     p.add_argument("--flat-fraction", type=float, default=ResetCfg().fallen_cache_flat_fraction,
                    help="share laid down flat (default %(default)s, the env's resets.fallen_cache_flat_fraction)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="a training seed (sdamp.robot.seeds.TRAINING_SEEDS)")
     p.add_argument("--settle-s", type=float, default=3.0, help="settling time after the drop, s")
     p.add_argument("--threads", type=int, default=2)
     args = p.parse_args(argv)
+    try:
+        check_training_seed(args.seed, "--seed")
+    except ValueError as e:
+        print(f"make_fallen_states: {e}", file=sys.stderr)
+        return 2
     if args.count < 1:
         print(f"make_fallen_states: --count {args.count} must be >= 1", file=sys.stderr)
         return 2

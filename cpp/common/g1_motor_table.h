@@ -2,7 +2,8 @@
 // tests/python/test_bundle.py checks that this file equals the generator's output.
 //
 // Unitree G1 29-DoF motor table: motor i (slot i of every LCM joint array) drives joint
-// kMotorJointNames[i]; kMotorEffortLimit[i] is its peak torque in N m.
+// kMotorJointNames[i]; kMotorEffortLimit[i] is its peak torque in N m. kFootBodyNames: the
+// foot links, left then right (g1_sim tells foot contacts from the others by these bodies).
 #pragma once
 
 namespace g1::common {
@@ -71,6 +72,13 @@ inline constexpr double kMotorEffortLimit[kNumMotors] = {
     25.0,  // right_wrist_roll_joint
     5.0,  // right_wrist_pitch_joint
     5.0,  // right_wrist_yaw_joint
+};
+
+inline constexpr int kNumFeet = 2;
+
+inline constexpr const char* kFootBodyNames[kNumFeet] = {
+    "left_ankle_roll_link",
+    "right_ankle_roll_link",
 };
 
 }  // namespace g1::common

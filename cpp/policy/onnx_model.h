@@ -19,7 +19,8 @@
 
 namespace g1::policy {
 
-// The operator types OnnxModel evaluates (docs/bundle.md lists the same).
+// The operator types OnnxModel evaluates: the table in onnx_ops.cc, in its order (docs/bundle.md
+// lists the same).
 const std::vector<std::string>& SupportedOperators();
 
 struct OnnxIo {

@@ -77,7 +77,8 @@ usage: g1_sim [--model FILE] [--dt S] [--lockstep | --realtime | --freerun] [--l
   --duration S         stop after S simulated seconds (default 0: run until stopped)
   --command-timeout S  a command older than S simulated seconds makes the motors limp ()" +
          Number(d.plant.command_timeout_s) + R"()
-  --latency S          measurement latency of low_state, s, whole substeps (default 0)
+  --latency S          measurement latency of low_state, s, whole substeps, at most )" +
+         Number(kMaxLatencyS) + R"( (default 0)
   --noise-q STD        Gaussian noise on q, rad (default 0); also --noise-dq (rad/s),
                        --noise-gyro (rad/s), --noise-acc (m/s^2)
   --push-impulse NS    keyboard push magnitude, N s (default )" + Number(d.push_impulse_ns) + R"()
@@ -88,6 +89,19 @@ usage: g1_sim [--model FILE] [--dt S] [--lockstep | --realtime | --freerun] [--l
 
 LCM: subscribes G1_LOW_CMD (low_cmd_t), G1_SIM_CONTROL (sim_control_t); publishes
 G1_LOW_STATE (low_state_t) and G1_SIM_TRUTH (sim_truth_t, same seq). See docs/sim.md.
+sim_control_t actions: RESET_STAND, RESET_PRONE, RESET_SUPINE, RESET_FALLEN (seed), RESET_SIDE
+  (seed), PUSH (push_impulse_w, N s), BAND_ON, BAND_LOWER (band_lower_m > 0), BAND_OFF;
+  RESET_POSE: pose_base_pos_w (m, world), pose_base_quat_wxyz (body to world, normalized; norm
+    >= 0.5), pose_joint_pos (rad, motor order, clamped into the joint ranges); zero velocity,
+    raised off the floor if it penetrates (+2 cm), else left where it is;
+  RANDOMIZE (until the next one; resets keep it; nominal values = the model as loaded):
+    friction (every geom's sliding friction; 0 = the model's own, else > 0), num_bodies (0 or
+    the model's body count) + body_mass_scale (> 0: mass and inertia; the world's ignored),
+    base_mass_add_kg and base_com_offset_m (pelvis, body frame, m), kp_scale, kd_scale,
+    motor_strength (> 0: PD gains and effort limits x these), noise_q/dq/gyro/acc (std >= 0,
+    replace --noise-*), latency_s (replaces --latency), seed (the noise generator's).
+  A bad field refuses the whole control (nothing changes): counted in
+  sim_truth_t.controls_dropped and named on stderr.
 Keys (terminal): 1 stand  2 prone  3 supine  4 random fallen  5 side (flanks alternate)
                  i/k/j/l push +x/-x/+y/-y
                  b band on  n band lower  m band off  h help  q quit
@@ -167,6 +181,9 @@ ParseResult ParseArgs(const std::vector<std::string>& argv) {
       err = number(&a.plant.command_timeout_s, 0.0, false, "a positive number of seconds");
     } else if (flag == "--latency") {
       err = number(&a.plant.latency_s, 0.0, true, "a number of seconds >= 0");
+      if (err.empty() && a.plant.latency_s > kMaxLatencyS) {
+        err = "--latency: expected at most " + Number(kMaxLatencyS) + " s, got " + argv[i];
+      }
     } else if (flag == "--noise-q") {
       err = number(&a.plant.noise.q, 0.0, true, "a standard deviation >= 0");
     } else if (flag == "--noise-dq") {

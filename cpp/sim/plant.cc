@@ -2,11 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <utility>
 
 namespace g1::sim {
 namespace {
+
+// Height added above the floor after the prone, supine, side and pose resets' placement, m.
+constexpr double kFloorClearanceM = 0.02;
 
 std::string Name(const mjModel* m, mjtObj type, int id) {
   const char* n = mj_id2name(m, type, id);
@@ -42,6 +46,99 @@ int SensorAdr(const mjModel* m, const std::string& name, int type, int dim, int 
     return -1;
   }
   return m->sensor_adr[id];
+}
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.17g", v);
+  return buf;
+}
+
+// One check of a control's field: ok, else "field: why (got value)".
+struct FieldCheck {
+  std::string field;
+  bool ok;
+  const char* why;
+  double value;
+};
+
+// The first failed check as "field: why, got value"; empty when all pass.
+std::string FirstFailure(const std::vector<FieldCheck>& checks) {
+  for (const FieldCheck& c : checks) {
+    if (!c.ok) return c.field + ": " + c.why + ", got " + Num(c.value);
+  }
+  return "";
+}
+
+bool Positive(double x) { return std::isfinite(x) && x > 0.0; }
+bool NonNegative(double x) { return std::isfinite(x) && x >= 0.0; }
+
+std::string CheckParams(const mjModel* nominal, int base_body, const PlantParams& p) {
+  const int nb = static_cast<int>(p.body_mass_scale.size());
+  if (nb != 0 && nb != nominal->nbody) {
+    return "num_bodies: must be 0 (every mass scale 1) or the model's " +
+           std::to_string(nominal->nbody) + " bodies (world included), got " + std::to_string(nb);
+  }
+  std::vector<FieldCheck> checks = {
+      {"friction", NonNegative(p.friction), "must be 0 (the model's own) or a finite number > 0", p.friction},
+  };
+  for (int b = 1; b < nb; ++b) {
+    checks.push_back({"body_mass_scale[" + std::to_string(b) + "] (" + Name(nominal, mjOBJ_BODY, b) + ")",
+                      Positive(p.body_mass_scale[b]), "must be a finite number > 0", p.body_mass_scale[b]});
+  }
+  const double base_scale = nb ? p.body_mass_scale[base_body] : 1.0;
+  const double base_mass = nominal->body_mass[base_body] * base_scale + p.base_mass_add_kg;
+  checks.push_back({"base_mass_add_kg", std::isfinite(p.base_mass_add_kg), "must be finite", p.base_mass_add_kg});
+  checks.push_back({"base_mass_add_kg", !std::isfinite(base_mass) || base_mass > 0.0,
+                    "leaves the pelvis a mass <= 0 kg", p.base_mass_add_kg});
+  for (int k = 0; k < 3; ++k) {
+    checks.push_back({"base_com_offset_m[" + std::to_string(k) + "]", std::isfinite(p.base_com_offset_m[k]),
+                      "must be finite", p.base_com_offset_m[k]});
+  }
+  checks.insert(checks.end(), {
+      {"kp_scale", Positive(p.kp_scale), "must be a finite number > 0", p.kp_scale},
+      {"kd_scale", Positive(p.kd_scale), "must be a finite number > 0", p.kd_scale},
+      {"motor_strength", Positive(p.motor_strength), "must be a finite number > 0", p.motor_strength},
+      {"noise_q", NonNegative(p.noise.q), "must be a finite std >= 0", p.noise.q},
+      {"noise_dq", NonNegative(p.noise.dq), "must be a finite std >= 0", p.noise.dq},
+      {"noise_gyro", NonNegative(p.noise.gyro), "must be a finite std >= 0", p.noise.gyro},
+      {"noise_acc", NonNegative(p.noise.acc), "must be a finite std >= 0", p.noise.acc},
+      {"latency_s", NonNegative(p.latency_s) && p.latency_s <= kMaxLatencyS,
+       "must be a number of seconds in [0, 1]", p.latency_s},
+  });
+  return FirstFailure(checks);
+}
+
+std::string CheckPose(const Pose& pose) {
+  std::vector<FieldCheck> checks;
+  for (int k = 0; k < 3; ++k) {
+    checks.push_back({"pose_base_pos_w[" + std::to_string(k) + "]", std::isfinite(pose.base_pos_w[k]),
+                      "must be finite", pose.base_pos_w[k]});
+  }
+  double norm2 = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    checks.push_back({"pose_base_quat_wxyz[" + std::to_string(k) + "]", std::isfinite(pose.base_quat_wxyz[k]),
+                      "must be finite", pose.base_quat_wxyz[k]});
+    norm2 += pose.base_quat_wxyz[k] * pose.base_quat_wxyz[k];
+  }
+  checks.push_back({"pose_base_quat_wxyz", !std::isfinite(norm2) || norm2 >= 0.25,
+                    "norm must be >= 0.5 (the plant normalizes it)", std::sqrt(norm2)});
+  for (int i = 0; i < kNumMotors; ++i) {
+    checks.push_back({"pose_joint_pos[" + std::to_string(i) + "]", std::isfinite(pose.joint_pos[i]),
+                      "must be finite", pose.joint_pos[i]});
+  }
+  return FirstFailure(checks);
+}
+
+bool NominalBody(const PlantParams& p) {
+  if (p.friction != 0.0 || p.base_mass_add_kg != 0.0) return false;
+  for (double x : p.base_com_offset_m) {
+    if (x != 0.0) return false;
+  }
+  for (size_t b = 1; b < p.body_mass_scale.size(); ++b) {
+    if (p.body_mass_scale[b] != 1.0) return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -127,6 +224,27 @@ ModelIndex ResolveModel(const mjModel* m, const std::vector<std::string>& motor_
   }
   ix.stand_key = mj_name2id(m, mjOBJ_KEY, names.stand_key.c_str());
   if (ix.stand_key < 0) errors.push_back("missing keyframe '" + names.stand_key + "'");
+  for (int f = 0; f < 2; ++f) {
+    ix.foot_body[f] = mj_name2id(m, mjOBJ_BODY, names.foot_bodies[f].c_str());
+    if (ix.foot_body[f] < 0) {
+      errors.push_back("missing body '" + names.foot_bodies[f] + "' (foot link)");
+    } else if (ix.base_body >= 0 && m->body_rootid[ix.foot_body[f]] != m->body_rootid[ix.base_body]) {
+      errors.push_back("body '" + names.foot_bodies[f] + "' (foot link) is not on the robot of '" +
+                       names.base_body + "'");
+    }
+  }
+  if (ix.base_body >= 0) {
+    ix.geom_kind.assign(m->ngeom, GeomKind::kOther);
+    for (int g = 0; g < m->ngeom; ++g) {
+      const int b = m->geom_bodyid[g];
+      if (b == 0) {
+        ix.geom_kind[g] = GeomKind::kFloor;
+      } else if (m->body_rootid[b] == m->body_rootid[ix.base_body] && b != ix.foot_body[0] &&
+                 b != ix.foot_body[1]) {
+        ix.geom_kind[g] = GeomKind::kRobotNonFoot;
+      }
+    }
+  }
 
   if (!errors.empty()) {
     std::ostringstream msg;
@@ -144,8 +262,8 @@ std::unique_ptr<Plant> Plant::Load(const std::string& mjcf_path, const PlantOpti
   if (!(options.command_timeout_s > 0.0) || !std::isfinite(options.command_timeout_s)) {
     throw std::invalid_argument("command timeout must be a positive number of seconds");
   }
-  if (!(options.latency_s >= 0.0) || !std::isfinite(options.latency_s)) {
-    throw std::invalid_argument("latency must be >= 0 s");
+  if (!(options.latency_s >= 0.0) || !(options.latency_s <= kMaxLatencyS)) {
+    throw std::invalid_argument("latency must be a number of seconds in [0, 1]");
   }
   for (double s : {options.noise.q, options.noise.dq, options.noise.gyro, options.noise.acc}) {
     if (!(s >= 0.0) || !std::isfinite(s)) throw std::invalid_argument("noise std must be >= 0");
@@ -170,7 +288,14 @@ std::unique_ptr<Plant> Plant::Load(const std::string& mjcf_path, const PlantOpti
 Plant::Plant(mjModel* m, const PlantOptions& options, ModelIndex index)
     : m_(m), options_(options), index_(std::move(index)), dt_(options.dt_s), rng_(options.seed) {
   m_->opt.timestep = dt_;
+  nominal_ = mj_copyModel(nullptr, m_);
   d_ = mj_makeData(m_);
+  scratch_ = mj_makeData(m_);
+  params_.noise = options_.noise;
+  params_.latency_s = options_.latency_s;
+  params_.seed = options_.seed;
+  tau_lo_ = index_.tau_min;
+  tau_hi_ = index_.tau_max;
   timeout_steps_ = static_cast<int64_t>(std::floor(options_.command_timeout_s / dt_ + 1e-9));
   latency_steps_ = static_cast<int>(std::llround(options_.latency_s / dt_));
   history_.resize(latency_steps_ + 1);
@@ -180,7 +305,9 @@ Plant::Plant(mjModel* m, const PlantOptions& options, ModelIndex index)
 }
 
 Plant::~Plant() {
+  mj_deleteData(scratch_);
   mj_deleteData(d_);
+  mj_deleteModel(nominal_);
   mj_deleteModel(m_);
 }
 
@@ -192,10 +319,19 @@ bool Plant::SetCommand(const MotorCommand& cmd) {
     return false;
   }
   cmd_ = cmd;
+  UpdatePd();
   has_cmd_ = true;
   cmd_step_ = step_;
   ++commands_applied_;
   return true;
+}
+
+void Plant::UpdatePd() {
+  pd_cmd_ = cmd_;
+  for (int i = 0; i < kNumMotors; ++i) {
+    pd_cmd_.kp[i] = cmd_.kp[i] * params_.kp_scale;
+    pd_cmd_.kd[i] = cmd_.kd[i] * params_.kd_scale;
+  }
 }
 
 void Plant::Step() {
@@ -205,8 +341,8 @@ void Plant::Step() {
   if (limp_) {
     tau_.fill(0.0);
   } else {
-    ComputeMotorTorque(cmd_, truth_.q.data(), truth_.dq.data(), index_.tau_min.data(),
-                       index_.tau_max.data(), tau_.data());
+    ComputeMotorTorque(pd_cmd_, truth_.q.data(), truth_.dq.data(), tau_lo_.data(), tau_hi_.data(),
+                       tau_.data());
   }
   for (int i = 0; i < kNumMotors; ++i) d_->ctrl[index_.actuator[i]] = tau_[i];
 
@@ -252,6 +388,8 @@ void Plant::Step() {
   }
 
   mj_step2(m_, d_);  // actuation, contacts, acceleration-stage sensors of this state; integrate
+  // The contacts and constraint forces of the substep that just ended (mj_step1 replaces them).
+  support_.nonfoot_force_max_n = std::max(support_.nonfoot_force_max_n, NonfootForceMax());
   ++step_;
   d_->time = sim_time_s();
   mj_step1(m_, d_);  // kinematics and position/velocity sensors of the new state
@@ -261,6 +399,22 @@ void Plant::Step() {
   support_.left += left;
   support_.right += right;
   support_.both += left && right;
+}
+
+double Plant::NonfootForceMax() const {
+  double out = 0.0;
+  mjtNum f[6];
+  for (int c = 0; c < d_->ncon; ++c) {
+    const mjContact& con = d_->contact[c];
+    const GeomKind a = index_.geom_kind[con.geom1], b = index_.geom_kind[con.geom2];
+    if (!((a == GeomKind::kFloor && b == GeomKind::kRobotNonFoot) ||
+          (a == GeomKind::kRobotNonFoot && b == GeomKind::kFloor))) {
+      continue;
+    }
+    mj_contactForce(m_, d_, c, f);  // contact frame: f[0] is the normal force
+    out = std::max(out, static_cast<double>(f[0]));
+  }
+  return out;
 }
 
 SupportTally Plant::TakeSupport() {
@@ -300,19 +454,20 @@ void Plant::Advance(int substeps) {
 Sample Plant::Measure() {
   Sample s = truth_;
   if (latency_steps_ > 0) {
+    // The slot holds the sample of step `want`, or the oldest one kept when fewer were taken
+    // (at the start, right after a latency increase).
     const int64_t want = std::max<int64_t>(0, truth_.step - latency_steps_);
-    const Sample& old = history_[static_cast<size_t>(want) % history_.size()];
-    if (old.step <= want) s = old;  // after a reset the slot may be older: the oldest kept
+    s = history_[static_cast<size_t>(want) % history_.size()];
   }
   std::normal_distribution<double> n01(0.0, 1.0);
   auto add = [&](double std_dev, double* x, int count) {
     if (std_dev <= 0.0) return;
     for (int k = 0; k < count; ++k) x[k] += std_dev * n01(rng_);
   };
-  add(options_.noise.q, s.q.data(), kNumMotors);
-  add(options_.noise.dq, s.dq.data(), kNumMotors);
-  add(options_.noise.gyro, s.imu_gyro_b.data(), 3);
-  add(options_.noise.acc, s.imu_acc_b.data(), 3);
+  add(params_.noise.q, s.q.data(), kNumMotors);
+  add(params_.noise.dq, s.dq.data(), kNumMotors);
+  add(params_.noise.gyro, s.imu_gyro_b.data(), 3);
+  add(params_.noise.acc, s.imu_acc_b.data(), 3);
   return s;
 }
 
@@ -334,7 +489,8 @@ void Plant::SetBasePoseDefaultJoints(const std::array<double, 4>& quat_wxyz) {
   d_->qpos[index_.base_qpos + 2] = 0.0;
 }
 
-void Plant::PlaceOnFloor(double clearance_m) {
+void Plant::PlaceOnFloor(double clearance_m, bool keep_if_clear) {
+  bool raised = false;
   for (int iter = 0; iter < 50; ++iter) {
     mj_forward(m_, d_);
     double depth = 0.0;
@@ -345,25 +501,26 @@ void Plant::PlaceOnFloor(double clearance_m) {
     }
     if (depth <= 1e-6) break;
     d_->qpos[index_.base_qpos + 2] += depth;
+    raised = true;
   }
-  d_->qpos[index_.base_qpos + 2] += clearance_m;
+  if (raised || !keep_if_clear) d_->qpos[index_.base_qpos + 2] += clearance_m;
 }
 
 void Plant::ResetProne() {
   SetBasePoseDefaultJoints(AxisAngle(0, 1, 0, 0.5 * M_PI));
-  PlaceOnFloor(0.02);
+  PlaceOnFloor(kFloorClearanceM);
   AfterReset();
 }
 
 void Plant::ResetSupine() {
   SetBasePoseDefaultJoints(AxisAngle(0, 1, 0, -0.5 * M_PI));
-  PlaceOnFloor(0.02);
+  PlaceOnFloor(kFloorClearanceM);
   AfterReset();
 }
 
 void Plant::ResetSide(uint64_t seed) {
   SetBasePoseDefaultJoints(AxisAngle(1, 0, 0, (seed % 2 == 0 ? 0.5 : -0.5) * M_PI));
-  PlaceOnFloor(0.02);
+  PlaceOnFloor(kFloorClearanceM);
   AfterReset();
 }
 
@@ -388,6 +545,95 @@ void Plant::ResetFallen(uint64_t seed) {
   }
   PlaceOnFloor(0.05);
   AfterReset();
+}
+
+bool Plant::ResetPose(const Pose& pose, std::string* error) {
+  const std::string why = CheckPose(pose);
+  if (!why.empty()) {
+    ++controls_refused_;
+    if (error) *error = why;
+    return false;
+  }
+  mj_resetDataKeyframe(m_, d_, index_.stand_key);
+  mju_zero(d_->qvel, m_->nv);
+  double norm = 0.0;
+  for (double x : pose.base_quat_wxyz) norm += x * x;
+  norm = std::sqrt(norm);
+  for (int k = 0; k < 3; ++k) d_->qpos[index_.base_qpos + k] = pose.base_pos_w[k];
+  for (int k = 0; k < 4; ++k) d_->qpos[index_.base_qpos + 3 + k] = pose.base_quat_wxyz[k] / norm;
+  for (int i = 0; i < kNumMotors; ++i) {
+    const int j = index_.joint[i];
+    double q = pose.joint_pos[i];
+    if (m_->jnt_limited[j]) q = std::clamp(q, m_->jnt_range[2 * j], m_->jnt_range[2 * j + 1]);
+    d_->qpos[index_.qpos[i]] = q;
+  }
+  PlaceOnFloor(kFloorClearanceM, /*keep_if_clear=*/true);
+  AfterReset();
+  return true;
+}
+
+bool Plant::Randomize(const PlantParams& params, std::string* error) {
+  const std::string why = CheckParams(nominal_, index_.base_body, params);
+  if (!why.empty()) {
+    ++controls_refused_;
+    if (error) *error = why;
+    return false;
+  }
+  params_ = params;
+  SetBodyParams(params_);
+  UpdatePd();
+  SetLatencySteps(static_cast<int>(std::llround(params_.latency_s / dt_)));
+  rng_.seed(params_.seed);
+  return true;
+}
+
+void Plant::SetBodyParams(const PlantParams& p) {
+  mj_copyModel(m_, nominal_);  // the loaded model (dt included), bit for bit
+  for (int i = 0; i < kNumMotors; ++i) {
+    const int a = index_.actuator[i];
+    tau_lo_[i] = index_.tau_min[i] * p.motor_strength;
+    tau_hi_[i] = index_.tau_max[i] * p.motor_strength;
+    m_->actuator_ctrlrange[2 * a] = tau_lo_[i];  // MuJoCo clamps ctrl to it as well
+    m_->actuator_ctrlrange[2 * a + 1] = tau_hi_[i];
+  }
+  if (!NominalBody(p)) {
+    // As sdamp.envs.sim.set_body_params, operation for operation.
+    if (p.friction > 0.0) {
+      for (int g = 0; g < m_->ngeom; ++g) m_->geom_friction[3 * g] = p.friction;
+    }
+    const int base = index_.base_body;
+    for (int b = 1; b < m_->nbody && !p.body_mass_scale.empty(); ++b) {
+      const double s = p.body_mass_scale[b];
+      m_->body_mass[b] = nominal_->body_mass[b] * s;
+      for (int k = 0; k < 3; ++k) m_->body_inertia[3 * b + k] = nominal_->body_inertia[3 * b + k] * s;
+    }
+    const double s_base = p.body_mass_scale.empty() ? 1.0 : p.body_mass_scale[base];
+    const double base_scale =
+        (nominal_->body_mass[base] * s_base + p.base_mass_add_kg) / std::max(m_->body_mass[base], 1e-9);
+    m_->body_mass[base] *= base_scale;
+    for (int k = 0; k < 3; ++k) {
+      m_->body_inertia[3 * base + k] *= base_scale;
+      m_->body_ipos[3 * base + k] = nominal_->body_ipos[3 * base + k] + p.base_com_offset_m[k];
+    }
+    mj_setConst(m_, scratch_);
+  }
+  robot_mass_kg_ = m_->body_subtreemass[index_.base_body];
+  mj_step1(m_, d_);  // the current state's kinematics, inertia and contacts under the new model
+}
+
+void Plant::SetLatencySteps(int steps) {
+  if (steps == latency_steps_) return;
+  // Keep what the ring holds: slot t mod (steps + 1) gets the sample of step t, or the oldest
+  // kept one for steps the old ring no longer holds.
+  const int64_t oldest = std::max<int64_t>(0, step_ - latency_steps_);
+  const int64_t n = steps + 1;
+  std::vector<Sample> ring(static_cast<size_t>(n));
+  for (int64_t t = step_ - steps; t <= step_; ++t) {
+    const int64_t src = std::max(t, oldest);
+    ring[static_cast<size_t>(((t % n) + n) % n)] = history_[static_cast<size_t>(src) % history_.size()];
+  }
+  history_ = std::move(ring);
+  latency_steps_ = steps;
 }
 
 void Plant::Push(const std::array<double, 3>& impulse_w) {

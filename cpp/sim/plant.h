@@ -4,6 +4,7 @@
 // Frames: world z up; base velocities as MuJoCo's free joint (linear in world, angular in body).
 // Motor order: motor i is the hinge joint motor_joint_names[i] (given at load) driven by the
 // motor actuator named like that joint; with no names given, the model's actuator order.
+// Parameters: the model as loaded until Randomize; resets keep the current parameters.
 #pragma once
 
 #include <array>
@@ -17,6 +18,7 @@
 #include <mujoco/mujoco.h>
 
 #include "g1_deploy_defaults.h"
+#include "g1_motor_table.h"
 #include "motor_pd.h"
 
 namespace g1::sim {
@@ -36,8 +38,15 @@ struct ModelNames {
   std::string imu_gyro = "imu_gyro";
   std::string imu_acc = "imu_acc";
   std::array<std::string, 2> foot_touch = {"left_foot_touch", "right_foot_touch"};
+  // The foot links, left then right (g1.FEET_BODIES through the generated motor table).
+  std::array<std::string, 2> foot_bodies = {common::kFootBodyNames[0], common::kFootBodyNames[1]};
   std::string stand_key = "stand";
 };
+static_assert(common::kNumFeet == 2, "ModelNames::foot_bodies holds a left and a right foot");
+
+// What a geom is to the contact measures: on the world body (the floor), on a robot body (the
+// subtree of the base) other than the foot links, or neither (a foot, another free body).
+enum class GeomKind : int8_t { kOther, kFloor, kRobotNonFoot };
 
 // Indices into mjModel/mjData, resolved once at load.
 struct ModelIndex {
@@ -55,6 +64,8 @@ struct ModelIndex {
   int imu_gyro_adr = -1;
   int imu_acc_adr = -1;
   std::array<int, 2> foot_touch_adr = {-1, -1};
+  std::array<int, 2> foot_body = {-1, -1};
+  std::vector<GeomKind> geom_kind;  // per geom (ngeom)
   int stand_key = -1;
 };
 
@@ -83,12 +94,15 @@ struct Sample {
 };
 
 // Foot contact at the physics rate: physics steps, and of those the steps with the left foot,
-// the right foot, both feet in contact (touch sensor > 0, as Sample::foot_force_n).
+// the right foot, both feet in contact (touch sensor > 0, as Sample::foot_force_n); and the
+// largest normal force of one floor contact on a robot body other than the feet over those steps
+// (mj_contactForce, the forces of each step that just ended), N.
 struct SupportTally {
   int64_t steps = 0;
   int64_t left = 0;
   int64_t right = 0;
   int64_t both = 0;
+  double nonfoot_force_max_n = 0.0;
 };
 
 // Standard deviations of zero-mean Gaussian noise added to published measurements.
@@ -111,6 +125,35 @@ struct BandOptions {
   double attach_height_m = 0.4;   // harness point above the pelvis origin, pelvis frame
   double hang_clearance_m = 0.1;  // band on: the pelvis hangs this much above its keyframe height
   double lower_step_m = 0.05;     // default step of BandLower (keyboard)
+};
+
+// Longest measurement latency (--latency, Randomize), s: the history ring holds latency / dt
+// samples.
+inline constexpr double kMaxLatencyS = 1.0;
+
+// The plant's per-trial parameters (sim_control_t RANDOMIZE). The defaults are nominal: with
+// them (and noise 0, latency 0) the plant is the model as loaded. Body parameters follow
+// sdamp.envs.sim.set_body_params: mass and inertia of every body x its scale; the pelvis then
+// gains base_mass_add_kg with its inertia scaled by the same factor, computed from the already
+// scaled mass; its centre of mass moves by base_com_offset_m; then mj_setConst.
+struct PlantParams {
+  double friction = 0.0;                 // sliding friction of every geom; 0 = the model's own
+  std::vector<double> body_mass_scale;   // per body, model order, world first (ignored); empty = all 1
+  double base_mass_add_kg = 0.0;         // kg
+  std::array<double, 3> base_com_offset_m = {};  // pelvis frame, m
+  double kp_scale = 1.0;                 // PD kp = commanded kp x this
+  double kd_scale = 1.0;                 // PD kd = commanded kd x this
+  double motor_strength = 1.0;           // effort limits (PD clamp and ctrlrange) x this
+  NoiseOptions noise;
+  double latency_s = 0.0;                // measurement delay, rounded to whole substeps
+  uint64_t seed = 0;                     // the noise generator restarts from this seed
+};
+
+// A start pose (sim_control_t RESET_POSE).
+struct Pose {
+  std::array<double, 3> base_pos_w = {};               // pelvis origin, world, m
+  std::array<double, 4> base_quat_wxyz = {1, 0, 0, 0};  // body to world; normalized by the plant
+  std::array<double, kNumMotors> joint_pos = {};       // rad, motor order
 };
 
 struct PlantOptions {
@@ -150,6 +193,17 @@ class Plant {
   // (body +y up) for an even seed, on the left flank (body +y down) for an odd one.
   void ResetSide(uint64_t seed);
   void ResetFallen(uint64_t seed);     // random tilt and joints (a function of seed), on the floor
+  // The pose at zero velocity: base pose (quaternion normalized), motor i's joint at
+  // joint_pos[i] clamped into its range, the rest of qpos from keyframe `stand`; then raised
+  // until no robot-floor contact penetrates, +2 cm, as the other resets (a pose clear of the
+  // floor stays where it is). Refused (false, *error names the field, nothing changes,
+  // controls_refused() + 1) for a non-finite value or a quaternion of norm < 0.5.
+  bool ResetPose(const Pose& pose, std::string* error);
+  // Replaces the plant's parameters (see PlantParams; the noise and latency replace the
+  // startup options). Refused as a whole like ResetPose for a non-finite value, friction < 0,
+  // a mass scale, kp/kd scale or strength <= 0, a scale count other than 0 or nbody, a pelvis
+  // mass <= 0, a noise std < 0, or a latency outside [0, kMaxLatencyS].
+  bool Randomize(const PlantParams& params, std::string* error);
   void Push(const std::array<double, 3>& impulse_w);  // N s on the pelvis, next substep
   void BandOn();                       // anchor above the pelvis, hang height from BandOptions
   void BandLower(double dz_m);         // hang height down by dz (> 0)
@@ -157,8 +211,8 @@ class Plant {
 
   // Latest sample (the current state, no latency, no noise).
   const Sample& Truth() const { return truth_; }
-  // The contact tally of the physics steps since the last call (or the last reset), and a new
-  // one started.
+  // The contact tally (and largest non-foot floor force) of the physics steps since the last
+  // call (or the last reset), and a new one started.
   SupportTally TakeSupport();
   // What the sensors report: the sample `latency` ago plus fresh noise (draws the generator).
   Sample Measure();
@@ -170,6 +224,8 @@ class Plant {
   bool band_active() const { return band_on_; }
   int64_t commands_applied() const { return commands_applied_; }
   int64_t commands_dropped_nonfinite() const { return commands_dropped_; }
+  int64_t controls_refused() const { return controls_refused_; }  // ResetPose, Randomize
+  const PlantParams& params() const { return params_; }
   const ModelIndex& index() const { return index_; }
   const mjModel* model() const { return m_; }
   const mjData* data() const { return d_; }
@@ -177,13 +233,24 @@ class Plant {
  private:
   Plant(mjModel* m, const PlantOptions& options, ModelIndex index);
   void AfterReset();
-  void PlaceOnFloor(double clearance_m);
+  void PlaceOnFloor(double clearance_m, bool keep_if_clear = false);
   void SetBasePoseDefaultJoints(const std::array<double, 4>& quat_wxyz);
   void RecordSample();
+  double NonfootForceMax() const;
+  void SetBodyParams(const PlantParams& p);
+  void SetLatencySteps(int steps);
+  void UpdatePd();
 
   mjModel* m_ = nullptr;
+  mjModel* nominal_ = nullptr;  // the model as loaded (with dt): Randomize starts from it
   mjData* d_ = nullptr;
+  mjData* scratch_ = nullptr;   // mj_setConst's workspace, so that d_ keeps its state
   PlantOptions options_;
+  PlantParams params_;
+  MotorCommand pd_cmd_;         // the held command with kp, kd x the scales
+  std::array<double, kNumMotors> tau_lo_ = {};  // N m, ctrlrange x motor_strength
+  std::array<double, kNumMotors> tau_hi_ = {};
+  int64_t controls_refused_ = 0;
   ModelIndex index_;
   double dt_;
   int64_t step_ = 0;

@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <climits>
+#include <cstdint>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -52,6 +53,54 @@ bool DecodeExactly(const lcm::ReceiveBuffer* rbuf, Msg* msg) {
   if (rbuf->data_size == 0 || rbuf->data_size > static_cast<uint32_t>(INT_MAX)) return false;
   const int n = static_cast<int>(rbuf->data_size);
   return msg->decode(rbuf->data, 0, n) == n;
+}
+
+// Byte offset of sim_control_t.num_bodies in its encoding (fingerprint included), found by
+// encoding the type with 0 and with 1 body: the first byte that differs is the last of the
+// big-endian int32.
+uint32_t NumBodiesOffset() {
+  g1lcm::sim_control_t a{}, b{};
+  b.num_bodies = 1;
+  b.body_mass_scale = {1.0};
+  std::vector<uint8_t> ea(a.getEncodedSize()), eb(b.getEncodedSize());
+  a.encode(ea.data(), 0, static_cast<int>(ea.size()));
+  b.encode(eb.data(), 0, static_cast<int>(eb.size()));
+  size_t i = 0;
+  while (i < ea.size() && ea[i] == eb[i]) ++i;
+  return static_cast<uint32_t>(i - 3);
+}
+
+// LCM's decoder sizes body_mass_scale from num_bodies before it checks the payload's length,
+// so a count that is negative or larger than the payload can hold is caught on the raw bytes.
+bool NumBodiesFitsPayload(const lcm::ReceiveBuffer* rbuf, uint32_t offset) {
+  if (rbuf->data_size < offset + 4) return false;
+  const uint8_t* p = static_cast<const uint8_t*>(rbuf->data) + offset;
+  const int32_t n = static_cast<int32_t>((uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) |
+                                         (uint32_t{p[2]} << 8) | uint32_t{p[3]});
+  return n >= 0 && static_cast<uint64_t>(n) * 8 <= rbuf->data_size - offset - 4;
+}
+
+Pose PoseOf(const g1lcm::sim_control_t& msg) {
+  Pose pose;
+  for (int k = 0; k < 3; ++k) pose.base_pos_w[k] = msg.pose_base_pos_w[k];
+  for (int k = 0; k < 4; ++k) pose.base_quat_wxyz[k] = msg.pose_base_quat_wxyz[k];
+  for (int i = 0; i < kNumMotors; ++i) pose.joint_pos[i] = msg.pose_joint_pos[i];
+  return pose;
+}
+
+PlantParams ParamsOf(const g1lcm::sim_control_t& msg) {
+  PlantParams p;
+  p.friction = msg.friction;
+  p.body_mass_scale = msg.body_mass_scale;
+  p.base_mass_add_kg = msg.base_mass_add_kg;
+  for (int k = 0; k < 3; ++k) p.base_com_offset_m[k] = msg.base_com_offset_m[k];
+  p.kp_scale = msg.kp_scale;
+  p.kd_scale = msg.kd_scale;
+  p.motor_strength = msg.motor_strength;
+  p.noise = {msg.noise_q, msg.noise_dq, msg.noise_gyro, msg.noise_acc};
+  p.latency_s = msg.latency_s;
+  p.seed = static_cast<uint64_t>(msg.seed);
+  return p;
 }
 
 // Raw, non-echoing terminal while alive; restores the original mode on destruction.
@@ -107,7 +156,7 @@ class SimNode {
                  static_cast<long long>(CommandsDropped()),
                  static_cast<long long>(plant_->commands_dropped_nonfinite()),
                  static_cast<long long>(cmd_undecodable_), static_cast<long long>(cmd_ignored_),
-                 static_cast<long long>(controls_dropped_));
+                 static_cast<long long>(ControlsDropped()));
     return lcm_error_ ? 1 : 0;
   }
 
@@ -118,6 +167,7 @@ class SimNode {
   }
 
   int64_t CommandsDropped() const { return plant_->commands_dropped_nonfinite() + cmd_undecodable_; }
+  int64_t ControlsDropped() const { return controls_dropped_ + plant_->controls_refused(); }
 
   // Waits up to timeout_s for LCM or keyboard input and handles at most one LCM message.
   void WaitAndHandle(double timeout_s) {
@@ -242,7 +292,13 @@ class SimNode {
     truth.band_active = plant_->band_active();
     truth.commands_applied = plant_->commands_applied();
     truth.commands_dropped = CommandsDropped();
-    truth.controls_dropped = controls_dropped_;
+    truth.controls_dropped = ControlsDropped();
+    for (int i = 0; i < kNumMotors; ++i) {
+      truth.joint_pos[i] = t.q[i];
+      truth.joint_vel[i] = t.dq[i];
+      truth.joint_tau[i] = static_cast<float>(t.tau[i]);
+    }
+    truth.nonfoot_force_max_n = static_cast<float>(support.nonfoot_force_max_n);
 
     state_ = g1lcm::low_state_t{};
     state_.utime = utime;
@@ -301,12 +357,13 @@ class SimNode {
 
   void OnControl(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     g1lcm::sim_control_t msg;
-    if (!DecodeExactly(rbuf, &msg)) {
+    if (!NumBodiesFitsPayload(rbuf, num_bodies_offset_) || !DecodeExactly(rbuf, &msg)) {
       ++controls_dropped_;
       std::fprintf(stderr, "g1_sim: undecodable message on G1_SIM_CONTROL dropped\n");
       return;
     }
-    std::string why;
+    std::string why;      // refused here: counted in controls_dropped_
+    std::string refused;  // refused by the plant: counted in plant_->controls_refused()
     switch (msg.action) {
       case g1lcm::sim_control_t::RESET_STAND: plant_->ResetStand(); break;
       case g1lcm::sim_control_t::RESET_PRONE: plant_->ResetProne(); break;
@@ -332,12 +389,14 @@ class SimNode {
         }
         break;
       case g1lcm::sim_control_t::BAND_OFF: plant_->BandOff(); break;
+      case g1lcm::sim_control_t::RESET_POSE: plant_->ResetPose(PoseOf(msg), &refused); break;
+      case g1lcm::sim_control_t::RANDOMIZE: plant_->Randomize(ParamsOf(msg), &refused); break;
       default: why = "unknown action " + std::to_string(msg.action);
     }
-    if (!why.empty()) {
-      ++controls_dropped_;
-      std::fprintf(stderr, "g1_sim: sim_control seq %lld refused: %s\n", static_cast<long long>(msg.seq),
-                   why.c_str());
+    if (!why.empty()) ++controls_dropped_;
+    if (!why.empty() || !refused.empty()) {
+      std::fprintf(stderr, "g1_sim: sim_control seq %lld (action %d) refused: %s\n",
+                   static_cast<long long>(msg.seq), msg.action, (why + refused).c_str());
     }
   }
 
@@ -384,7 +443,8 @@ class SimNode {
   bool lcm_error_ = false;
   int64_t cmd_undecodable_ = 0;
   int64_t cmd_ignored_ = 0;  // lockstep: seq not the last published one, or already answered
-  int64_t controls_dropped_ = 0;
+  int64_t controls_dropped_ = 0;  // undecodable, unknown action, bad PUSH or BAND_LOWER
+  const uint32_t num_bodies_offset_ = NumBodiesOffset();
   uint64_t fallen_count_ = 0;
   uint64_t side_count_ = 0;
   g1lcm::low_state_t state_{};

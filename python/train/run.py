@@ -118,7 +118,12 @@ def _build_cfg(args):
     if args.max_iterations is not None:
         cfg.runner.max_iterations = args.max_iterations
     if args.seed is not None:
-        cfg.runner.seed = args.seed
+        from sdamp.robot.seeds import check_training_seed
+
+        try:
+            cfg.runner.seed = check_training_seed(args.seed, "--seed")
+        except ValueError as e:
+            raise UsageError(str(e)) from None
     if args.threads is not None:
         cfg.runner.threads = args.threads
     if args.device is not None:

@@ -331,3 +331,139 @@ def test_realtime_paces_to_the_wall_clock_and_publishes_at_500_hz(msgs):
     assert wall >= 1.0  # paced: never faster than the wall clock
     rtf = float(re.search(r"real-time factor ([0-9.]+)", err).group(1))
     assert rtf <= 1.01
+
+
+def zero_cmd(msgs, seq: int, tau_ff=None):
+    """No PD (kp = kd = 0): the motors apply tau_ff only."""
+    c = stand_cmd(msgs, seq, tau_ff=tau_ff, kp=np.zeros(29))
+    c.kd = [0.0] * 29
+    return c
+
+
+def pose_msg(msgs, seq: int, pos, quat_wxyz, joints):
+    m = harness.control_msg(seq, msgs.sim_control_t.RESET_POSE)
+    m.pose_base_pos_w = [float(x) for x in pos]
+    m.pose_base_quat_wxyz = [float(x) for x in quat_wxyz]
+    m.pose_joint_pos = [float(x) for x in joints]
+    return m
+
+
+def randomize_msg(msgs, seq: int, **fields):
+    """RANDOMIZE with nominal values (the model as loaded, no noise, no latency) but ``fields``."""
+    m = harness.control_msg(seq, msgs.sim_control_t.RANDOMIZE)
+    m.kp_scale = m.kd_scale = m.motor_strength = 1.0
+    for k, v in fields.items():
+        setattr(m, k, v)
+    m.num_bodies = len(m.body_mass_scale)
+    return m
+
+
+def assert_truth_joint_fields(t, s):
+    """sim_truth_t's joint fields are there and finite; with no latency or noise they are the
+    low state's q, dq and tau_est (those are float32 casts of the same sample)."""
+    for field in (t.joint_pos, t.joint_vel, t.joint_tau):
+        assert len(field) == 29 and np.isfinite(field).all()
+    assert math.isfinite(t.nonfoot_force_max_n) and t.nonfoot_force_max_n >= 0.0
+    np.testing.assert_array_equal(np.float32(t.joint_pos), np.float32(s.q))
+    np.testing.assert_array_equal(np.float32(t.joint_vel), np.float32(s.dq))
+    np.testing.assert_array_equal(np.float32(t.joint_tau), np.float32(s.tau_est))
+
+
+def test_truth_joint_fields_and_nonfoot_force(msgs):
+    """Standing under the STAND gains only the feet touch the floor (nonfoot 0); lying prone,
+    settled, a non-foot contact carries part of the weight (0 < force < m g)."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(SCENE))
+    weight = model.body_subtreemass[model.body("pelvis").id] * -model.opt.gravity[2]
+    ls = Lockstep(msgs)
+    try:
+        s, _ = ls.next_state()
+        t = ls.truth(s.seq)
+        assert_truth_joint_fields(t, s)
+        assert list(t.joint_tau) == [0.0] * 29  # no command yet: limp
+        for _ in range(25):
+            s = advance(ls, s, 1, cmd=lambda q: stand_cmd(msgs, q))
+            t = ls.truth(s.seq)
+            assert_truth_joint_fields(t, s)
+            assert t.nonfoot_force_max_n == 0.0
+            assert (np.abs(t.joint_tau) <= g1.EFFORT_LIMIT).all() and np.abs(t.joint_tau).max() > 0.0
+        ls.bus.publish("G1_SIM_CONTROL", harness.control_msg(1, msgs.sim_control_t.RESET_PRONE))
+        ls.bus.spin(0.05)
+        s = advance(ls, s, 100)  # 2 s limp (kp 0, stand kd)
+        t = ls.truth(s.seq)
+        assert_truth_joint_fields(t, s)
+        assert 1.0 < t.nonfoot_force_max_n < 1.05 * weight
+        assert t.controls_dropped == 0
+    finally:
+        ls.close()
+
+
+def test_reset_pose_and_randomize_over_g1_sim_control(msgs):
+    """RESET_POSE high above the floor: after one period of free fall with zero torque the joints
+    are the pose (clamped into the ranges, in motor order), the quaternion normalized, the pelvis
+    fallen by semi-implicit Euler's g dt^2 n (n + 1) / 2. RANDOMIZE: motor_strength halves the
+    effort limits; a bad num_bodies or quaternion is refused and counted."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(SCENE))
+    jid = [model.joint(n).id for n in g1.JOINT_NAMES]
+    lo, hi = model.jnt_range[jid, 0], model.jnt_range[jid, 1]
+    knee = g1.JOINT_NAMES.index("left_knee_joint")
+    elbow = g1.JOINT_NAMES.index("right_elbow_joint")
+    joints = np.array(g1.DEFAULT_JOINT_POS, dtype=np.float64)
+    joints[knee] = 10.0    # past the range: clamped to its upper end
+    joints[elbow] = -10.0  # to its lower end
+    joints[0] = 0.5 * (lo[0] + hi[0])
+    want = np.clip(joints, lo, hi)
+    assert want[knee] == hi[knee] and want[elbow] == lo[elbow]
+    a = 0.3
+    quat = [2 * math.cos(a), 2 * math.sin(a), 0.0, 0.0]  # norm 2
+    z0 = 3.0
+    sc = msgs.sim_control_t
+    ls = Lockstep(msgs)
+    try:
+        s, _ = ls.next_state()
+        ls.bus.publish("G1_SIM_CONTROL", pose_msg(msgs, 1, (0.5, -0.3, z0), quat, joints))
+        ls.bus.spin(0.05)
+        s = advance(ls, s, 1, cmd=lambda q: zero_cmd(msgs, q))
+        t = ls.truth(s.seq)
+        assert t.controls_dropped == 0
+        np.testing.assert_allclose(t.joint_pos, want, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(t.joint_vel, 0.0, atol=1e-4)
+        np.testing.assert_allclose(t.base_quat_wxyz, [math.cos(a), math.sin(a), 0.0, 0.0], atol=1e-9)
+        n, dt = SUBSTEPS, deploy.SIM_DT_S
+        g = -model.opt.gravity[2]
+        assert t.base_pos_w[0] == pytest.approx(0.5, abs=1e-9)
+        assert t.base_pos_w[1] == pytest.approx(-0.3, abs=1e-9)
+        assert t.base_pos_w[2] == pytest.approx(z0 - g * dt * dt * n * (n + 1) / 2, abs=1e-9)
+
+        # Half strength: a saturating tau_ff gives half of every effort limit.
+        ls.bus.publish("G1_SIM_CONTROL", randomize_msg(msgs, 2, motor_strength=0.5))
+        ls.bus.spin(0.05)
+        s = advance(ls, s, 1, cmd=lambda q: zero_cmd(msgs, q, tau_ff=[1000.0] * 29))
+        t = ls.truth(s.seq)
+        assert t.controls_dropped == 0
+        np.testing.assert_array_equal(t.joint_tau, np.float32(0.5 * g1.EFFORT_LIMIT))
+        np.testing.assert_array_equal(s.tau_est, np.float32(0.5 * g1.EFFORT_LIMIT))
+
+        ls.bus.publish("G1_SIM_CONTROL", randomize_msg(msgs, 3, body_mass_scale=[1.0] * (model.nbody - 1)))
+        ls.bus.publish("G1_SIM_CONTROL", pose_msg(msgs, 4, (0.0, 0.0, 1.0), (0.3, 0.0, 0.0, 0.0), joints))
+        ls.bus.spin(0.05)
+        s = advance(ls, s, 1, cmd=lambda q: zero_cmd(msgs, q, tau_ff=[1000.0] * 29))
+        t = ls.truth(s.seq)
+        assert t.controls_dropped == 2
+        np.testing.assert_array_equal(t.joint_tau, np.float32(0.5 * g1.EFFORT_LIMIT))  # still half
+        assert t.base_pos_w[2] < z0 - 0.01  # still falling from the first pose, not reset
+
+        ls.bus.publish("G1_SIM_CONTROL", randomize_msg(msgs, 5, body_mass_scale=[1.0] * model.nbody))
+        ls.bus.spin(0.05)
+        s = advance(ls, s, 1, cmd=lambda q: zero_cmd(msgs, q, tau_ff=[1000.0] * 29))
+        t = ls.truth(s.seq)
+        assert t.controls_dropped == 2
+        np.testing.assert_array_equal(t.joint_tau, np.float32(g1.EFFORT_LIMIT))  # nominal again
+    finally:
+        err = ls.close()
+    assert "num_bodies: must be 0" in err
+    assert "pose_base_quat_wxyz: norm must be >= 0.5" in err
+    assert "controls dropped 2" in err

@@ -58,6 +58,7 @@ def test_generated_headers_equal_generator_output(tmp_path):
     assert make_cpp_headers.main(["--check"]) == 0
     table, defaults, terms = (headers[n] for n in ("g1_motor_table.h", "g1_deploy_defaults.h", "g1_obs_terms.h"))
     assert f'"{g1.JOINT_NAMES[0]}",' in table and f'"{g1.JOINT_NAMES[28]}",' in table
+    assert all(f'"{n}",' in table for n in g1.FEET_BODIES)
     assert f"kFsmStaleLimitUs = {deploy.FSM_STALE_LIMIT_US};" in defaults
     assert f"kSimDtS = {deploy.SIM_DT_S!r};" in defaults and f"kFsmRateLimitVy = {deploy.FSM_RATE_LIMIT[1]!r}f;" in defaults
     assert all(f'{{"{n}", {d}}},' in terms for n, d in bundle_mod.TERM_DIMS.items())

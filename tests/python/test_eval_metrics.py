@@ -262,3 +262,55 @@ def test_fallen_by_height_or_gate():
     np.testing.assert_array_equal(f, [False, True, True])
     assert M.first_fall_time(np.array([0.0, 0.02, 0.04]), f) == 0.02
     assert M.first_fall_time(np.array([0.0, 0.02, 0.04]), np.zeros(3, bool)) is None
+
+
+def test_wilson_interval_hand_derived():
+    z2 = M.WILSON_Z95 ** 2
+    assert M.wilson_ci95(0, 10) == [0.0, pytest.approx(z2 / (10 + z2))]     # k = 0: hi = z^2 / (n + z^2)
+    assert M.wilson_ci95(10, 10) == [pytest.approx(10 / (10 + z2)), 1.0]    # k = n: lo = n / (n + z^2)
+    lo, hi = M.wilson_ci95(5, 10)
+    assert lo == pytest.approx(1.0 - hi) and lo < 0.5 < hi                # symmetric about p = 1/2
+    lo3, hi3 = M.wilson_ci95(3, 10)
+    lo7, hi7 = M.wilson_ci95(7, 10)
+    assert (lo3, hi3) == (pytest.approx(1.0 - hi7), pytest.approx(1.0 - lo7))
+    assert M.wilson_ci95(95, 100)[0] < 0.95 < M.wilson_ci95(95, 100)[1]
+    assert M.wilson_ci95(0, 0) is None
+
+
+def _yaw_quat(yaw):
+    return np.stack([np.cos(yaw / 2), np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2)], axis=1)
+
+
+def test_yaw_is_unwrapped_and_drift_figures_hand_derived():
+    t = np.arange(0.0, 10.0, DT)
+    yaw = 3.0 + 0.1 * t                                  # crosses +pi at t ~ 1.4 s
+    np.testing.assert_allclose(M.yaw_rad(_yaw_quat(yaw)), yaw - 2 * math.pi * (yaw[0] > math.pi), atol=1e-9)
+    vel = np.tile([0.45, 0.05, 0.0], (len(t), 1))
+    ang = np.tile([0.0, 0.0, 0.1], (len(t), 1))
+    d = M.window_drift(t, vel, ang, _yaw_quat(yaw), np.array([0.5, 0.0, 0.0]), 2.0, 10.0, 1.5)
+    assert d["err_vx_mps"] == pytest.approx(0.05) and d["lateral_drift_mps"] == pytest.approx(0.05)
+    assert d["yaw_drift_rps"] == pytest.approx(0.1)
+    n = int(round((10.0 - 3.5) / DT))                   # samples 3.5 <= t < 10
+    assert d["heading_change_rad"] == pytest.approx(0.1 * (n - 1) * DT)
+    d = M.window_drift(t, vel, ang, _yaw_quat(yaw), np.array([0.0, 0.3, 1.0]), 2.0, 10.0, 1.5)
+    assert d["lateral_drift_mps"] is None and d["yaw_drift_rps"] is None   # commanded axes are not drift
+    assert M.window_drift(t, vel, ang, _yaw_quat(yaw), np.zeros(3), 20.0, 30.0, 1.5)["err_vx_mps"] is None
+
+
+def test_load_impacts_and_gentleness_hand_derived():
+    tau = np.array([[1.0, -2.0], [-3.0, 4.0], [2.0, 0.0], [4.0, -4.0]])
+    s = M.load_stats(tau, np.array([4.0, 4.0]))
+    assert s["mean"] == [pytest.approx(10 / 16), pytest.approx(10 / 16)]
+    assert s["at_limit"] == [0.25, 0.5]
+    assert s["p95"][0] == pytest.approx(np.percentile([0.25, 0.75, 0.5, 1.0], 95))
+    assert M.impacts(np.array([0.0, 5.0, 5.0, 0.0, 6.0, 0.0]), 4.0) == 2
+    assert M.impacts(np.array([9.0, 0.0]), 4.0) == 1 and M.impacts(np.array([]), 4.0) == 0
+    t = np.arange(5) * DT
+    dq = np.zeros((5, 29))
+    dq[2, 7] = -12.0
+    v = np.zeros((5, 3))
+    v[3:, 2] = 0.5                                       # 0.5 m/s in one 20 ms sample: 25 m/s^2
+    g = M.gentleness(t, dq, v, np.array([0.0, 500.0, 0.0, 0.0, 800.0]), 400.0)
+    assert g == {"peak_joint_speed_rps": 12.0, "peak_joint": 7, "peak_base_acc_mps2": pytest.approx(25.0),
+                 "impacts": 2, "peak_nonfoot_force_n": 800.0}
+    assert M.gentleness(t, dq, v, np.zeros(5), 400.0, t_end_s=0.03)["peak_joint_speed_rps"] == 0.0

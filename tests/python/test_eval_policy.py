@@ -171,7 +171,9 @@ def test_unknown_scenario_names_the_examples():
 def _clock_builders(fixture_bundle, dst, **clock):
     """The fixture bundle copied to ``dst`` with a gait_phase term (keys ``clock``) appended; the
     evaluation's and g1_fsm's (sdamp_cpp) builders of it."""
-    sdamp_cpp = pytest.importorskip("sdamp_cpp")
+    from sdamp.cmake_build import cpp_module
+
+    sdamp_cpp = cpp_module()
     import json
     import shutil
 

@@ -197,7 +197,7 @@ TEST(Fsm, PolicyActionsMapThroughMotorIndexAndClampToLimits) {
 TEST(Fsm, ActionClipAppliesBeforeScaling) {
   common::Bundle b = testing::MakeBundle();
   b.action_clip = 2.0;
-  Harness h({}, b);
+  Harness h(testing::TestOptions(), b);
   h.DriveTo(FsmState::kPolicy);
   h.policy_->actions.fill(3.0f);
   h.Tick();
@@ -538,7 +538,7 @@ TEST(Fsm, NoTiltShutdownWithoutUprightTimeout) {
 }
 
 TEST(Fsm, NotUprightWithinTheTimeoutForcesDamping) {
-  FsmOptions o;
+  FsmOptions o = testing::TestOptions();
   o.upright_timeout_s = 1.0;
   Harness h(o);
   h.DriveTo(FsmState::kPolicy);

@@ -88,11 +88,21 @@ inline LowState StandingState(int64_t seq) {
   return s;
 }
 
+// The options the tests' hand-derived numbers are worked out for: stale limit 50 ms, rate limits
+// 1.0 m/s^2, 0.5 m/s^2, 1.0 rad/s^2. Set here, not taken from the generated deploy defaults, so
+// the tests check the mechanism whatever the shipped defaults are.
+inline FsmOptions TestOptions() {
+  FsmOptions o;
+  o.stale_limit_us = 50000;
+  o.rate_limit = RateLimit{1.0f, 0.5f, 1.0f};
+  return o;
+}
+
 // Drives an Fsm with a fake clock: each Tick() first feeds the 10 low states of one period
 // (unless the robot is silent), then ticks at the period boundary.
 class Harness {
  public:
-  explicit Harness(FsmOptions options = {}, common::Bundle bundle = MakeBundle())
+  explicit Harness(FsmOptions options = TestOptions(), common::Bundle bundle = MakeBundle())
       : bundle_(std::move(bundle)),
         policy_(std::make_shared<ScriptedPolicyState>()),
         fsm_(bundle_, std::make_unique<ScriptedPolicy>(policy_), options) {}

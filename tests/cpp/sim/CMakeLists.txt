@@ -4,6 +4,7 @@ find_package(nlohmann_json 3 REQUIRED)
 add_executable(g1_sim_tests
   cli_test.cc
   motor_pd_test.cc
+  plant_params_test.cc
   plant_test.cc
 )
 target_compile_definitions(g1_sim_tests PRIVATE SDAMP_SOURCE_DIR="${G1_SIM_TEST_ROOT}")

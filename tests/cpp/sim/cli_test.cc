@@ -74,6 +74,8 @@ TEST(Cli, BadFlagsAndValuesNameTheFlag) {
       {{"--lockstep", "--control-period", "0.003"}, "--control-period"},
       {{"--state-rate", "300"}, "--state-rate"},
       {{"--duration", "-1"}, "--duration"},
+      {{"--latency", "-0.002"}, "--latency"},
+      {{"--latency", "1.5"}, "--latency: expected at most 1 s"},
   };
   for (const auto& [argv, needle] : cases) {
     const ParseResult r = Parse(argv);

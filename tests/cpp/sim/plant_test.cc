@@ -27,11 +27,21 @@ const std::string kG1Scene = std::string(SDAMP_SOURCE_DIR) + "/assets/g1/scene.x
 
 bool HaveG1() { return access(kG1Scene.c_str(), R_OK) == 0; }
 
+// The options the tests' hand-derived numbers are worked out for: a 2 ms substep and a 50 ms
+// command timeout. Set here, not taken from the generated deploy defaults, so the tests check the
+// plant whatever g1_sim's defaults are.
+PlantOptions TestOptions() {
+  PlantOptions o;
+  o.dt_s = 0.002;
+  o.command_timeout_s = 0.05;
+  return o;
+}
+
 std::vector<std::string> G1MotorNames() {
   return {std::begin(g1::common::kMotorJointNames), std::end(g1::common::kMotorJointNames)};
 }
 
-std::unique_ptr<Plant> LoadToy(const PlantOptions& o = {}, const ToyOptions& t = {}) {
+std::unique_ptr<Plant> LoadToy(const PlantOptions& o = TestOptions(), const ToyOptions& t = {}) {
   const std::string path = WriteToyMjcf(t);
   std::unique_ptr<Plant> plant;
   try {
@@ -48,7 +58,7 @@ std::string LoadError(const ToyOptions& t) {
   const std::string path = WriteToyMjcf(t);
   std::string what;
   try {
-    Plant::Load(path, PlantOptions{});
+    Plant::Load(path, TestOptions());
   } catch (const ModelError& e) {
     what = e.what();
   }
@@ -109,7 +119,7 @@ TEST(Plant, NoCommandYetIsLimp) {
 }
 
 TEST(Plant, StaleCommandMakesMotorsLimp) {
-  PlantOptions o;  // dt 2 ms, timeout 50 ms: substeps 0..25 after the command apply it
+  PlantOptions o = TestOptions();  // dt 2 ms, timeout 50 ms: substeps 0..25 after the command apply it
   auto plant = LoadToy(o);
   MotorCommand c;
   c.tau_ff.fill(1.0);
@@ -169,7 +179,7 @@ TEST(Plant, MissingSensorJointOrActuatorIsAClearError) {
   for (int i = 0; i < kNumMotors; ++i) names.push_back(ToyJointName(i));
   std::string err;
   try {
-    Plant::Load(path, PlantOptions{}, names);
+    Plant::Load(path, TestOptions(), names);
   } catch (const ModelError& e) {
     err = e.what();
   }
@@ -183,7 +193,7 @@ TEST(Plant, MissingSensorJointOrActuatorIsAClearError) {
   g.wrong_gyro_type = true;
   err = LoadError(g);
   EXPECT_NE(err.find("sensor 'imu_gyro' is not a gyro"), std::string::npos) << err;
-  EXPECT_THROW(Plant::Load("/nonexistent/scene.xml", PlantOptions{}), ModelError);
+  EXPECT_THROW(Plant::Load("/nonexistent/scene.xml", TestOptions()), ModelError);
 }
 
 // At rest, M Jcom(q0) (v1 - v0) = dt * (sum of external forces): joint torques, joint friction
@@ -195,7 +205,7 @@ TEST(Plant, PushChangesMomentumByTheImpulse) {
   t.armature = 0.0;       // rotor inertia is not link momentum: leave it out for this oracle
   const std::array<double, 3> j = {12.0, -5.0, 3.0};
   for (bool push : {true, false}) {
-    auto plant = LoadToy({}, t);
+    auto plant = LoadToy(TestOptions(), t);
     const mjModel* m = plant->model();
     mjData* probe = mj_makeData(m);
     mj_copyData(probe, m, plant->data());
@@ -241,7 +251,7 @@ TEST(PlantG1, SupportTallyCountsEveryPhysicsStepsContactAndRestartsWhenTaken) {
   // limp start from the stand keyframe (feet on the floor), then a hang on the band (feet off).
   // The G1 model: the toy's feet never touch.
   if (!HaveG1()) GTEST_SKIP() << kG1Scene << " not generated yet";
-  auto plant = Plant::Load(kG1Scene, PlantOptions{}, G1MotorNames());
+  auto plant = Plant::Load(kG1Scene, TestOptions(), G1MotorNames());
   plant->ResetStand();
   const SupportTally reset = plant->TakeSupport();
   EXPECT_EQ(reset.steps, 0);
@@ -308,7 +318,7 @@ TEST(Plant, SideResetLiesOnTheFlankItsSeedPicksAtDefaultJointsOnTheFloor) {
 }
 
 TEST(Plant, LatencyDelaysTheMeasurementByWholeSubstepsAndNoiseHasItsStd) {
-  PlantOptions o;
+  PlantOptions o = TestOptions();
   o.latency_s = 0.006;  // 3 substeps of 2 ms
   o.noise.q = 0.02;
   o.seed = 1;
@@ -339,7 +349,7 @@ TEST(Plant, LatencyDelaysTheMeasurementByWholeSubstepsAndNoiseHasItsStd) {
 }
 
 void ExpectBitIdenticalRuns(const std::string& path, const std::vector<std::string>& names) {
-  PlantOptions o;
+  PlantOptions o = TestOptions();
   o.noise.q = 0.01;
   o.noise.gyro = 0.02;
   o.latency_s = 0.004;
@@ -385,8 +395,8 @@ TEST(PlantG1, TwoLockstepRunsAreBitIdentical) {
 
 TEST(PlantG1, LoadsWithTheMotorTableOrder) {
   if (!HaveG1()) GTEST_SKIP() << kG1Scene << " not generated yet";
-  auto by_table = Plant::Load(kG1Scene, PlantOptions{}, G1MotorNames());
-  auto by_actuator = Plant::Load(kG1Scene, PlantOptions{});
+  auto by_table = Plant::Load(kG1Scene, TestOptions(), G1MotorNames());
+  auto by_actuator = Plant::Load(kG1Scene, TestOptions());
   for (int i = 0; i < kNumMotors; ++i) {
     EXPECT_EQ(by_table->index().motor_names[i], by_actuator->index().motor_names[i]) << i;
     EXPECT_GT(by_table->index().tau_max[i], 0.0);
@@ -405,7 +415,7 @@ TEST(PlantG1, StandsTenSecondsWithStandGainsAtTheDefaultPose) {
   std::ifstream in(std::string(bundle_dir) + "/bundle.json");
   ASSERT_TRUE(in.good()) << bundle_dir << "/bundle.json";
   const nlohmann::json b = nlohmann::json::parse(in);
-  auto plant = Plant::Load(kG1Scene, PlantOptions{}, G1MotorNames());
+  auto plant = Plant::Load(kG1Scene, TestOptions(), G1MotorNames());
   MotorCommand c;
   const auto& motor_index = b.at("motor_index");
   ASSERT_EQ(motor_index.size(), static_cast<size_t>(kNumMotors));

@@ -1,6 +1,7 @@
 // A small stand-in MJCF for the plant tests that do not need the G1: a free-floating box
-// "pelvis" with kNumMotors single-hinge links hanging from it, every name the plant resolves,
-// distinct effort limits per motor (ctrlrange +-(5 + i) N m). Written to a temp file.
+// "pelvis" with kNumMotors single-hinge links hanging from it, every name the plant resolves
+// (links 0 and 1 carry the foot sites and the G1's foot link names), distinct effort limits per
+// motor (ctrlrange +-(5 + i) N m). Written to a temp file.
 #pragma once
 
 #include <cstdio>
@@ -9,6 +10,7 @@
 #include <string>
 #include <unistd.h>
 
+#include "g1_motor_table.h"
 #include "motor_pd.h"
 
 namespace g1::sim::testing {
@@ -21,6 +23,7 @@ struct ToyOptions {
   bool wrong_gyro_type = false;    // imu_gyro declared as an accelerometer
   double armature = 0.01;          // kg m^2 per hinge
   double frictionloss = 0.1;       // N m per hinge
+  bool name_feet = true;           // links 0 and 1 named common::kFootBodyNames (else link_0, link_1)
 };
 
 inline std::string ToyJointName(int i) { return "toy_joint_" + std::to_string(i); }
@@ -35,7 +38,8 @@ inline std::string ToyMjcf(const ToyOptions& o = {}) {
   for (int i = 0; i < kNumMotors; ++i) {
     const double px = -0.12 + 0.24 * (i % 6) / 5.0, py = -0.08 + 0.16 * (i / 6) / 4.0;
     const std::string axis = (i % 3 == 0) ? "1 0 0" : (i % 3 == 1) ? "0 1 0" : "0 0 1";
-    x << "<body name='link_" << i << "' pos='" << px << " " << py << " -0.05'>\n";
+    const std::string body = (o.name_feet && i < 2) ? common::kFootBodyNames[i] : "link_" + std::to_string(i);
+    x << "<body name='" << body << "' pos='" << px << " " << py << " -0.05'>\n";
     if (ToyJointName(i) != o.omit_joint) {
       x << "<joint name='" << ToyJointName(i) << "' type='hinge' axis='" << axis
         << "' limited='true' range='-1.5 1.5' armature='" << o.armature << "' frictionloss='"

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import sdamp
 from sdamp.robot.gate import GATE_THRESHOLD
+from sdamp.robot.seeds import check_training_seed
 
 
 class ConfigError(ValueError):
@@ -218,9 +219,9 @@ class RewardCfg:
     running; 0.5 makes sigma 1.5 m/s there (exp(-1.08) = 0.34 and a slope) and keeps 0.5 up to
     |v_cmd| = 1 m/s (normal mode's largest command, (1.0, 0.3) m/s, gets 0.52)."""
     tracking_sigma_ang: float = 0.5
-    base_height_target_m: float = 0.76
     base_height_sigma_m: float = 0.1
-    head_height_target_m: float = 1.2
+    """``base_height``: exp(-(h - h_stand)^2 / sigma^2), m. h_stand (and the head's standing height
+    of the recovery terms) is the MJCF keyframe ``stand``'s, read by the env, not configured."""
     fallen_gate_threshold: float = GATE_THRESHOLD
     """A robot counts as fallen when |g_z + 1| > this or the pelvis is below fallen_height_m."""
     fallen_height_m: float = 0.4
@@ -426,6 +427,11 @@ def _check_sim(cfg: EnvCfg) -> None:
     _check_positive("sim.episode_length_s", s.episode_length_s)
     if s.action_clip is not None:
         _check_positive("sim.action_clip", s.action_clip)
+    try:
+        check_training_seed(s.seed, "sim.seed")
+        check_training_seed(s.seed + 1, "sim.seed + 1 (the fallen cache's seed)")
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
 
 
 def _check_observations(cfg: EnvCfg) -> None:
@@ -490,9 +496,8 @@ def _check_rewards(cfg: EnvCfg) -> None:
     for name, w in r.weights.items():
         if not isinstance(w, (int, float)) or not math.isfinite(w):
             raise ConfigError(f"rewards.weights[{name!r}]: weight {w!r} is not a finite number")
-    for name in ("tracking_sigma_lin", "tracking_sigma_ang", "base_height_target_m", "base_height_sigma_m",
-                 "head_height_target_m", "fallen_gate_threshold", "fallen_height_m", "feet_air_time_cap_s",
-                 "feet_swing_height_m"):
+    for name in ("tracking_sigma_lin", "tracking_sigma_ang", "base_height_sigma_m", "fallen_gate_threshold",
+                 "fallen_height_m", "feet_air_time_cap_s", "feet_swing_height_m"):
         _check_positive(f"rewards.{name}", getattr(r, name))
     if not (math.isfinite(r.tracking_sigma_lin_rel) and r.tracking_sigma_lin_rel >= 0.0):
         raise ConfigError(f"rewards.tracking_sigma_lin_rel: {r.tracking_sigma_lin_rel} must be a finite number >= 0")

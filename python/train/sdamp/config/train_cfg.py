@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 from sdamp.robot.gate import GATE_THRESHOLD
+from sdamp.robot.seeds import check_training_seed
 from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
 
 
@@ -253,7 +254,10 @@ def from_dict(d: dict) -> TrainCfg:
 
 
 def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
-    """The train_cfg dict for rsl-rl-lib 5.5.1 (runner + ``sdamp.amp.amp_ppo:AmpPPO``)."""
+    """The train_cfg dict for rsl-rl-lib 5.5.1 (runner + ``sdamp.amp.amp_ppo:AmpPPO``).
+
+    Raises ValueError naming the field for a ``runner.seed`` outside training's seeds
+    (``sdamp.robot.seeds.TRAINING_SEEDS``) or a bad ``ppo.mirror_loss_coeff``."""
     p, a = cfg.policy, cfg.amp
     actor = {
         "class_name": "MLPModel",
@@ -268,6 +272,7 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
         "activation": p.activation,
         "obs_normalization": p.obs_normalization,
     }
+    check_training_seed(cfg.runner.seed, "runner.seed")
     ppo = dataclasses.asdict(cfg.ppo)
     mirror = ppo.pop("mirror_loss_coeff")
     if not (isinstance(mirror, (int, float)) and math.isfinite(mirror) and mirror >= 0):

@@ -130,10 +130,19 @@ def _start_states(model: mujoco.MjModel, layout: Layout, count: int, rng: np.ran
     return qpos
 
 
+FLAT_JOINT_NOISE_RAD = 0.1
+"""Half-width of the uniform joint noise of the fallen cache's robots laid flat, rad."""
+FLAT_TILT_NOISE_RAD = 0.2
+"""Half-width of the uniform tilt noise of the robots laid flat, rad."""
+FLAT_CLEARANCE_M = 0.02
+"""Height of a flat robot above the floor after placement, m."""
+
+
 def generate_fallen_states(model: mujoco.MjModel, layout: Layout, count: int, rng: np.random.Generator,
                            flat_fraction: float = 0.0, settle_s: float = 3.0, drop_height_m: float = 0.9,
-                           joint_noise_rad: float = 0.4, flat_joint_noise_rad: float = 0.1,
-                           flat_tilt_noise_rad: float = 0.2, flat_clearance_m: float = 0.02, nthread: int = 2,
+                           joint_noise_rad: float = 0.4, flat_joint_noise_rad: float = FLAT_JOINT_NOISE_RAD,
+                           flat_tilt_noise_rad: float = FLAT_TILT_NOISE_RAD, flat_clearance_m: float = FLAT_CLEARANCE_M,
+                           nthread: int = 2,
                            min_gate: float = GATE_THRESHOLD, max_speed: float = 0.5) -> dict[str, np.ndarray]:
     """Fallen states at rest: ``round(flat_fraction x count)`` of them laid down flat (prone,
     supine or on a flank, uniformly; ``_start_states``), the others dropped from uniformly random

@@ -175,23 +175,34 @@ def randomize_params(model: mujoco.MjModel, cfg, num_envs: int, rng: np.random.G
     return RobotParams(friction, kp, kd, effort, mass_add, com), mass_scale
 
 
+def set_body_params(m: mujoco.MjModel, nominal: mujoco.MjModel, friction: float, mass_scale: np.ndarray,
+                    base_mass_add_kg: float, base_com_offset_m: np.ndarray) -> None:
+    """Writes one robot's randomized body parameters into ``m`` from the ``nominal`` model's: the
+    sliding friction of every geom = ``friction``; each body's mass and inertia x ``mass_scale``
+    (Shape: (nbody,)); the pelvis then gains ``base_mass_add_kg`` (its inertia scaled in
+    proportion) and its centre of mass moves by ``base_com_offset_m`` (body frame, m). g1_sim's
+    RANDOMIZE control does the same (docs/sim.md). The caller runs mj_setConst."""
+    base = mujoco.mj_name2id(nominal, mujoco.mjtObj.mjOBJ_BODY, g1.BASE_BODY)
+    m.geom_friction[:, 0] = friction
+    m.body_mass[:] = nominal.body_mass * mass_scale
+    m.body_inertia[:] = nominal.body_inertia * mass_scale[:, None]
+    base_scale = (nominal.body_mass[base] * mass_scale[base] + base_mass_add_kg) / max(m.body_mass[base], 1e-9)
+    m.body_mass[base] *= base_scale
+    m.body_inertia[base] *= base_scale
+    m.body_ipos[base] = nominal.body_ipos[base] + base_com_offset_m
+
+
 def make_robot_models(model: mujoco.MjModel, layout: Layout, params: RobotParams, mass_scale: np.ndarray) -> list[mujoco.MjModel]:
     """One MjModel copy per robot holding its randomized friction (all geoms' sliding friction),
     link masses and inertias (scaled), pelvis mass and COM offset, and PD gains and limits.
 
     This is the only per-robot loop of the env; it runs once, at construction."""
-    base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, g1.BASE_BODY)
     aids = layout.actuator_ids
     out = []
     for i in range(params.friction.shape[0]):
         m = copy.copy(model)
-        m.geom_friction[:, 0] = params.friction[i]
-        m.body_mass[:] = model.body_mass * mass_scale[i]
-        m.body_inertia[:] = model.body_inertia * mass_scale[i][:, None]
-        base_scale = (model.body_mass[base] * mass_scale[i, base] + params.base_mass_add_kg[i]) / max(m.body_mass[base], 1e-9)
-        m.body_mass[base] *= base_scale
-        m.body_inertia[base] *= base_scale
-        m.body_ipos[base] = model.body_ipos[base] + params.base_com_offset_m[i]
+        set_body_params(m, model, params.friction[i], mass_scale[i], params.base_mass_add_kg[i],
+                        params.base_com_offset_m[i])
         m.actuator_gainprm[aids, 0] = params.kp[i]
         m.actuator_biasprm[aids, 1] = -params.kp[i]
         m.actuator_biasprm[aids, 2] = -params.kd[i]

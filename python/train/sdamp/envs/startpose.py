@@ -4,7 +4,8 @@ face down / up, lowest point 0.02 m above the floor), ``side`` (g1_sim's RESET_S
 joints, rolled 90 deg about the pelvis x axis, on the right flank for an even seed and the left
 for an odd one, 0.02 m above the floor), ``random`` (g1_sim's RESET_FALLEN(seed): the same
 std::mt19937_64 draws, tilt 60..180 deg about a random horizontal axis, random yaw, joints
-halfway to a uniform draw within their limits, 0.05 m above the floor).
+halfway to a uniform draw within their limits, 0.05 m above the floor). ``set_pose`` writes any
+other pose (the evaluation's start-pose bank, ``sdamp.eval.posebank``).
 """
 
 from __future__ import annotations
@@ -126,4 +127,59 @@ def set_start_pose(model: mujoco.MjModel, data: mujoco.MjData, start: str, seed:
     data.qpos[3:7] = quat
     data.qpos[2] = 0.0
     place_on_floor(model, data, clearance)
+    mujoco.mj_forward(model, data)
+
+
+def penetration_m(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float]:
+    """The deepest penetration among ``data``'s current contacts (call after mj_forward), m, >= 0:
+    (robot-floor, robot-robot). A floor contact is one with a geom of the world body (body 0), as
+    in ``place_on_floor``; a robot-robot contact is one between two of the robot's own geoms."""
+    floor = self_ = 0.0
+    for c in range(data.ncon):
+        con = data.contact[c]
+        depth = max(0.0, -float(con.dist))
+        if model.geom_bodyid[con.geom1] == 0 or model.geom_bodyid[con.geom2] == 0:
+            floor = max(floor, depth)
+        else:
+            self_ = max(self_, depth)
+    return floor, self_
+
+
+def set_pose(model: mujoco.MjModel, data: mujoco.MjData, base_pos_w, base_quat_wxyz, joint_pos_motor_order) -> None:
+    """Writes a start pose into ``data`` after mj_resetData (qvel, ctrl and time zero) and runs
+    mj_forward.
+
+    Args:
+        base_pos_w: pelvis position, world frame, m. Shape: (3,).
+        base_quat_wxyz: pelvis orientation, (w, x, y, z), world frame; normalized here. Shape: (4,).
+        joint_pos_motor_order: hinge angles in ``g1.JOINT_NAMES`` order, rad, written by name and
+            clamped into the model's joint ranges. Shape: (29,).
+
+    Raises:
+        ValueError naming the argument for a wrong shape, a non-finite value or a zero quaternion,
+        or naming a joint the model lacks.
+    """
+    args = {"base_pos_w": (base_pos_w, 3), "base_quat_wxyz": (base_quat_wxyz, 4),
+            "joint_pos_motor_order": (joint_pos_motor_order, g1.NUM_JOINTS)}
+    values = {}
+    for name, (value, n) in args.items():
+        a = np.asarray(value, dtype=np.float64)
+        if a.shape != (n,):
+            raise ValueError(f"set_pose: {name} has shape {a.shape}, expected ({n},)")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"set_pose: {name} is not finite: {a.tolist()}")
+        values[name] = a
+    norm = float(np.linalg.norm(values["base_quat_wxyz"]))
+    if norm < 1e-9:
+        raise ValueError("set_pose: base_quat_wxyz is zero")
+    mujoco.mj_resetData(model, data)
+    data.qpos[0:3] = values["base_pos_w"]
+    data.qpos[3:7] = values["base_quat_wxyz"] / norm
+    for name, q in zip(g1.JOINT_NAMES, values["joint_pos_motor_order"]):
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0:
+            raise ValueError(f"set_pose: the model has no joint {name!r}")
+        if model.jnt_limited[j]:
+            q = min(max(q, model.jnt_range[j][0]), model.jnt_range[j][1])
+        data.qpos[model.jnt_qposadr[j]] = q
     mujoco.mj_forward(model, data)

@@ -12,11 +12,20 @@ clamped to the active mode's range of the bundle.
 Before the policy starts, as the cpp backend does through g1_fsm: a standing start holds the
 default pose with the bundle's stand gains for Scenario.settle_s; a fallen start lies limp
 (kp 0, kd of the bundle's damping, like PASSIVE) for Scenario.settle_s with its settle pushes.
-Start poses are g1_sim's (sdamp.envs.startpose).
+Start poses are g1_sim's (sdamp.envs.startpose), or a pose of the start-pose bank.
+
+Plant conditions (``Scenario.plant``, sdamp.eval.conditions): before each trial the model's body
+parameters are reset to the nominal model's and, when randomized, set as training sets them
+(``sdamp.envs.sim.set_body_params``); the PD's kp and kd are scaled and the effort limits
+multiplied by the motor strength at every substep; the low state is the sensor sample
+``round(latency_s / sim_dt_s)`` substeps old plus Gaussian noise on q, dq and the gyro, as
+g1_sim's RANDOMIZE does.
 """
 
 from __future__ import annotations
 
+import copy
+from collections import deque
 from pathlib import Path
 from typing import Callable
 
@@ -24,13 +33,14 @@ import mujoco
 import numpy as np
 
 from sdamp import ASSETS_DIR
-from sdamp.eval.policy import LowState, ObservationBuilder, OnnxPolicy
+from sdamp.envs.sim import set_body_params
+from sdamp.envs.startpose import set_pose, set_start_pose
 from sdamp.eval import fsm_states
+from sdamp.eval.conditions import NOMINAL, PlantConditions
+from sdamp.eval.policy import LowState, ObservationBuilder, OnnxPolicy
 from sdamp.eval.rollout import MODE_FAST, MODE_NORMAL, Rollout
-from sdamp.envs.startpose import set_start_pose
 from sdamp.eval.suites import Scenario
 from sdamp.robot import g1
-
 
 
 class PythonBackend:
@@ -46,6 +56,7 @@ class PythonBackend:
         self.policy_dt = float(bundle["timing"]["policy_dt_s"])
         if abs(self.decimation * self.model.opt.timestep - self.policy_dt) > 1e-9:
             raise ValueError("bundle.json: timing.decimation * timing.sim_dt_s != timing.policy_dt_s")
+        self.nominal = copy.copy(self.model)
         self.data = mujoco.MjData(self.model)
         m = self.model
         names = bundle["joint_names"]
@@ -87,29 +98,88 @@ class PythonBackend:
         self.action_clip = bundle.get("action_clip")
         self.obs = ObservationBuilder(bundle)
         self.policy = OnnxPolicy(bundle_dir, bundle)
+        # policy order -> motor order, for the recorded torques
+        self.motor_of_policy = np.array([g1.JOINT_NAMES.index(n) for n in names])
+        self.tau = np.zeros(g1.NUM_JOINTS)
+        feet = {jid(n, mujoco.mjtObj.mjOBJ_BODY) for n in g1.FEET_BODIES}
+        self.nonfoot_body = np.array([b not in feet and b != 0 for b in range(m.nbody)])
+        self.plant: PlantConditions | None = None
+        self._set_plant(NOMINAL)
+
+    def _set_plant(self, pc: PlantConditions) -> None:
+        """The trial's plant: body parameters from the nominal model (randomized when drawn), the
+        PD scales, the sensor latency and noise."""
+        m, nom = self.model, self.nominal
+        if self.plant is None or not (pc.nominal and self.plant.nominal):
+            if pc.nominal:
+                for f in ("geom_friction", "body_mass", "body_inertia", "body_ipos"):
+                    getattr(m, f)[:] = getattr(nom, f)
+            else:
+                set_body_params(m, nom, pc.friction if pc.friction is not None else float(nom.geom_friction[0, 0]),
+                                np.ones(m.nbody) if pc.body_mass_scale is None else np.asarray(pc.body_mass_scale),
+                                pc.base_mass_add_kg, np.asarray(pc.base_com_offset_m))
+            mujoco.mj_setConst(m, self.data)
+        self.plant = pc
+        self.kp_scale, self.kd_scale = pc.kp_scale, pc.kd_scale
+        self.effort_now = self.effort * pc.motor_strength
+        self.latency_steps = int(round(pc.latency_s / m.opt.timestep))
+        self.noise = np.array([pc.noise_q, pc.noise_dq, pc.noise_gyro])
+        self.noise_rng = np.random.default_rng(pc.noise_seed)
+
+    def _sample(self) -> tuple:
+        d = self.data
+        return (d.qpos[self.qadr].copy(), d.qvel[self.dadr].copy(), d.sensordata[self.s_quat:self.s_quat + 4].copy(),
+                d.sensordata[self.s_gyro:self.s_gyro + 3].copy())
+
+    def _nonfoot_force(self) -> float:
+        """Largest normal force of a floor contact on a robot body other than the feet, N."""
+        m, d = self.model, self.data
+        out = 0.0
+        f6 = np.zeros(6)
+        for c in range(d.ncon):
+            con = d.contact[c]
+            b1, b2 = m.geom_bodyid[con.geom1], m.geom_bodyid[con.geom2]
+            if (b1 == 0 and self.nonfoot_body[b2]) or (b2 == 0 and self.nonfoot_body[b1]):
+                mujoco.mj_contactForce(m, d, c, f6)
+                out = max(out, float(f6[0]))
+        return out
 
     def low_state(self) -> LowState:
-        """The sensors as g1_sim publishes them (motor order, no noise)."""
-        d = self.data
-        return LowState(q=d.qpos[self.qadr].copy(), dq=d.qvel[self.dadr].copy(),
-                        imu_quat_wxyz=d.sensordata[self.s_quat:self.s_quat + 4].copy(),
-                        imu_gyro_b=d.sensordata[self.s_gyro:self.s_gyro + 3].copy())
+        """The sensors as g1_sim publishes them (motor order): the sample ``latency_steps``
+        substeps old, plus the trial's Gaussian noise on q, dq and the gyro."""
+        q, dq, quat, gyro = self._history[0]
+        if self.noise.any():
+            r = self.noise_rng
+            q = q + r.normal(0.0, self.noise[0], q.shape)
+            dq = dq + r.normal(0.0, self.noise[1], dq.shape)
+            gyro = gyro + r.normal(0.0, self.noise[2], gyro.shape)
+        return LowState(q=q, dq=dq, imu_quat_wxyz=quat, imu_gyro_b=gyro)
 
     def _pd_step(self, q_des: np.ndarray, kp: np.ndarray, kd: np.ndarray, force_w: np.ndarray | None = None) -> None:
         d = self.data
         q = d.qpos[self.qadr_policy]
         dq = d.qvel[self.dadr_policy]
-        d.ctrl[self.act_policy] = np.clip(kp * (q_des - q) - kd * dq, -self.effort, self.effort)
+        self.tau = np.clip(self.kp_scale * kp * (q_des - q) - self.kd_scale * kd * dq, -self.effort_now, self.effort_now)
+        d.ctrl[self.act_policy] = self.tau
         if force_w is not None:
             d.xfrc_applied[self.pelvis, :3] = force_w
         mujoco.mj_step(self.model, d)
         if force_w is not None:
             d.xfrc_applied[self.pelvis, :3] = 0.0
+        self._history.append(self._sample())
+        self.nonfoot_max = max(self.nonfoot_max, self._nonfoot_force())
 
     def reset(self, scenario: Scenario) -> None:
         """Start pose, then the pre-policy phase (stand hold or limp settle with pushes)."""
         m, d = self.model, self.data
-        set_start_pose(m, d, scenario.start, scenario.seed, self.key_stand)
+        self._set_plant(scenario.plant)
+        if scenario.pose is not None:
+            p = scenario.pose
+            set_pose(m, d, p.base_pos_w, p.base_quat_wxyz, p.joint_pos)
+        else:
+            set_start_pose(m, d, scenario.start, scenario.seed, self.key_stand)
+        self._history = deque([self._sample()], maxlen=self.latency_steps + 1)
+        self.nonfoot_max = 0.0
         n = int(round(scenario.settle_s / m.opt.timestep))
         pushes = list(scenario.settle_pushes)
         zeros = np.zeros(g1.NUM_JOINTS)
@@ -122,6 +192,7 @@ class PythonBackend:
             else:
                 self._pd_step(d.qpos[self.qadr_policy].copy(), zeros, self.damp_kd, force)
         mujoco.mj_forward(m, d)
+        self.nonfoot_max = 0.0  # the first sample's window starts at the policy's start
 
     def run(self, scenario: Scenario, on_step: Callable[[mujoco.MjData, dict], None] | None = None) -> Rollout:
         """One trial from the start pose to ``scenario.duration_s`` of policy time.
@@ -135,7 +206,8 @@ class PythonBackend:
         self.obs.reset()
         d = self.data
         n = int(round(scenario.duration_s / self.policy_dt))
-        rec = {k: [] for k in ("t", "pos", "quat", "vel", "gyro", "contact", "foot", "cmd", "req", "mode", "fsm", "support")}
+        rec = {k: [] for k in ("t", "pos", "quat", "vel", "gyro", "contact", "foot", "cmd", "req", "mode", "fsm", "support",
+                               "q", "dq", "tau", "nonfoot")}
         support = np.zeros(4, dtype=np.int64)  # physics steps since the last sample; of them left, right, both in contact
         last_action = np.zeros(g1.NUM_JOINTS)
         pushes = list(scenario.pushes)
@@ -158,6 +230,13 @@ class PythonBackend:
             rec["contact"].append([d.sensordata[a] > 0.0 for a in self.s_touch])
             rec["support"].append(support.copy())
             support[:] = 0
+            rec["q"].append(d.qpos[self.qadr].copy())
+            rec["dq"].append(d.qvel[self.dadr].copy())
+            tau = np.empty(g1.NUM_JOINTS)
+            tau[self.motor_of_policy] = self.tau
+            rec["tau"].append(tau)
+            rec["nonfoot"].append(self.nonfoot_max)
+            self.nonfoot_max = 0.0
             rec["foot"].append(np.stack([d.site_xpos[s].copy() for s in self.foot_sites]))
             rec["cmd"].append(cmd)
             rec["req"].append([vx, vy, wz])
@@ -186,4 +265,6 @@ class PythonBackend:
             base_ang_vel_b=np.asarray(rec["gyro"]), foot_contact=np.asarray(rec["contact"], dtype=bool),
             foot_pos_w=np.asarray(rec["foot"]).reshape(-1, 2, 3), cmd=np.asarray(rec["cmd"]),
             cmd_requested=np.asarray(rec["req"]), mode=np.asarray(rec["mode"]), fsm_state=np.asarray(rec["fsm"]),
-            events=events, support_substeps=np.asarray(rec["support"]).reshape(-1, 4))
+            events=events, support_substeps=np.asarray(rec["support"]).reshape(-1, 4),
+            joint_pos=np.asarray(rec["q"]).reshape(-1, g1.NUM_JOINTS), joint_vel=np.asarray(rec["dq"]).reshape(-1, g1.NUM_JOINTS),
+            joint_tau=np.asarray(rec["tau"]).reshape(-1, g1.NUM_JOINTS), nonfoot_force_max_n=np.asarray(rec["nonfoot"], dtype=np.float64))

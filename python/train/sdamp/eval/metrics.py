@@ -254,3 +254,92 @@ def gate_stats(gate_per_rollout: list[np.ndarray], threshold: float, num_bins: i
         "share_rec": rec,
         "share_loco": None if rec is None else float(1.0 - rec),
     }
+
+
+WILSON_Z95 = 1.959963984540054
+"""The standard normal's 97.5 % quantile: a two-sided 95 % interval."""
+
+
+def wilson_ci95(successes: int, trials: int) -> list[float] | None:
+    """Wilson score 95 % interval [lo, hi] of a success rate (``successes`` of ``trials``); None for
+    no trials. Unlike the normal approximation it stays inside [0, 1] and is not empty at 0 or
+    ``trials`` successes."""
+    if trials <= 0:
+        return None
+    z, n, p = WILSON_Z95, float(trials), successes / float(trials)
+    den = 1.0 + z * z / n
+    mid = (p + z * z / (2.0 * n)) / den
+    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4.0 * n * n)) / den
+    # at 0 and ``trials`` successes the bound is exactly 0 / 1 (mid -+ half in exact arithmetic)
+    return [0.0 if successes == 0 else mid - half, 1.0 if successes == trials else mid + half]
+
+
+def yaw_rad(quat_wxyz: np.ndarray) -> np.ndarray:
+    """Heading of the pelvis x axis in the world xy plane, rad, unwrapped over time. Shape: (T,)."""
+    q = np.asarray(quat_wxyz, dtype=np.float64)
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return np.unwrap(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
+def window_drift(t_s: np.ndarray, vel_b: np.ndarray, ang_vel_b: np.ndarray, quat_wxyz: np.ndarray,
+                 target: np.ndarray, t0_s: float, t1_s: float, settle_s: float) -> dict:
+    """Per-axis figures of one command window (the samples of ``window_tracking_error``).
+
+    Returns {err_vx_mps: |mean v_b,x - vx_cmd|, lateral_drift_mps: mean v_b,y where vy is not
+    commanded (else None), yaw_drift_rps: mean w_b,z where wz is not commanded (else None),
+    heading_change_rad: the pelvis heading at the window's last sample minus at its first}; all
+    None for an empty window. Shapes as ``window_tracking_error``; quat_wxyz (T, 4)."""
+    m = (t_s >= t0_s + settle_s - 1e-9) & (t_s < t1_s - 1e-9)
+    if not m.any():
+        return {"err_vx_mps": None, "lateral_drift_mps": None, "yaw_drift_rps": None, "heading_change_rad": None}
+    yaw = yaw_rad(quat_wxyz[m])
+    return {"err_vx_mps": float(abs(vel_b[m, 0].mean() - target[0])),
+            "lateral_drift_mps": float(vel_b[m, 1].mean()) if target[1] == 0.0 else None,
+            "yaw_drift_rps": float(ang_vel_b[m, 2].mean()) if target[2] == 0.0 else None,
+            "heading_change_rad": float(yaw[-1] - yaw[0])}
+
+
+def load_stats(tau: np.ndarray, limit: np.ndarray) -> dict:
+    """Joint load of a stretch of samples: per joint, mean and p95 of |tau| / limit and the share of
+    samples at the limit (|tau| >= (1 - 1e-6) limit: the PD's clamp).
+
+    Args:
+        tau: applied joint torques, N m. Shape: (T, J).
+        limit: the effort limits the clamp used, N m. Shape: (J,).
+
+    Returns:
+        {mean, p95, at_limit}: lists of J floats; None entries when T = 0.
+    """
+    tau = np.abs(np.asarray(tau, dtype=np.float64))
+    if tau.shape[0] == 0:
+        return {"mean": [None] * tau.shape[1], "p95": [None] * tau.shape[1], "at_limit": [None] * tau.shape[1]}
+    r = tau / np.asarray(limit, dtype=np.float64)
+    return {"mean": r.mean(axis=0).tolist(), "p95": np.percentile(r, 95, axis=0).tolist(),
+            "at_limit": (r >= 1.0 - 1e-6).mean(axis=0).tolist()}
+
+
+def impacts(force_n: np.ndarray, threshold_n: float) -> int:
+    """Number of impacts: rising edges of ``force_n > threshold_n`` (a run of samples above the
+    threshold is one impact). Shape: (T,)."""
+    above = np.asarray(force_n, dtype=np.float64) > threshold_n
+    return int(above[0]) + int(np.count_nonzero(above[1:] & ~above[:-1])) if above.size else 0
+
+
+def gentleness(t_s: np.ndarray, joint_vel: np.ndarray, base_lin_vel_w: np.ndarray, nonfoot_force_n: np.ndarray,
+               threshold_n: float, t_end_s: float | None = None) -> dict:
+    """How violent a get-up is, over the samples with t <= t_end_s (default: all).
+
+    Returns {peak_joint_speed_rps: max |dq| over joints and samples, peak_joint: its motor index,
+    peak_base_acc_mps2: max ||dv/dt|| of the pelvis velocity by finite differences of the samples
+    (gravity not removed: it is a velocity change), impacts: ``impacts(nonfoot_force_n,
+    threshold_n)``, peak_nonfoot_force_n}. Shapes: (T,), (T, 29), (T, 3), (T,)."""
+    m = np.ones(len(t_s), dtype=bool) if t_end_s is None else np.asarray(t_s) <= t_end_s + 1e-9
+    if m.sum() < 2:
+        return {"peak_joint_speed_rps": None, "peak_joint": None, "peak_base_acc_mps2": None, "impacts": 0,
+                "peak_nonfoot_force_n": None}
+    dq = np.abs(np.asarray(joint_vel)[m])
+    k = int(np.argmax(dq.max(axis=0)))
+    acc = np.linalg.norm(np.diff(np.asarray(base_lin_vel_w)[m], axis=0), axis=1) / np.diff(np.asarray(t_s)[m])
+    f = np.asarray(nonfoot_force_n)[m]
+    return {"peak_joint_speed_rps": float(dq.max()), "peak_joint": k, "peak_base_acc_mps2": float(acc.max()),
+            "impacts": impacts(f, threshold_n), "peak_nonfoot_force_n": float(f.max())}

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sdamp.eval.conditions import NOMINAL, PlantConditions
+
 from sdamp.robot import deploy
 from sdamp.robot.standing import CriteriaCfg
 
@@ -83,6 +85,9 @@ class Scenario:
         windows: tracking/gait windows (tracking kind only).
         settle_pushes: impulses (t_s from the reset, world N s) while the robot settles limp
             before the policy starts (fallen starts; they make trials from one reset differ).
+        plant: the trial's plant conditions (``sdamp.eval.conditions``; nominal by default).
+        pose: a start pose of the bank (``sdamp.eval.posebank.Pose``: family, base_pos_w,
+            base_quat_wxyz, joint_pos in motor order) for ``start == "bank"``; None otherwise.
     """
 
     name: str
@@ -94,6 +99,8 @@ class Scenario:
     pushes: tuple[Push, ...] = ()
     windows: tuple[Window, ...] = ()
     settle_pushes: tuple[Push, ...] = ()
+    plant: PlantConditions = NOMINAL
+    pose: object | None = None
 
     @property
     def settle_s(self) -> float:

@@ -122,10 +122,9 @@ def _default_of(joint: str) -> float:
 
 
 DEFAULT_JOINT_POS = np.array([_default_of(j) for j in JOINT_NAMES])  # rad, knees bent
-
-# Pelvis height of the default pose standing on flat ground, written into the MJCF keyframe
-# "stand" by the generator (which computes it from the feet); this is only the initial guess.
-DEFAULT_BASE_HEIGHT_GUESS = 0.76
+# The pelvis height of this pose standing on flat ground is computed, not typed: tools/make_g1_mjcf.py
+# finds it from the feet and writes it into the MJCF keyframe "stand", which the env (reward and
+# assist targets), g1_sim and the tests read.
 
 # Bodies and sites the rest of the code finds by name.
 BASE_BODY = "pelvis"
