@@ -3,8 +3,17 @@ and gate statistics, in the training simulator (python) or through the C++ deplo
 
 Usage:
     python tools/evaluate.py --bundle DIR --backend {python,cpp,both} --suite {quick,full}
-                             --seed S --out DIR [--kinds tracking,recovery,sequence,push]
-                             [--compare OTHER_OUT_DIR] [--build-dir DIR] [--sim-dt S] [--no-progress]
+                             [--seeds {dev,release} | --seed S] [--conditions nominal,randomized]
+                             [--bank FILE] --out DIR [--kinds tracking,recovery,sequence,push]
+                             [--compare OTHER_OUT_DIR] [--build-dir DIR] [--sim-dt S] [--no-style]
+                             [--no-progress]
+
+Seeds: ``dev`` (the default) screens checkpoints, ``release`` reports a shipped policy
+(tools/ship_policy.py takes only release reports); ``--seed S`` picks one seed inside either set.
+The recovery trials and the sequences start from the held-out pose bank drawn from the seed
+(``--bank FILE`` reads one written by tools/make_pose_bank.py instead). ``--conditions`` runs the
+whole suite once per plant condition (``randomized``: per-trial friction, masses, gains, motor
+strength, sensor noise and latency; sdamp.eval.conditions).
 
 Writes into --out: metrics.json (exact floats), report.md, PNG plots, rollouts.npz. With
 ``--backend both`` the two runs go to OUT/python and OUT/cpp, and OUT/report.md is the cpp report
@@ -28,7 +37,9 @@ from pathlib import Path
 
 from sdamp.robot import deploy
 
-ROOT = Path(__file__).resolve().parents[1]
+from sdamp import REPO_ROOT as ROOT
+from sdamp.eval.conditions import CONDITIONS
+from sdamp.robot.seeds import EVAL_SEED_SETS, seed_set
 
 KINDS = ("tracking", "recovery", "sequence", "push")
 
@@ -38,7 +49,14 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--bundle", required=True, help="policy bundle directory (bundle.json + policy.onnx)")
     p.add_argument("--backend", choices=("python", "cpp", "both"), default="python")
     p.add_argument("--suite", choices=("quick", "full"), default="quick")
-    p.add_argument("--seed", type=int, default=0, help="evaluation seed (>= 0)")
+    p.add_argument("--seeds", choices=tuple(EVAL_SEED_SETS), default="dev",
+                   help="evaluation seed set: dev (screening, the default) or release (a shipped policy's report); "
+                        "its first seed is used")
+    p.add_argument("--seed", type=int, default=None,
+                   help="one evaluation seed inside the dev or release set (overrides --seeds)")
+    p.add_argument("--conditions", default="nominal", help="comma-separated plant conditions: " + ",".join(CONDITIONS))
+    p.add_argument("--bank", help="pose bank file of tools/make_pose_bank.py (default: drawn from the seed)")
+    p.add_argument("--no-style", action="store_true", help="skip the style section (it needs the motion clips)")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--kinds", default=",".join(KINDS), help="comma-separated subset of " + ",".join(KINDS))
     p.add_argument("--compare", help="another evaluation's output directory (its metrics.json) for the difference table")
@@ -59,8 +77,15 @@ def fail(msg: str) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = parse_args(argv)
-    if args.seed < 0:
-        return fail(f"--seed must be >= 0, got {args.seed}")
+    if args.seed is None:
+        args.seed = EVAL_SEED_SETS[args.seeds].start
+    elif seed_set(args.seed) is None:
+        ranges = ", ".join(f"{n} [{r.start}, {r.stop})" for n, r in EVAL_SEED_SETS.items())
+        return fail(f"--seed: {args.seed} is not an evaluation seed ({ranges}); any other seed may be training's")
+    conditions = [c for c in args.conditions.split(",") if c]
+    bad = [c for c in conditions if c not in CONDITIONS]
+    if bad or not conditions or len(set(conditions)) != len(conditions):
+        return fail(f"--conditions: {args.conditions!r}: choose a comma-separated subset of {','.join(CONDITIONS)}")
     kinds = [k for k in args.kinds.split(",") if k]
     bad = [k for k in kinds if k not in KINDS]
     if bad or not kinds:
@@ -91,6 +116,13 @@ def main(argv: list[str] | None = None) -> int:
         if round(steps) < 1 or abs(steps - round(steps)) > 1e-6:
             return fail(f"--sim-dt: {args.sim_dt} s does not divide the bundle's policy period "
                         f"timing.policy_dt_s {period} s into whole steps")
+    from sdamp.eval.posebank import PoseBankError, load_bank, make_bank
+    from sdamp.eval.suites import SUITES
+    if args.bank is not None:
+        try:
+            bank_seed, bank = load_bank(args.bank)
+        except PoseBankError as e:
+            return fail(f"--bank: {e}")
     build_dir = find_build_dir(args.build_dir)
     if args.backend in ("cpp", "both"):
         miss = missing_binaries(build_dir)
@@ -113,18 +145,21 @@ def main(argv: list[str] | None = None) -> int:
     from sdamp.eval import report
 
     progress = not args.no_progress
+    if args.bank is None:
+        bank_seed, bank = args.seed, make_bank(args.seed, SUITES[args.suite].bank_per_family)
+    common = dict(conditions=tuple(conditions), bank=bank, bank_seed=bank_seed, style=not args.no_style)
     results = {}
     try:
         if args.backend in ("python", "both"):
             od = out / "python" if args.backend == "both" else out
             results["python"] = evaluate_backend(PythonBackend(args.bundle, bundle), args.bundle, bundle, args.suite,
-                                                 args.seed, od, kinds, progress, compare=compare)
+                                                 args.seed, od, kinds, progress, compare=compare, **common)
         if args.backend in ("cpp", "both"):
             od = out / "cpp" if args.backend == "both" else out
             od.mkdir(parents=True, exist_ok=True)
             with CppBackend(args.bundle, bundle, build_dir=build_dir, log_dir=od, sim_dt_s=args.sim_dt) as be:
                 results["cpp"] = evaluate_backend(be, args.bundle, bundle, args.suite, args.seed, od, kinds, progress,
-                                                  compare=results.get("python", compare))
+                                                  compare=results.get("python", compare), **common)
     except CppBackendError as e:
         print(f"evaluate: {e}", file=sys.stderr)
         return 1
@@ -144,22 +179,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def print_summary(name: str, m: dict) -> None:
-    """A few headline numbers on stdout."""
-    tr = [t for t in m["tracking"] if t["err_mps"] is not None]
-    surv = sum(t["survived"] for t in m["tracking"])
-    print(f"[{name}] tracking: {surv}/{len(m['tracking'])} survived, mean err "
-          f"{(sum(t['err_mps'] for t in tr) / len(tr)) if tr else float('nan'):.3f} m/s")
-    for p, s in m["recovery"].items():
-        print(f"[{name}] recovery {p}: success {s['success_rate']:.2f} (HoST {s['host_success_rate']:.2f}) "
-              f"median {s['median_time_s'] if s['median_time_s'] is not None else '-'} s")
-    sq = m["sequences"]
-    if sq["trials"]:
-        print(f"[{name}] sequences: {sq['success_rate']:.2f} of {sq['trials']}")
-    for e in m["push"]["by_impulse"]:
-        print(f"[{name}] push {e['impulse_ns']:.0f} N s: survival {e['survival_rate']:.2f}")
-    g = m["gate"]
-    if g["share_rec"] is not None:
-        print(f"[{name}] gate: rec share {g['share_rec']:.3f}")
+    """The report's headline figures on stdout, per condition."""
+    from sdamp.eval import report
+
+    for cond, sections in report.conditions_of(m).items():
+        for label, value in report.headline(sections).items():
+            print(f"[{name} {cond}] {label}: {value}")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,10 @@ Writes into --out:
   ``config_changes.jsonl``, and ``learning_curves.png`` with the per-segment table in
   ``training_segments.md`` (``tools/training_curves.py``);
 - with --eval: that ``tools/evaluate.py`` output folder as ``eval/`` (reports, metrics, plots;
-  the bulky ``rollouts.npz`` files are left out); with --ablations: that table as ``ablations.md``.
+  the bulky ``rollouts*.npz`` files are left out); every metrics.json in it must have been made
+  with a release seed (``--seeds release``: checkpoints are screened on the dev seeds, and the
+  report of a shipped policy comes from seeds it was never picked on); with --ablations: that
+  table as ``ablations.md``.
 
 A training run may keep going while this runs: the checkpoint is chosen once and everything
 exported comes from it. The hand-written ``training_log.md`` in --out is never touched.
@@ -121,6 +124,29 @@ def ship_conflicts(out: Path, staged: Path, top: Path) -> tuple[list[Path], dict
     return conflicts, keep
 
 
+def not_release_reports(eval_dir: Path) -> list[str]:
+    """The metrics.json files under ``eval_dir`` not made with a release seed (or none found),
+    each as ``path (seed S: set)``."""
+    import json
+
+    from sdamp.robot.seeds import seed_set
+
+    files = sorted(eval_dir.rglob("metrics.json"))
+    if not files:
+        return [f"{eval_dir}: no metrics.json"]
+    out = []
+    for f in files:
+        try:
+            seed = json.loads(f.read_text()).get("seed")
+        except (OSError, ValueError) as e:
+            out.append(f"{f} (unreadable: {e})")
+            continue
+        kind = seed_set(seed) if isinstance(seed, int) else None
+        if kind != "release":
+            out.append(f"{f} (seed {seed}: {kind or 'not an evaluation seed'})")
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 epilog="The ship rule: a ship commits one policy directory's binaries once; "
@@ -158,8 +184,13 @@ def main(argv=None) -> int:
         return fail(str(e))
     if not ckpt.is_file():
         return fail(f"--checkpoint: {ckpt} is not a file")
-    if args.eval is not None and not (args.eval / "report.md").is_file():
-        return fail(f"--eval: {args.eval / 'report.md'} not found (is it a tools/evaluate.py output folder?)")
+    if args.eval is not None:
+        if not (args.eval / "report.md").is_file():
+            return fail(f"--eval: {args.eval / 'report.md'} not found (is it a tools/evaluate.py output folder?)")
+        bad = not_release_reports(args.eval)
+        if bad:
+            return fail("--eval: a shipped policy is reported on the release seeds only (tools/evaluate.py "
+                        "--seeds release); these were not: " + "; ".join(bad))
     if args.ablations is not None and not args.ablations.is_file():
         return fail(f"--ablations: {args.ablations} is not a file")
 

@@ -300,8 +300,7 @@ Plant::Plant(mjModel* m, const PlantOptions& options, ModelIndex index)
   latency_steps_ = static_cast<int>(std::llround(options_.latency_s / dt_));
   history_.resize(latency_steps_ + 1);
   robot_mass_kg_ = m_->body_subtreemass[index_.base_body];
-  ResetStand();
-  std::fill(history_.begin(), history_.end(), truth_);
+  ResetStand();  // fills the history with the first sample
 }
 
 Plant::~Plant() {
@@ -455,7 +454,7 @@ Sample Plant::Measure() {
   Sample s = truth_;
   if (latency_steps_ > 0) {
     // The slot holds the sample of step `want`, or the oldest one kept when fewer were taken
-    // (at the start, right after a latency increase).
+    // (at the start, after a reset, right after a latency increase).
     const int64_t want = std::max<int64_t>(0, truth_.step - latency_steps_);
     s = history_[static_cast<size_t>(want) % history_.size()];
   }
@@ -475,6 +474,7 @@ void Plant::AfterReset() {
   d_->time = sim_time_s();
   mj_forward(m_, d_);
   RecordSample();
+  std::fill(history_.begin(), history_.end(), truth_);  // the sensors never show the pre-reset state
   support_ = SupportTally{};
 }
 

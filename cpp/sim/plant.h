@@ -185,7 +185,9 @@ class Plant {
   void Step();
   void Advance(int substeps);
 
-  // Scenarios. Resets keep the clock, the held command and the band state.
+  // Scenarios. Resets keep the clock, the held command, the band state and the parameters
+  // (Randomize); they restart the sensor history (Measure shows the reset state until it is
+  // `latency` old) and the contact tally.
   void ResetStand();                   // keyframe `stand`, zero velocity
   void ResetProne();                   // default joints, face down, on the floor
   void ResetSupine();                  // default joints, face up, on the floor

@@ -467,3 +467,25 @@ def test_reset_pose_and_randomize_over_g1_sim_control(msgs):
     assert "num_bodies: must be 0" in err
     assert "pose_base_quat_wxyz: norm must be >= 0.5" in err
     assert "controls dropped 2" in err
+
+
+def test_a_num_bodies_the_payload_cannot_hold_is_undecodable(msgs):
+    """A forged count (negative, or more bodies than bytes) is dropped before LCM's decoder would
+    size an array by it; the plant goes on."""
+    m = randomize_msg(msgs, 1)
+    a = m.encode()
+    m.body_mass_scale, m.num_bodies = [1.0], 1
+    b = m.encode()
+    at = next(i for i in range(len(a)) if a[i] != b[i]) - 3  # num_bodies, a big-endian int32
+    ls = Lockstep(msgs)
+    try:
+        s, _ = ls.next_state()
+        for k, count in enumerate((-1, 2**31 - 1, 1)):
+            raw = a[:at] + count.to_bytes(4, "big", signed=True) + a[at + 4:]
+            ls.bus.lc.publish("G1_SIM_CONTROL", raw)
+            ls.bus.spin(0.05)
+            s = advance(ls, s, 1)
+            assert ls.truth(s.seq).controls_dropped == k + 1
+    finally:
+        err = ls.close()
+    assert err.count("undecodable message on G1_SIM_CONTROL dropped") == 3

@@ -127,6 +127,55 @@ def test_evaluate_refuses_bad_input_with_status_2(bundle, tmp_path):
     assert r.returncode == 2 and "--sim-dt: -1.0 must be" in r.stderr
     r = run("evaluate.py", "--bundle", str(d), "--out", str(tmp_path / "o"), "--backend", "cpp", "--sim-dt", "0.003")
     assert r.returncode == 2 and "does not divide" in r.stderr and "timing.policy_dt_s" in r.stderr
+    r = run("evaluate.py", "--bundle", str(d), "--out", str(tmp_path / "o"), "--seed", "0")
+    assert r.returncode == 2 and "--seed: 0 is not an evaluation seed" in r.stderr and "release" in r.stderr
+    r = run("evaluate.py", "--bundle", str(d), "--out", str(tmp_path / "o"), "--seeds", "final")
+    assert r.returncode == 2 and "--seeds" in r.stderr
+    for bad in ("nominal,windy", "", "nominal,nominal"):
+        r = run("evaluate.py", "--bundle", str(d), "--out", str(tmp_path / "o"), "--conditions", bad)
+        assert r.returncode == 2 and "--conditions" in r.stderr, bad
+    (tmp_path / "bank.json").write_text("{not json")
+    r = run("evaluate.py", "--bundle", str(d), "--out", str(tmp_path / "o"), "--bank", str(tmp_path / "bank.json"))
+    assert r.returncode == 2 and "--bank" in r.stderr and "bank.json" in r.stderr
+
+
+def test_conditions_and_bank_give_the_documented_sections(bundle, tmp_path):
+    """Both conditions over a few trials from bank poses: the randomized sections sit under their
+    name with the same keys; rates carry Wilson intervals; the style, load and per-axis keys of
+    the metrics.json contract (docs/eval.md) are present; trial records name their condition."""
+    from sdamp.eval.posebank import make_bank
+    from sdamp.robot.seeds import EVAL_SEED_SETS
+
+    d, b = bundle
+    seed = EVAL_SEED_SETS["dev"].start
+    bank = make_bank(seed, 1, families=("flat_supine", "sitting"))
+    keep = {"track_normal_vx+0.5_vy+0.0_wz+0.0", "recovery_flat_supine_000", "recovery_sitting_000"}
+    be = PythonBackend(d, b)
+    full = [s for s in build_suite("quick", seed, b["commands"]["normal"], b["commands"]["fast"], "randomized", bank,
+                                   be.model.nbody) if s.name in keep]
+    assert {s.plant.name for s in full} == {"randomized"} and len({s.plant.friction for s in full}) == 3
+    # the whole quick suite is too slow for a unit test: the kept trials of each condition
+    from sdamp.eval.runner import run_condition
+    from sdamp.robot.standing import CriteriaCfg
+    nominal = [s for s in build_suite("quick", seed, b["commands"]["normal"], b["commands"]["fast"], "nominal", bank,
+                                      be.model.nbody) if s.name in keep]
+    sec = {c: run_condition(be, sc, CriteriaCfg(), 300.0, None, False, c)[0] for c, sc in
+           (("nominal", nominal), ("randomized", full))}
+    for c, m in sec.items():
+        assert set(m) >= {"tracking", "tracking_summary", "recovery", "sequences", "push", "gait", "gate", "load", "trials"}
+        assert set(m["recovery"]) == {"flat_supine", "sitting", "all"}
+        r = m["recovery"]["all"]
+        assert r["trials"] == 2 and r["ci95"] == M.wilson_ci95(r["successes"], 2)
+        t = m["tracking"][0]
+        assert {"err_vx_mps", "yaw_drift_rps", "lateral_drift_mps", "heading_change_rad"} <= set(t)
+        assert t["err_vx_mps"] == pytest.approx(abs(t["mean_vx_mps"] - 0.5))
+        if t["survived"]:  # the fixture's random net may fall: a fallen walk carries no load
+            assert set(m["load"]["left_knee_joint"]) >= {"walk_0p5_mean", "walk_mean", "walk_p95", "walk_at_limit"}
+        else:
+            assert m["load"] == {}
+        assert {x["condition"] for x in m["trials"]} == {c}
+        assert "gentleness" in m["recovery"]["all"]
+    assert sec["nominal"]["tracking"][0]["err_mps"] != sec["randomized"]["tracking"][0]["err_mps"]
 
 
 def test_render_refuses_bad_input_with_status_2(bundle, tmp_path):

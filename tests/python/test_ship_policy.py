@@ -107,3 +107,34 @@ def test_a_folder_in_a_repository_that_git_cannot_check_is_refused_without_repla
     out = _ship(run, repo / "policies" / "p", "model_2.pt", env={**os.environ, "PATH": str(bare)})
     assert out.returncode == 2 and "git is not installed" in out.stderr and "--replace" in out.stderr, out.stderr
     assert not (repo / "policies").exists()
+
+
+def test_only_release_reports_are_shipped(run, tmp_path):
+    """--eval takes an evaluation made with release seeds only: a dev report, a report with a
+    training seed and a folder without metrics.json are refused, naming the file and seed."""
+    import json
+
+    from sdamp.robot.seeds import EVAL_SEED_SETS
+
+    def report(name, seeds):
+        d = tmp_path / name
+        d.mkdir()
+        for sub, seed in seeds.items():
+            (d / sub).mkdir(parents=True, exist_ok=True)
+            (d / sub / "metrics.json").write_text(json.dumps({"seed": seed}))
+        (d / "report.md").write_text("# report\n")
+        return d
+
+    dev, rel = EVAL_SEED_SETS["dev"].start, EVAL_SEED_SETS["release"].start
+    cases = {"dev": ({"python": rel, "cpp": dev}, f"cpp/metrics.json (seed {dev}: dev)"),
+             "training": ({"python": 0}, "(seed 0: not an evaluation seed)"),
+             "empty": ({}, "no metrics.json")}
+    for name, (seeds, named) in cases.items():
+        out = subprocess.run([sys.executable, str(SHIP), str(run), "--out", str(tmp_path / f"ship_{name}"), "--eval",
+                              str(report(name, seeds))], capture_output=True, text=True, cwd=ROOT)
+        assert out.returncode == 2 and "--eval" in out.stderr and named in out.stderr, (name, out.stderr)
+        assert not (tmp_path / f"ship_{name}").exists()
+    out = subprocess.run([sys.executable, str(SHIP), str(run), "--out", str(tmp_path / "ship_release"), "--eval",
+                          str(report("release", {"python": rel, "cpp": rel + 1}))], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "ship_release" / "eval" / "cpp" / "metrics.json").is_file()

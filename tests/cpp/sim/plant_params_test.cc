@@ -503,6 +503,30 @@ TEST(PlantParams, RandomizeSetsTheLatencyAndTheNoise) {
   EXPECT_THROW(LoadToy(o), std::invalid_argument);
 }
 
+// Latency 3 substeps: after a reset the sensors show the reset state until it is 3 substeps old,
+// then the state 3 substeps back; never the state before the reset (as the python backend).
+TEST(PlantParams, AResetRestartsTheSensorHistory) {
+  PlantOptions o = TestOptions();
+  o.latency_s = 0.006;
+  auto plant = LoadToy(o);
+  std::mt19937_64 gen(3);
+  plant->SetCommand(RandomCommand(&gen, 20.0, 1.0));
+  plant->Advance(10);
+  Pose pose;
+  pose.base_pos_w = {0.0, 0.0, 1.0};
+  std::string error;
+  ASSERT_TRUE(plant->ResetPose(pose, &error)) << error;
+  std::vector<Sample> truth = {plant->Truth()};
+  EXPECT_TRUE(SameSample(plant->Measure(), truth[0]));
+  for (int k = 1; k <= 6; ++k) {
+    plant->Step();
+    truth.push_back(plant->Truth());
+    EXPECT_TRUE(SameSample(plant->Measure(), truth[std::max(0, k - 3)])) << k;
+  }
+  plant->ResetProne();  // the other resets alike
+  EXPECT_TRUE(SameSample(plant->Measure(), plant->Truth()));
+}
+
 TEST(PlantParams, LoadFailsWithoutTheFootLinks) {
   ToyOptions t;
   t.name_feet = false;

@@ -39,7 +39,7 @@ import numpy as np
 from sdamp import ASSETS_DIR, REPO_ROOT, cmake_build
 from sdamp.eval.rollout import MODE_FAST, MODE_NORMAL, Rollout
 from sdamp.eval.suites import Scenario
-from sdamp.robot import deploy
+from sdamp.robot import deploy, g1
 
 SIM_PORT = 7667
 FSM_PORT = 7668
@@ -122,7 +122,6 @@ class CppBackend:
         self.cmd_line = {"g1_sim": sim_cmd, "g1_fsm": fsm_cmd}
         self.fk_model = mujoco.MjModel.from_xml_path(str(self.model_path))
         self.fk_data = mujoco.MjData(self.fk_model)
-        from sdamp.robot import g1
         ids = [mujoco.mj_name2id(self.fk_model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in g1.JOINT_NAMES]
         self.fk_qadr = np.array([self.fk_model.jnt_qposadr[i] for i in ids])
         self.fk_sites = [mujoco.mj_name2id(self.fk_model, mujoco.mjtObj.mjOBJ_SITE, n) for n in ("left_foot", "right_foot")]
@@ -215,8 +214,10 @@ class CppBackend:
         m.estop = False
         self.lc_fsm.publish("G1_OPERATOR", m.encode())
 
-    def _control(self, action: int, impulse=(0.0, 0.0, 0.0), seed: int = 0) -> None:
-        """One sim_control_t to g1_sim (applied before its next advance)."""
+    def _control(self, action: int, impulse=(0.0, 0.0, 0.0), seed: int = 0, fields: dict | None = None) -> None:
+        """One sim_control_t to g1_sim (applied before its next advance); ``fields``: the
+        RESET_POSE / RANDOMIZE fields (the plant's parameters keep their nominal values
+        otherwise: every scale 1)."""
         m = self.T["ctl"]()
         self.ctl_seq += 1
         m.utime = int(round(self.truth.sim_time_s * 1e6))
@@ -225,7 +226,31 @@ class CppBackend:
         m.push_impulse_w = [float(x) for x in impulse]
         m.seed = int(seed)
         m.band_lower_m = 0.0
+        m.kp_scale = m.kd_scale = m.motor_strength = 1.0
+        for k, v in (fields or {}).items():
+            setattr(m, k, v)
         self.lc_sim.publish("G1_SIM_CONTROL", m.encode())
+
+    def _plant_control(self, s: Scenario) -> tuple:
+        """The RANDOMIZE control of the trial's plant conditions (nominal ones restore the model)."""
+        pc = s.plant
+        scale = [] if pc.body_mass_scale is None else [float(x) for x in pc.body_mass_scale]
+        return (self.T["ctl"].RANDOMIZE, (0.0, 0.0, 0.0), pc.noise_seed, {
+            "friction": 0.0 if pc.friction is None else float(pc.friction), "num_bodies": len(scale),
+            "body_mass_scale": scale, "base_mass_add_kg": float(pc.base_mass_add_kg),
+            "base_com_offset_m": [float(x) for x in pc.base_com_offset_m], "kp_scale": float(pc.kp_scale),
+            "kd_scale": float(pc.kd_scale), "motor_strength": float(pc.motor_strength), "noise_q": float(pc.noise_q),
+            "noise_dq": float(pc.noise_dq), "noise_gyro": float(pc.noise_gyro), "noise_acc": 0.0,
+            "latency_s": float(pc.latency_s)})
+
+    def _reset_control(self, s: Scenario) -> tuple:
+        """The reset of the trial's start: RESET_POSE for a bank pose, else g1_sim's own reset."""
+        if s.pose is not None:
+            p = s.pose
+            return (self.T["ctl"].RESET_POSE, (0.0, 0.0, 0.0), 0, {
+                "pose_base_pos_w": list(p.base_pos_w), "pose_base_quat_wxyz": list(p.base_quat_wxyz),
+                "pose_joint_pos": list(p.joint_pos)})
+        return (self.reset_action[s.start], (0.0, 0.0, 0.0), s.seed)
 
     def _tick(self, op: dict | None = None, controls: list | None = None) -> None:
         """One control period. The plant's current low state goes to g1_fsm after ``op``
@@ -267,7 +292,7 @@ class CppBackend:
     def _prepare(self, s: Scenario) -> bool:
         """From whatever state to the tick before POLICY (see the module docstring). False if
         g1_fsm faulted on a stale state meanwhile (the trial must start over)."""
-        if s.start not in self.reset_action:
+        if s.pose is None and s.start not in self.reset_action:
             raise CppBackendError(f"cpp backend: start pose {s.start!r} has no g1_sim reset "
                                   f"(g1_sim resets: {', '.join(self.reset_action)})")
         self._to_passive()
@@ -278,10 +303,10 @@ class CppBackend:
                     return False
                 raise CppBackendError(f"cpp backend: g1_fsm refused STAND (state {self.status.state}, "
                                       f"reason {self.status.last_refused_reason})")
-            self._tick({}, [(self.reset_action["stand"], (0.0, 0.0, 0.0), 0)])
+            self._tick({}, [self._plant_control(s), self._reset_control(s)])
             self._hold(s.settle_s - self.policy_dt)
         else:
-            self._tick({}, [(self.reset_action[s.start], (0.0, 0.0, 0.0), s.seed)])
+            self._tick({}, [self._plant_control(s), self._reset_control(s)])
             self._hold(s.settle_s - self.policy_dt, pushes=[type(p)(p.t_s - self.policy_dt, p.impulse_w) for p in s.settle_pushes])
         return not (self.status.fault_bits & self.S.FAULT_STALE_STATE)
 
@@ -300,7 +325,8 @@ class CppBackend:
         if not self._prepare(s):
             return None
         n = int(round(s.duration_s / self.policy_dt))
-        rec = {k: [] for k in ("t", "pos", "quat", "vel", "gyro", "contact", "foot", "cmd", "req", "mode", "fsm", "support")}
+        rec = {k: [] for k in ("t", "pos", "quat", "vel", "gyro", "contact", "foot", "cmd", "req", "mode", "fsm", "support",
+                               "q", "dq", "tau", "nonfoot")}
         pushes = list(s.pushes)
         events = []
         fast_sent = False
@@ -354,6 +380,10 @@ class CppBackend:
             rec["gyro"].append(truth.base_ang_vel_b)
             rec["contact"].append(list(truth.foot_contact))
             rec["support"].append(list(truth.support_substeps))
+            rec["q"].append(truth.joint_pos)
+            rec["dq"].append(truth.joint_vel)
+            rec["tau"].append(truth.joint_tau)
+            rec["nonfoot"].append(truth.nonfoot_force_max_n)
             rec["foot"].append(self._feet(truth, state))
             rec["cmd"].append([st.cmd_vx, st.cmd_vy, st.cmd_wz])
             rec["req"].append([vx, vy, wz])
@@ -371,7 +401,11 @@ class CppBackend:
             foot_pos_w=np.asarray(rec["foot"]).reshape(-1, 2, 3), cmd=np.asarray(rec["cmd"], dtype=np.float64),
             cmd_requested=np.asarray(rec["req"], dtype=np.float64), mode=np.asarray(rec["mode"]),
             fsm_state=np.asarray(rec["fsm"]), events=events,
-            support_substeps=np.asarray(rec["support"], dtype=np.int64).reshape(-1, 4))
+            support_substeps=np.asarray(rec["support"], dtype=np.int64).reshape(-1, 4),
+            joint_pos=np.asarray(rec["q"], dtype=np.float64).reshape(-1, g1.NUM_JOINTS),
+            joint_vel=np.asarray(rec["dq"], dtype=np.float64).reshape(-1, g1.NUM_JOINTS),
+            joint_tau=np.asarray(rec["tau"], dtype=np.float64).reshape(-1, g1.NUM_JOINTS),
+            nonfoot_force_max_n=np.asarray(rec["nonfoot"], dtype=np.float64))
 
     def _forward(self, cmd, controls) -> None:
         """Sends the scenario controls, then g1_fsm's command to the plant; waits for the next state."""

@@ -26,7 +26,8 @@ def save_rollouts(path: Path, rollouts: list[Rollout]) -> None:
     arrays = {}
     for r in rollouts:
         for k in ("t_s", "base_pos_w", "base_quat_wxyz", "base_lin_vel_w", "base_ang_vel_b", "foot_contact",
-                  "foot_pos_w", "cmd", "cmd_requested", "mode", "fsm_state", "support_substeps"):
+                  "foot_pos_w", "cmd", "cmd_requested", "mode", "fsm_state", "support_substeps", "joint_pos",
+                  "joint_vel", "joint_tau", "nonfoot_force_max_n"):
             if getattr(r, k) is not None:
                 arrays[f"{r.name}/{k}"] = getattr(r, k)
     np.savez_compressed(path, **arrays)
@@ -265,6 +266,60 @@ def make_plots(metrics: dict, rollouts: list[Rollout], out: Path) -> list[Path]:
     return paths
 
 
+def _ci(x) -> str:
+    return "-" if not x else f"[{x[0]:.3f}, {x[1]:.3f}]"
+
+
+def _rate_ci(s: dict | None, key: str = "success_rate", ci: str = "ci95") -> str:
+    """``0.950 [0.888, 0.978]`` of a section with a rate and its interval."""
+    if not s:
+        return "-"
+    return f"{_fmt(s.get(key))} {_ci(s.get(ci))}"
+
+
+def headline(m: dict) -> dict[str, str]:
+    """The figures a reader looks at first, formatted, by label (one condition's sections)."""
+    out: dict[str, str] = {}
+    ts = m.get("tracking_summary", {})
+    for mode in ("normal", "fast"):
+        t = ts.get(mode)
+        if t:
+            w = t["worst_command"] or {}
+            out[f"forward {mode}: mean |mean vx - cmd| (m/s)"] = _fmt(t["mean_err_vx_mps"])
+            out[f"forward {mode}: worst command, worst trial"] = (f"{_fmt(w.get('err_vx_worst_mps'))} at {w['cmd_vx']:+.1f}"
+                                                                  if w else "-")
+            out[f"forward {mode}: survived"] = _rate_ci(t["survival"])
+    straight = [t for t in m.get("tracking", []) if t["cmd_vy"] == 0.0 and t["cmd_wz"] == 0.0 and t["mode"] == "normal"]
+    yaw = [abs(t["yaw_drift_rps"]) for t in straight if t.get("yaw_drift_rps") is not None]
+    lat = [abs(t["lateral_drift_mps"]) for t in straight if t.get("lateral_drift_mps") is not None]
+    out["straight, normal mode: worst |yaw drift| (rad/s)"] = _fmt(max(yaw)) if yaw else "-"
+    out["straight, normal mode: worst |lateral drift| (m/s)"] = _fmt(max(lat)) if lat else "-"
+    for t in m.get("tracking", []):
+        if t["cmd_wz"] != 0.0 and t["mean_wz_rps"] is not None:
+            out[f"turn {t['cmd_wz']:+.1f} rad/s: share reached"] = _fmt(t["mean_wz_rps"] / t["cmd_wz"])
+    rec = m.get("recovery", {})
+    if "all" in rec:
+        out["get up, all starts: success"] = _rate_ci(rec["all"])
+        out["get up, all starts: median time (s)"] = _fmt(rec["all"]["median_time_s"])
+        g = rec["all"].get("gentleness")
+        if g:
+            out["get up: peak joint speed, median / max (rad/s)"] = (f"{_fmt(g['peak_joint_speed_rps_median'], 1)} / "
+                                                                     f"{_fmt(g['peak_joint_speed_rps_max'], 1)}")
+            out["get up: non-foot impacts per trial"] = _fmt(g["impacts_per_trial"], 2)
+    out["sequences: success"] = _rate_ci(m.get("sequences"))
+    for e in m.get("push", {}).get("by_impulse", []):
+        if e["impulse_ns"] == 50.0:
+            out["push 50 N s at 1 m/s: no fall"] = _rate_ci(e, "survival_rate", "survival_ci95")
+    load = m.get("load", {})
+    if load and "walk_mean" in next(iter(load.values())):
+        j, v = max(load.items(), key=lambda kv: kv[1]["walk_mean"])
+        out["walking: highest mean |tau| / limit"] = f"{_fmt(v['walk_mean'])} ({j})"
+    for regime, st in m.get("style", {}).items():
+        out[f"style {regime}: clip distance (clip vs itself)"] = (f"{_fmt(st.get('clip_distance'))} "
+                                                                  f"({_fmt(st.get('clip_self_distance'))})")
+    return out
+
+
 def flatten_for_diff(m: dict) -> dict[str, float | None]:
     """Scalar metrics of a metrics.json by a readable key (for the python-vs-cpp table)."""
     out: dict[str, float | None] = {}
@@ -284,6 +339,10 @@ def flatten_for_diff(m: dict) -> dict[str, float | None]:
             for f in ("double_support_fraction", "flight_fraction", "stride_length_m", "cadence_spm", "foot_slip_mps"):
                 out[f"gait vx={g['cmd_vx']:+.1f} {f}"] = g["stats"].get(f)
     out["gate share_rec (over each backend's own trials)"] = m.get("gate", {}).get("share_rec")
+    for regime, st in m.get("style", {}).items():
+        out[f"style {regime} clip_distance"] = st.get("clip_distance")
+    for j, v in m.get("load", {}).items():
+        out[f"load {j} walk_mean"] = v.get("walk_mean")
     return out
 
 
@@ -298,58 +357,161 @@ def diff_table(a: dict, b: dict, name_a: str = "python", name_b: str = "cpp") ->
     return "\n".join(lines)
 
 
-def write_report(out: Path, metrics: dict, plots: list[Path], compare: dict | None = None) -> Path:
-    """report.md: headline tables of every section, links to the plots, and the python-vs-cpp
-    table when ``compare`` (the other backend's metrics) is given."""
-    b = metrics["bundle"]
-    cfg = criteria(metrics)
-    L = [f"# Evaluation of `{b['name']}`", "",
-         f"bundle `{b['path']}` (source: {b['source']}, onnx sha256 {b['onnx_sha256'][:12]}...), "
-         f"backend `{metrics['backend']}`, suite `{metrics['suite']}`, seed {metrics['seed']}", ""]
-    if metrics.get("notes"):
-        L += ["Notes:", ""] + [f"- {n}" for n in metrics["notes"]] + [""]
-    L += ["## Velocity tracking", "",
-          f"Error: mean body-frame |v_xy - cmd| after a {cfg.settle_s:g} s settle in each command window.", "",
-          "| mode | cmd vx | cmd vy | cmd wz | err (m/s) | yaw err (rad/s) | mean vx (m/s) | mean vy (m/s) | mean wz (rad/s) | survived | fell at (s) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for t in metrics["tracking"]:
+def _tracking_lines(m: dict, cfg: ST.CriteriaCfg) -> list[str]:
+    L = ["### Velocity tracking", "",
+         f"err: mean body-frame |v_xy - cmd| after a {cfg.settle_s:g} s settle; err vx: |mean vx - cmd vx|; "
+         "drift: mean vy / yaw rate where that axis is not commanded; heading: change over the window.", "",
+         "| mode | cmd vx | cmd vy | cmd wz | err (m/s) | err vx (m/s) | mean vx | mean vy | mean wz | lat. drift (m/s) "
+         "| yaw drift (rad/s) | heading (rad) | survived |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for t in m["tracking"]:
         L.append(f"| {t['mode']} | {t['cmd_vx']:+.1f} | {t['cmd_vy']:+.1f} | {t['cmd_wz']:+.1f} | {_fmt(t['err_mps'])} | "
-                 f"{_fmt(t['err_wz_rps'])} | {_fmt(t['mean_vx_mps'])} | {_fmt(t.get('mean_vy_mps'))} | "
-                 f"{_fmt(t.get('mean_wz_rps'))} | {_fmt(t['survived'])} | {_fmt(t.get('fall_time_s'), 2)} |")
-    L += ["", "## Getting up", "",
-          f"Success: {stand_rule(cfg)}. HoST: {host_rule(cfg)}.", "",
-          "| start | trials | success | median time (s) | p90 time (s) | HoST success |", "|---|---|---|---|---|---|"]
-    for p, s in metrics["recovery"].items():
-        L.append(f"| {p} | {s['trials']} | {_fmt(s['success_rate'])} | {_fmt(s['median_time_s'])} | {_fmt(s['p90_time_s'])} | {_fmt(s['host_success_rate'])} |")
-    sq = metrics["sequences"]
-    L += ["", "## Sequences", "", "supine/prone -> stand -> walk 1 m/s -> fast -> run 2.5 m/s -> walk -> stop; "
-          f"success = stood up within {cfg.stand_horizon_s:g} s, no fall after.", "",
-          "| start | trials | success |", "|---|---|---|"]
+                 f"{_fmt(t.get('err_vx_mps'))} | {_fmt(t['mean_vx_mps'])} | {_fmt(t.get('mean_vy_mps'))} | "
+                 f"{_fmt(t.get('mean_wz_rps'))} | {_fmt(t.get('lateral_drift_mps'))} | {_fmt(t.get('yaw_drift_rps'))} | "
+                 f"{_fmt(t.get('heading_change_rad'))} | {_fmt(t['survived'])} |")
+    for mode, t in m.get("tracking_summary", {}).items():
+        w = t["worst_command"]
+        L += ["", f"{mode}: mean err {_fmt(t['mean_err_mps'])} m/s, mean err vx {_fmt(t['mean_err_vx_mps'])} m/s, worst "
+              + (f"{_fmt(w['err_vx_worst_mps'])} m/s at {w['cmd_vx']:+.1f} m/s" if w else "-")
+              + f"; survived {_rate_ci(t['survival'])}"]
+    return L + [""]
+
+
+def _recovery_lines(m: dict, cfg: ST.CriteriaCfg) -> list[str]:
+    L = ["### Getting up", "", f"Success: {stand_rule(cfg)} (Wilson 95 % interval). HoST: {host_rule(cfg)}. "
+         "Peak joint speed and base acceleration up to standing; impacts: non-foot floor contacts above "
+         "the threshold of `runner.IMPACT_BODY_WEIGHTS`.", "",
+         "| start | trials | success [95 % CI] | median time (s) | p90 time (s) | HoST | peak joint speed med / max (rad/s) "
+         "| peak base acc med / max (m/s^2) | impacts / trial |", "|---|---|---|---|---|---|---|---|---|"]
+    for p, s in m["recovery"].items():
+        g = s.get("gentleness") or {}
+        L.append(f"| {p} | {s['trials']} | {_rate_ci(s)} | {_fmt(s['median_time_s'])} | {_fmt(s['p90_time_s'])} | "
+                 f"{_fmt(s['host_success_rate'])} | {_fmt(g.get('peak_joint_speed_rps_median'), 1)} / "
+                 f"{_fmt(g.get('peak_joint_speed_rps_max'), 1)} | {_fmt(g.get('peak_base_acc_mps2_median'), 1)} / "
+                 f"{_fmt(g.get('peak_base_acc_mps2_max'), 1)} | {_fmt(g.get('impacts_per_trial'), 2)} |")
+    return L + [""]
+
+
+def _sequence_push_lines(m: dict, cfg: ST.CriteriaCfg) -> list[str]:
+    sq = m["sequences"]
+    L = ["### Sequences", "", "lying -> stand -> walk 1 m/s -> fast -> run 2.5 m/s -> walk -> stop; "
+         f"success = stood up within {cfg.stand_horizon_s:g} s, no fall after.", "",
+         "| start | trials | success [95 % CI] |", "|---|---|---|"]
     for p, s in sq.get("per_start", {}).items():
-        L.append(f"| {p} | {s['trials']} | {_fmt(s['success_rate'])} |")
-    L.append(f"| all | {sq['trials']} | {_fmt(sq['success_rate'])} |")
-    L += ["", "## Pushes while walking 1 m/s", "", "| impulse (N s) | trials | no fall | fell and got up |", "|---|---|---|---|"]
-    for e in metrics["push"]["by_impulse"]:
-        L.append(f"| {e['impulse_ns']:.0f} | {e['trials']} | {_fmt(e['survival_rate'])} | {_fmt(e['fall_and_recover_rate'])} |")
-    rates = sorted({round(g["stats"]["support_rate_hz"]) for g in metrics["gait"] if (g["stats"] or {}).get("support_rate_hz")})
-    L += ["", "## Gait (forward tracking windows, surviving trials)", "",
-          f"Double support and flight: shares of time at {' / '.join(map(str, rates)) or '-'} Hz (the physics "
-          "rate where the backend gives it, else the sample rate; metrics.gait_stats); strides and cadence "
-          "from the touchdowns in the policy-rate samples.", "",
-          "| cmd vx | double support | flight | stride (m) | cadence (steps/min) | slip (m/s) | asym. duty | asym. step time |",
-          "|---|---|---|---|---|---|---|---|"]
-    for g in metrics["gait"]:
+        L.append(f"| {p} | {s['trials']} | {_rate_ci(s)} |")
+    L.append(f"| all | {sq['trials']} | {_rate_ci(sq)} |")
+    L += ["", "### Pushes while walking 1 m/s", "", "| impulse (N s) | trials | no fall [95 % CI] | fell and got up |",
+          "|---|---|---|---|"]
+    for e in m["push"]["by_impulse"]:
+        L.append(f"| {e['impulse_ns']:.0f} | {e['trials']} | {_rate_ci(e, 'survival_rate', 'survival_ci95')} | "
+                 f"{_fmt(e['fall_and_recover_rate'])} |")
+    return L + [""]
+
+
+def _gait_lines(m: dict) -> list[str]:
+    rates = sorted({round(g["stats"]["support_rate_hz"]) for g in m["gait"] if (g["stats"] or {}).get("support_rate_hz")})
+    L = ["### Gait (forward tracking windows, surviving trials)", "",
+         f"Double support and flight: shares of time at {' / '.join(map(str, rates)) or '-'} Hz (the physics "
+         "rate where the backend gives it, else the sample rate; metrics.gait_stats); strides and cadence "
+         "from the touchdowns in the policy-rate samples.", "",
+         "| cmd vx | double support | flight | stride (m) | cadence (steps/min) | slip (m/s) | asym. duty | asym. step time |",
+         "|---|---|---|---|---|---|---|---|"]
+    for g in m["gait"]:
         s = g["stats"] or {}
         L.append(f"| {g['cmd_vx']:+.1f} | {_fmt(s.get('double_support_fraction'))} | {_fmt(s.get('flight_fraction'))} | "
                  f"{_fmt(s.get('stride_length_m'))} | {_fmt(s.get('cadence_spm'), 1)} | {_fmt(s.get('foot_slip_mps'))} | "
                  f"{_fmt(s.get('asymmetry_duty'))} | {_fmt(s.get('asymmetry_step_time'))} |")
-    g = metrics["gate"]
-    L += ["", "## Gate", "", f"|g_z + 1| over {g['samples']} samples; threshold {g['threshold']}; "
-          f"share of transitions on rec {_fmt(g['share_rec'])}, on loco {_fmt(g['share_loco'])}.", ""]
+    g = m["gate"]
+    return L + ["", f"Gate: |g_z + 1| over {g['samples']} samples; threshold {g['threshold']}; share of transitions on "
+                f"rec {_fmt(g['share_rec'])}, on loco {_fmt(g['share_loco'])}.", ""]
+
+
+LOAD_ROWS = 10
+"""Joints shown in report.md's load table (the highest mean load while walking first)."""
+
+
+def _load_lines(m: dict) -> list[str]:
+    load = m.get("load") or {}
+    if not load:
+        return []
+    cols = [c for c in ("stand", "walk_0p5", "walk_1p0") if f"{c}_mean" in next(iter(load.values()))]
+    key = "walk_mean" if "walk_mean" in next(iter(load.values())) else f"{cols[0]}_mean"
+    L = ["### Joint load", "", "|tau| / effort limit over the settled windows of the normal-mode tracking trials: "
+         "mean, p95 and the share of samples at the limit; every joint is in metrics.json.", "",
+         "| joint | " + " | ".join(f"{c} mean / p95 / at limit" for c in cols) + " |", "|---" * (len(cols) + 1) + "|"]
+    for j, v in sorted(load.items(), key=lambda kv: -kv[1][key])[:LOAD_ROWS]:
+        L.append(f"| {j} | " + " | ".join(f"{_fmt(v[c + '_mean'])} / {_fmt(v[c + '_p95'])} / {_fmt(v[c + '_at_limit'])}"
+                                           for c in cols) + " |")
+    return L + [""]
+
+
+def _style_lines(m: dict) -> list[str]:
+    st = m.get("style") or {}
+    if not st:
+        return []
+    L = ["### Style against the clips", "", "clip distance: per-feature Wasserstein-1 between the policy's and the "
+         "clip's distributions over the clip's spread, averaged (docs/eval.md); 0 is the clip itself.", ""]
+    for regime, s in st.items():
+        L.append(f"**{regime}** (clip {s.get('clip')}, {_fmt(s.get('clip_speed_mps'))} m/s; policy at "
+                 f"{_fmt(s.get('cmd_vx_mps'))} m/s, {s.get('samples')} samples): distance {_fmt(s.get('clip_distance'))}, "
+                 f"clip against itself {_fmt(s.get('clip_self_distance'))}.")
+        fig = s.get("figures") or {}
+        pol, clip = fig.get("policy") or {}, fig.get("clip") or {}
+        keys = [k for k in clip if isinstance(clip.get(k), (int, float)) and not isinstance(clip.get(k), bool)]
+        if keys:
+            L += ["", "| figure | policy | clip |", "|---|---|---|"]
+            L += [f"| {k} | {_fmt(pol.get(k))} | {_fmt(clip.get(k))} |" for k in keys]
+        worst = s.get("worst_features") or []
+        if worst:
+            L.append("")
+            L.append("worst features: " + ", ".join(f"{w['name']} {_fmt(w['distance'], 2)}" for w in worst))
+        L.append("")
+    return L
+
+
+def condition_lines(m: dict, cfg: ST.CriteriaCfg) -> list[str]:
+    """Every section of one condition's results, as report.md lines."""
+    return (_tracking_lines(m, cfg) + _recovery_lines(m, cfg) + _sequence_push_lines(m, cfg) + _gait_lines(m)
+            + _load_lines(m) + _style_lines(m))
+
+
+def conditions_of(metrics: dict) -> dict[str, dict]:
+    """{condition: its sections}: the first condition's are metrics.json's top level."""
+    names = metrics.get("conditions") or ["nominal"]
+    return {n: (metrics if i == 0 else metrics[n]) for i, n in enumerate(names)}
+
+
+def write_report(out: Path, metrics: dict, plots: list[Path], compare: dict | None = None) -> Path:
+    """report.md: the headline figures of every condition side by side, each condition's tables,
+    links to the plots, and the python-vs-cpp table of each condition when ``compare`` (the other
+    backend's metrics) is given."""
+    b = metrics["bundle"]
+    cfg = criteria(metrics)
+    conds = conditions_of(metrics)
+    L = [f"# Evaluation of `{b['name']}`", "",
+         f"bundle `{b['path']}` (source: {b['source']}, onnx sha256 {b['onnx_sha256'][:12]}...), "
+         f"backend `{metrics['backend']}`, suite `{metrics['suite']}`, seed {metrics['seed']} "
+         f"(seed set: **{metrics.get('seed_set') or 'none: not a dev or release seed'}**), "
+         f"conditions: {', '.join(conds)}", ""]
+    if metrics.get("bank"):
+        L += [f"Start poses: the held-out bank of seed {metrics['seed']}, {metrics['bank']['poses']} poses in "
+              f"{len(metrics['bank']['families'])} families ({', '.join(metrics['bank']['families'])}).", ""]
+    if "randomized" in conds:
+        L += ["Randomized ranges (per trial): " + ", ".join(f"{k} {v}" for k, v in metrics["conditions_ranges"].items()), ""]
+    if metrics.get("notes"):
+        L += ["Notes:", ""] + [f"- {n}" for n in metrics["notes"]] + [""]
+    heads = {c: headline(m) for c, m in conds.items()}
+    labels = list(dict.fromkeys(k for h in heads.values() for k in h))
+    L += ["## Headline", "", "| | " + " | ".join(conds) + " |", "|---" * (len(conds) + 1) + "|"]
+    L += [f"| {k} | " + " | ".join(heads[c].get(k, "-") for c in conds) + " |" for k in labels] + [""]
+    for c, m in conds.items():
+        L += [f"## Condition: {c}", ""] + condition_lines(m, cfg)
     if compare is not None:
-        L += ["## Python versus C++ (sim-to-sim)", "", diff_table(compare if metrics["backend"] == "cpp" else metrics,
-                                                                metrics if metrics["backend"] == "cpp" else compare), ""]
-    L += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in plots] + [""]
+        other = conditions_of(compare)
+        for c, m in conds.items():
+            if c in other:
+                a, bb = (other[c], m) if metrics["backend"] == "cpp" else (m, other[c])
+                L += [f"## Python versus C++ (sim-to-sim), {c}", "", diff_table(a, bb), ""]
+    L += ["## Plots", "", f"Of the {next(iter(conds))} condition.", ""] + [f"![{p.stem}]({p.name})" for p in plots] + [""]
     path = out / "report.md"
     path.write_text("\n".join(L))
     return path

@@ -236,39 +236,79 @@ def bundle_info(bundle_dir, bundle: dict) -> dict:
             "source": bundle.get("provenance", {}).get("source")}
 
 
+def run_condition(backend, scenarios: list[Scenario], cfg: ST.CriteriaCfg, weight_n: float, refs,
+                  progress: bool, desc: str) -> tuple[dict, list[Rollout]]:
+    """One condition's trials on ``backend``: (its metrics.json sections, its rollouts). The
+    style section is scored against ``refs`` (``style.clip_references()``; None: no style)."""
+    from sdamp.eval import style
+    rollouts = run_suite(backend, scenarios, progress=progress, desc=desc)
+    sections = aggregate(scenarios, rollouts, cfg, weight_n)
+    if refs is not None:
+        sections["style"] = style.style_section(style.style_trials(scenarios, rollouts, refs, cfg), refs, cfg)
+    return sections, rollouts
+
+
 def evaluate_backend(backend, bundle_dir, bundle: dict, suite: str, seed: int, out, kinds=None,
                      progress: bool = True, cfg: ST.CriteriaCfg = ST.CriteriaCfg(), compare: dict | None = None,
-                     scenarios: list[Scenario] | None = None) -> dict:
-    """Runs ``suite`` on ``backend`` and writes metrics.json, report.md, rollouts.npz and the
-    plots into ``out``. Returns the metrics.
+                     scenarios: list[Scenario] | None = None, conditions: tuple[str, ...] = ("nominal",),
+                     bank=None, bank_seed: int | None = None, style: bool = True) -> dict:
+    """Runs ``suite`` on ``backend`` under each of ``conditions`` and writes metrics.json,
+    report.md, the rollouts and the plots into ``out``. Returns the metrics.
+
+    metrics.json's result sections are the first condition's at the top level, and each further
+    condition's under its name (``metrics["randomized"]["recovery"]...``).
 
     Args:
         backend: a PythonBackend or CppBackend (anything with ``name`` and ``run(scenario)``).
         kinds: restrict to these scenario kinds (tracking, recovery, sequence, push); None = all.
         compare: the other backend's metrics, for report.md's difference table.
-        scenarios: run these instead of the suite's (tests; ``suite`` is then only a label).
+        scenarios: run these instead of the suite's (tests; ``suite`` is then only a label and
+            ``conditions`` must be one).
+        conditions: plant conditions (``sdamp.eval.conditions.CONDITIONS``), in order.
+        bank: start poses of the recovery trials and sequences (``sdamp.eval.posebank``); None:
+            the fixed start poses. ``bank_seed``: the seed it was drawn from (for the record).
+        style: score the style section against the clips (needs the motion clips).
     """
     from pathlib import Path
 
+    import mujoco
+
+    from sdamp import ASSETS_DIR
+    from sdamp.eval import conditions as C
     from sdamp.eval import report
+    from sdamp.eval import style as style_mod
     from sdamp.eval.suites import build_suite
+    from sdamp.robot.seeds import seed_set
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    if scenarios is None:
-        scenarios = build_suite(suite, seed, bundle["commands"]["normal"], bundle["commands"]["fast"])
-    notes = []
-    if kinds:
-        scenarios = [s for s in scenarios if s.kind in kinds]
-    rollouts = run_suite(backend, scenarios, progress=progress, desc=f"{backend.name} {suite}")
-    m = aggregate(scenarios, rollouts, cfg)
+    model = mujoco.MjModel.from_xml_path(str(ASSETS_DIR / "scene.xml"))
+    weight_n = float(model.body_mass.sum() * -model.opt.gravity[2])
+    refs = style_mod.clip_references(cfg=cfg) if style else None
     result = {"bundle": bundle_info(bundle_dir, bundle), "backend": backend.name, "suite": suite, "seed": int(seed),
-              "criteria": {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}, **m, "notes": notes}
+              "seed_set": seed_set(int(seed)), "criteria": {k: getattr(cfg, k) for k in cfg.__dataclass_fields__},
+              "conditions": list(conditions), "conditions_ranges": C.ranges(),
+              "bank": None if bank is None else {"seed": bank_seed, "poses": len(bank),
+                                                 "families": sorted({p.family for p in bank})},
+              "notes": []}
+    first_rollouts = None
+    for k, condition in enumerate(conditions):
+        sc = scenarios if scenarios is not None else build_suite(
+            suite, seed, bundle["commands"]["normal"], bundle["commands"]["fast"], condition, bank, model.nbody)
+        if kinds:
+            sc = [s for s in sc if s.kind in kinds]
+        sections, rollouts = run_condition(backend, sc, cfg, weight_n, refs, progress, f"{backend.name} {suite} {condition}")
+        report.save_rollouts(out / ("rollouts.npz" if k == 0 else f"rollouts_{condition}.npz"), rollouts)
+        if k == 0:
+            result.update(sections)
+            first_rollouts = rollouts
+        else:
+            result[condition] = sections
     if getattr(backend, "sim_dt_s", None) is not None:
         result["notes"].append(f"g1_sim ran with --dt {backend.sim_dt_s!r} s, not its default")
     if getattr(backend, "retries", 0):
         result["notes"].append(f"{backend.retries} trial(s) re-run after a stale-state fault of g1_fsm")
     report.write_metrics(out / "metrics.json", result)
-    report.save_rollouts(out / "rollouts.npz", rollouts)
-    plots = report.make_plots(result, rollouts, out)
+    plots = report.make_plots(result, first_rollouts, out)
     report.write_report(out, result, plots, compare)
     return result

@@ -675,25 +675,20 @@ def style_picks(scenarios, refs: Mapping[str, StyleReference],
                 cfg: CriteriaCfg = CriteriaCfg()) -> dict[str, list[tuple[int, tuple[float, float] | None]]]:
     """Which trials of a suite ``style_section`` scores, as (index into scenarios, window).
 
-    walk: the straight forward tracking trial (vy = wz = 0, vx > 0) in normal mode commanded
-    nearest to the walk reference's speed_mps (the first of a tie); run: the same in fast mode for
+    walk: the straight forward tracking trials (vy = wz = 0, vx > 0) in normal mode at the command
+    nearest to the walk reference's speed_mps (the lower of a tie; every repeat of it); run: the
+    same in fast mode for
     the run reference; window: the tracking window after cfg.settle_s (as the gait section).
     getup: every recovery trial, whole (window None).
     """
     out: dict[str, list] = {k: [] for k in REGIMES}
     for regime, mode in (("walk", "normal"), ("run", "fast")):
-        best = None
-        for i, s in enumerate(scenarios):
-            if s.kind != "tracking" or not s.windows:
-                continue
-            w = s.windows[0]
-            if w.mode != mode or w.target[0] <= 0.0 or w.target[1] != 0.0 or w.target[2] != 0.0:
-                continue
-            gap = abs(w.target[0] - refs[regime].speed_mps)
-            if best is None or gap < best[0]:
-                best = (gap, i, (w.t0_s + cfg.settle_s, w.t1_s))
-        if best is not None:
-            out[regime].append(best[1:])
+        cands = [(i, s.windows[0]) for i, s in enumerate(scenarios) if s.kind == "tracking" and s.windows
+                 and s.windows[0].mode == mode and s.windows[0].target[0] > 0.0
+                 and s.windows[0].target[1] == 0.0 and s.windows[0].target[2] == 0.0]
+        if cands:
+            vx = min((w.target[0] for _, w in cands), key=lambda v: abs(v - refs[regime].speed_mps))
+            out[regime] = [(i, (w.t0_s + cfg.settle_s, w.t1_s)) for i, w in cands if w.target[0] == vx]
     out["getup"] = [(i, None) for i, s in enumerate(scenarios) if s.kind == "recovery"]
     return out
 

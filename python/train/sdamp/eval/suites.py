@@ -13,12 +13,11 @@ from a plain integer seed, so evaluation poses are held out from training's.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from sdamp.eval.conditions import NOMINAL, PlantConditions
-
+from sdamp.eval.conditions import NOMINAL, PlantConditions, draw
 from sdamp.robot import deploy
 from sdamp.robot.standing import CriteriaCfg
 
@@ -139,6 +138,10 @@ class SuiteCfg:
     push_impulses_ns: tuple[float, ...]
     push_directions_deg: tuple[float, ...]
     push_repeats: int
+    bank_per_family: int
+    """Start poses per family of the pose bank (the recovery trials when a bank is given)."""
+    track_repeats_randomized: int
+    """Tracking trials per command under the randomized condition (each its own plant draw)."""
 
 
 RECOVERY_MARGIN_S = 0.1
@@ -148,11 +151,12 @@ SUITES = {
     "quick": SuiteCfg("quick", track_window_s=5.0, recovery_trials=10,
                       recovery_duration_s=_RECOVERY_S, sequence_trials=1,
                       push_impulses_ns=(10.0, 20.0, 30.0, 40.0), push_directions_deg=(0.0, 90.0),
-                      push_repeats=1),
+                      push_repeats=1, bank_per_family=2, track_repeats_randomized=1),
     "full": SuiteCfg("full", track_window_s=10.0, recovery_trials=100,
-                     recovery_duration_s=_RECOVERY_S, sequence_trials=5,
+                     recovery_duration_s=_RECOVERY_S, sequence_trials=10,
                      push_impulses_ns=(10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 80.0, 100.0),
-                     push_directions_deg=(0.0, 90.0, 180.0, 270.0), push_repeats=2),
+                     push_directions_deg=(0.0, 90.0, 180.0, 270.0), push_repeats=2,
+                     bank_per_family=20, track_repeats_randomized=3),
 }
 
 FORWARD_NORMAL = (-0.5, 0.0, 0.5, 1.0)
@@ -228,50 +232,61 @@ def steady_windows(commands: tuple[CommandStep, ...], duration_s: float) -> list
     return out
 
 
-def build_suite(suite: str, seed: int, commands_normal: dict, commands_fast: dict) -> list[Scenario]:
-    """All trials of a suite, in a fixed order.
-
-    Args:
-        suite: ``quick`` or ``full``.
-        seed: the evaluation seed.
-        commands_normal, commands_fast: the bundle's ``commands.normal`` / ``commands.fast``
-            ranges ({vx: [lo, hi], vy: ..., wz: ...}); spot checks are clipped into them.
-    """
-    if suite not in SUITES:
-        raise ValueError(f"--suite must be one of {sorted(SUITES)}, got {suite!r}")
-    cfg = SUITES[suite]
-    out: list[Scenario] = []
-    w = cfg.track_window_s
-    i = 0
+def _tracking(cfg: SuiteCfg, seed: int, commands_normal: dict, repeats: int) -> list[Scenario]:
+    out = []
     specs = [(vx, 0.0, 0.0, "normal") for vx in FORWARD_NORMAL] + [(vx, 0.0, 0.0, "fast") for vx in FORWARD_FAST]
     specs += [(0.0, _clip(vy, commands_normal["vy"]), 0.0, "normal") for vy in LATERAL_SPOT]
     specs += [(0.0, 0.0, _clip(wz, commands_normal["wz"]), "normal") for wz in YAW_SPOT]
-    for vx, vy, wz, mode in specs:
-        fast = mode == "fast"
-        t0 = TRACK_LEAD_S + ramp_time_s((0.0, 0.0, 0.0), (vx, vy, wz))
-        out.append(Scenario(
-            name=f"track_{mode}_vx{vx:+.1f}_vy{vy:+.1f}_wz{wz:+.1f}", kind="tracking", start="stand",
-            seed=trial_seed(seed, "tracking", i), duration_s=t0 + w,
-            commands=(CommandStep(0.0, 0.0, fast=fast), CommandStep(TRACK_LEAD_S, vx, vy, wz, fast=fast)),
-            windows=(Window(t0, t0 + w, (vx, vy, wz), mode),)))
-        i += 1
     i = 0
-    for pose in START_POSES:
-        for k in range(cfg.recovery_trials):
-            ts = trial_seed(seed, "recovery", i)
+    for rep in range(repeats):
+        for vx, vy, wz, mode in specs:
+            fast = mode == "fast"
+            t0 = TRACK_LEAD_S + ramp_time_s((0.0, 0.0, 0.0), (vx, vy, wz))
             out.append(Scenario(
-                name=f"recovery_{pose}_{k:03d}", kind="recovery", start=pose, seed=ts,
-                duration_s=cfg.recovery_duration_s, commands=(CommandStep(0.0, 0.0),),
-                settle_pushes=settle_pushes(ts)))
+                name=f"track_{mode}_vx{vx:+.1f}_vy{vy:+.1f}_wz{wz:+.1f}" + (f"_r{rep}" if repeats > 1 else ""),
+                kind="tracking", start="stand", seed=trial_seed(seed, "tracking", i), duration_s=t0 + cfg.track_window_s,
+                commands=(CommandStep(0.0, 0.0, fast=fast), CommandStep(TRACK_LEAD_S, vx, vy, wz, fast=fast)),
+                windows=(Window(t0, t0 + cfg.track_window_s, (vx, vy, wz), mode),)))
             i += 1
+    return out
+
+
+def _recovery(cfg: SuiteCfg, seed: int, bank) -> list[Scenario]:
+    out = []
+    starts = [(p.family, p) for p in bank] if bank is not None else \
+        [(pose, None) for pose in START_POSES for _ in range(cfg.recovery_trials)]
+    count: dict[str, int] = {}
+    for i, (family, pose) in enumerate(starts):
+        k = count[family] = count.get(family, -1) + 1
+        ts = trial_seed(seed, "recovery", i)
+        out.append(Scenario(
+            name=f"recovery_{family}_{k:03d}", kind="recovery", start="bank" if pose is not None else family,
+            seed=ts, duration_s=cfg.recovery_duration_s, commands=(CommandStep(0.0, 0.0),),
+            settle_pushes=settle_pushes(ts), pose=pose))
+    return out
+
+
+SEQUENCE_FAMILIES = {"supine": "flat_supine", "prone": "flat_prone"}
+"""The sequences start lying on the back and on the front: these bank families when a bank is given."""
+
+
+def _sequences(cfg: SuiteCfg, seed: int, bank) -> list[Scenario]:
     cmds, dur = sequence_commands()
+    out = []
     i = 0
-    for pose in ("supine", "prone"):
-        for k in range(cfg.sequence_trials):
+    for start, family in SEQUENCE_FAMILIES.items():
+        poses = [p for p in bank if p.family == family][:cfg.sequence_trials] if bank is not None \
+            else [None] * cfg.sequence_trials
+        for k, pose in enumerate(poses):
             ts = trial_seed(seed, "sequence", i)
-            out.append(Scenario(name=f"sequence_{pose}_{k:02d}", kind="sequence", start=pose, seed=ts,
-                                duration_s=dur, commands=cmds, settle_pushes=settle_pushes(ts)))
+            out.append(Scenario(name=f"sequence_{start}_{k:02d}", kind="sequence", start="bank" if pose else start,
+                                seed=ts, duration_s=dur, commands=cmds, settle_pushes=settle_pushes(ts), pose=pose))
             i += 1
+    return out
+
+
+def _push(cfg: SuiteCfg, seed: int) -> list[Scenario]:
+    out = []
     i = 0
     for rep in range(cfg.push_repeats):
         for mag in cfg.push_impulses_ns:
@@ -285,6 +300,33 @@ def build_suite(suite: str, seed: int, commands_normal: dict, commands_fast: dic
                     pushes=(Push(PUSH_AT_S + PUSH_PHASE_STEP_S * rep, (mag * math.cos(a), mag * math.sin(a), 0.0)),)))
                 i += 1
     return out
+
+
+def build_suite(suite: str, seed: int, commands_normal: dict, commands_fast: dict, condition: str = "nominal",
+                bank=None, num_bodies: int = 0) -> list[Scenario]:
+    """All trials of a suite under one plant condition, in a fixed order.
+
+    Args:
+        suite: ``quick`` or ``full``.
+        seed: the evaluation seed.
+        commands_normal, commands_fast: the bundle's ``commands.normal`` / ``commands.fast``
+            ranges ({vx: [lo, hi], vy: ..., wz: ...}); spot checks are clipped into them.
+        condition: ``nominal`` or ``randomized`` (``sdamp.eval.conditions``): every trial's plant
+            is drawn from its own seed; randomized tracking repeats each command
+            ``track_repeats_randomized`` times.
+        bank: start poses (``sdamp.eval.posebank.Pose``) for the recovery trials and the
+            sequences; None: the fixed poses of START_POSES (g1_sim's resets).
+        num_bodies: the model's body count, for the randomized per-body mass scales.
+    """
+    if suite not in SUITES:
+        raise ValueError(f"--suite must be one of {sorted(SUITES)}, got {suite!r}")
+    cfg = SUITES[suite]
+    repeats = cfg.track_repeats_randomized if condition == "randomized" else 1
+    out = (_tracking(cfg, seed, commands_normal, repeats) + _recovery(cfg, seed, bank) + _sequences(cfg, seed, bank)
+           + _push(cfg, seed))
+    if condition == "nominal":
+        return out
+    return [replace(s, plant=draw(condition, s.seed, num_bodies)) for s in out]
 
 
 def demo_scenario(seed: int, start: str = "supine") -> Scenario:
