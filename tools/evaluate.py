@@ -32,6 +32,7 @@ import json
 import math
 import os
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -66,6 +67,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         "the bundle's policy period must be a whole number of steps. The bundle's timing.sim_dt_s "
                         "is the training sim's step")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--jobs", type=int, choices=(1, 2), default=2,
+                   help="--backend both: 2 (default) runs the python backend in a second process beside the cpp "
+                        "backend; 1 runs them one after the other")
     return p.parse_args(argv)
 
 
@@ -149,8 +153,15 @@ def main(argv: list[str] | None = None) -> int:
         bank_seed, bank = args.seed, make_bank(args.seed, SUITES[args.suite].bank_per_family)
     common = dict(conditions=tuple(conditions), bank=bank, bank_seed=bank_seed, style=not args.no_style)
     results = {}
+    child = None
+    if args.backend == "both" and args.jobs == 2:
+        # the python backend in a child process on the other core, the cpp backend here
+        cmd = [sys.executable, str(Path(__file__).resolve()), *python_backend_argv(argv, out / "python")]
+        log = open(out / "python.log", "w")
+        print(f"evaluate: python backend in a second process (log {out / 'python.log'})", flush=True)
+        child = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
     try:
-        if args.backend in ("python", "both"):
+        if args.backend in ("python", "both") and child is None:
             od = out / "python" if args.backend == "both" else out
             results["python"] = evaluate_backend(PythonBackend(args.bundle, bundle), args.bundle, bundle, args.suite,
                                                  args.seed, od, kinds, progress, compare=compare, **common)
@@ -162,7 +173,15 @@ def main(argv: list[str] | None = None) -> int:
                                                   compare=results.get("python", compare), **common)
     except CppBackendError as e:
         print(f"evaluate: {e}", file=sys.stderr)
+        if child is not None:
+            child.terminate()
         return 1
+    if child is not None:
+        if child.wait() != 0:
+            print(f"evaluate: the python backend failed (status {child.returncode}); see {out / 'python.log'}",
+                  file=sys.stderr)
+            return 1
+        results["python"] = json.loads((out / "python" / "metrics.json").read_text())
     if args.backend == "both":
         for name, other in (("python", "cpp"), ("cpp", "python")):
             od = out / name
@@ -176,6 +195,20 @@ def main(argv: list[str] | None = None) -> int:
     where = out / "report.md"
     print(f"report: {where}")
     return 0
+
+
+def python_backend_argv(argv: list[str], out: Path) -> list[str]:
+    """This call's arguments for the python backend alone, writing into ``out``."""
+    drop = {"--backend": 1, "--out": 1, "--jobs": 1, "--build-dir": 1, "--sim-dt": 1, "--compare": 1}
+    rest, i = [], 0
+    while i < len(argv):
+        flag = argv[i].split("=", 1)[0]
+        if flag in drop:
+            i += 1 + (drop[flag] if "=" not in argv[i] else 0)
+            continue
+        rest.append(argv[i])
+        i += 1
+    return rest + ["--backend", "python", "--out", str(out), "--no-progress"]
 
 
 def print_summary(name: str, m: dict) -> None:

@@ -201,3 +201,14 @@ def test_render_writes_an_mp4_with_the_frames(bundle, tmp_path):
     # 6 s scenario (1 s lead + 0 ramp + 5 s window) at 5 fps.
     assert n == 30
     assert rd.get_meta_data()["size"] == (160, 120)
+
+
+def test_the_python_child_of_a_both_run_gets_this_runs_arguments():
+    import evaluate
+
+    argv = ["--bundle", "b", "--backend", "both", "--suite=full", "--seeds", "release", "--jobs", "2",
+            "--conditions", "nominal,randomized", "--out", "o", "--build-dir", "x", "--sim-dt=0.005", "--kinds",
+            "tracking"]
+    assert evaluate.python_backend_argv(argv, Path("o/python")) == [
+        "--bundle", "b", "--suite=full", "--seeds", "release", "--conditions", "nominal,randomized", "--kinds",
+        "tracking", "--backend", "python", "--out", "o/python", "--no-progress"]

@@ -13,6 +13,7 @@ import numpy as np
 from sdamp.eval import fsm_states
 from sdamp.eval import metrics as M
 from sdamp.eval.rollout import Rollout
+from sdamp.eval.targets import PUSH_IMPULSE_NS
 from sdamp.robot import standing as ST
 
 
@@ -308,12 +309,12 @@ def headline(m: dict) -> dict[str, str]:
             out["get up: non-foot impacts per trial"] = _fmt(g["impacts_per_trial"], 2)
     out["sequences: success"] = _rate_ci(m.get("sequences"))
     for e in m.get("push", {}).get("by_impulse", []):
-        if e["impulse_ns"] == 50.0:
-            out["push 50 N s at 1 m/s: no fall"] = _rate_ci(e, "survival_rate", "survival_ci95")
-    load = m.get("load", {})
-    if load and "walk_mean" in next(iter(load.values())):
-        j, v = max(load.items(), key=lambda kv: kv[1]["walk_mean"])
-        out["walking: highest mean |tau| / limit"] = f"{_fmt(v['walk_mean'])} ({j})"
+        if e["impulse_ns"] == PUSH_IMPULSE_NS:
+            out[f"push {PUSH_IMPULSE_NS:g} N s at 1 m/s: no fall"] = _rate_ci(e, "survival_rate", "survival_ci95")
+    walk = {j: v["walk_mean"] for j, v in (m.get("load") or {}).items() if v.get("walk_mean") is not None}
+    if walk:
+        j = max(walk, key=walk.get)
+        out["walking: highest mean |tau| / limit"] = f"{_fmt(walk[j])} ({j})"
     for regime, st in m.get("style", {}).items():
         out[f"style {regime}: clip distance (clip vs itself)"] = (f"{_fmt(st.get('clip_distance'))} "
                                                                   f"({_fmt(st.get('clip_self_distance'))})")
@@ -438,7 +439,7 @@ def _load_lines(m: dict) -> list[str]:
     L = ["### Joint load", "", "|tau| / effort limit over the settled windows of the normal-mode tracking trials: "
          "mean, p95 and the share of samples at the limit; every joint is in metrics.json.", "",
          "| joint | " + " | ".join(f"{c} mean / p95 / at limit" for c in cols) + " |", "|---" * (len(cols) + 1) + "|"]
-    for j, v in sorted(load.items(), key=lambda kv: -kv[1][key])[:LOAD_ROWS]:
+    for j, v in sorted(load.items(), key=lambda kv: -(kv[1][key] or 0.0))[:LOAD_ROWS]:
         L.append(f"| {j} | " + " | ".join(f"{_fmt(v[c + '_mean'])} / {_fmt(v[c + '_p95'])} / {_fmt(v[c + '_at_limit'])}"
                                            for c in cols) + " |")
     return L + [""]

@@ -1,0 +1,60 @@
+"""The README's "Where the shipped policy stands" block is generated from the shipped evaluation
+(never retyped), and the release targets read the right numbers off a metrics.json."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sdamp.eval.targets import TARGETS, cell
+
+ROOT = Path(__file__).resolve().parents[2]
+TOOL = ROOT / "tools" / "readme_status.py"
+
+
+def test_the_readme_block_is_the_shipped_evaluations():
+    r = subprocess.run([sys.executable, str(TOOL), "--check"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+
+
+def test_check_fails_on_an_edited_block_and_bad_input_exits_2(tmp_path):
+    text = (ROOT / "README.md").read_text().replace("| target | goal |", "| target | aim |")
+    (tmp_path / "README.md").write_text(text)
+    r = subprocess.run([sys.executable, str(TOOL), "--check", "--readme", str(tmp_path / "README.md")],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 1 and "out of date" in r.stderr
+    (tmp_path / "plain.md").write_text("# no block\n")
+    r = subprocess.run([sys.executable, str(TOOL), "--check", "--readme", str(tmp_path / "plain.md")],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "no block" in r.stderr
+    r = subprocess.run([sys.executable, str(TOOL), "--eval", str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "metrics.json" in r.stderr
+
+
+def _target(label_start):
+    return next(t for t in TARGETS if t.label.replace("\\|", "|").startswith(label_start))
+
+
+def test_targets_read_the_worst_command_the_interval_and_the_heaviest_joint():
+    m = {"tracking_summary": {"normal": {"per_command": [{"cmd_vx": 0.5, "err_vx_worst_mps": 0.04},
+                                                         {"cmd_vx": 1.0, "err_vx_worst_mps": 0.12}]}},
+         "tracking": [{"mode": "normal", "cmd_vx": 0.5, "cmd_vy": 0.0, "cmd_wz": 0.0, "yaw_drift_rps": -0.05,
+                       "lateral_drift_mps": 0.01, "mean_wz_rps": 0.0},
+                      {"mode": "normal", "cmd_vx": 0.0, "cmd_vy": 0.0, "cmd_wz": 1.0, "yaw_drift_rps": None,
+                       "lateral_drift_mps": 0.2, "mean_wz_rps": 0.9}],
+         "recovery": {"all": {"success_rate": 0.97, "ci95": [0.93, 0.99], "median_time_s": 2.0}},
+         "load": {"a_joint": {"walk_mean": 0.2}, "b_joint": {"walk_mean": 0.6}}}
+    assert cell(_target("forward, normal"), m) == ("0.120", False)        # the worst of the commands
+    assert cell(_target("forward, fast"), m) == ("-", None)                # absent: neither met nor missed
+    assert cell(_target("walking straight 0.5 / 1.0 m/s: worst |yaw"), m) == ("0.050", False)
+    assert cell(_target("walking straight 0.5 / 1.0 m/s: worst |lat"), m) == ("0.010", True)  # the turn is not straight
+    assert cell(_target("turning"), m) == ("0.900", True)
+    assert cell(_target("getting up from"), m) == ("0.970 [0.930, 0.990]", True)
+    assert cell(_target("getting up: Wilson"), m) == ("0.930", True)
+    assert cell(_target("walking: highest"), m) == ("0.600 (b_joint)", False)
+
+
+@pytest.mark.parametrize("t", TARGETS, ids=lambda t: t.label[:40])
+def test_every_target_tolerates_an_empty_evaluation(t):
+    assert cell(t, {}) == ("-", None) and cell(t, None) == ("-", None)
