@@ -53,13 +53,15 @@ def render(metrics: dict[str, dict], eval_dir: Path) -> str:
          "| target | goal | " + " | ".join(f"{b} {c}" for b, c in cols) + " |", "|---" * (len(cols) + 2) + "|"]
     missed = []
     for t in TARGETS:
-        row = []
+        row, where = [], []
         for b, c in cols:
             text, ok = cell(t, conds[b].get(c)) if c in t.conditions else ("n/a", None)
             row.append(text if ok is None else f"{text} {'yes' if ok else '**no**'}")
             if ok is False:
-                missed.append(f"{t.label} ({b} {c}: {text}, goal {t.goal})")
+                where.append(f"{b} {c} {text}")
         L.append(f"| {t.label} | {t.goal} | " + " | ".join(row) + " |")
+        if where:
+            missed.append(f"{t.label}, goal {t.goal}: " + "; ".join(where))
     L += ["", "Weak points (targets missed):" if missed else "Weak points: none of the targets is missed.", ""]
     L += [f"- {x}" for x in missed] + ([""] if missed else [])
     style = []

@@ -1,7 +1,11 @@
 """Small env configurations for the env tests (few robots, one thread, chosen resets)."""
 from __future__ import annotations
 
+from pathlib import Path
+
+import sdamp
 from sdamp.config.env_cfg import EnvCfg
+from sdamp.motions.dataset import CLIP_NAMES
 
 
 def small_cfg(n: int = 4, *, dr: bool = False, noise: bool = False, standing: float = 1.0, fallen: float = 0.0,
@@ -19,3 +23,11 @@ def small_cfg(n: int = 4, *, dr: bool = False, noise: bool = False, standing: fl
     for flag in ("friction", "link_mass", "base_com", "kp_kd", "motor_strength", "imu_bias", "action_latency", "pushes"):
         setattr(d, flag, dr)
     return cfg
+
+
+def real_clip_dir() -> Path | None:
+    """The folder with the three reference clips (motions/data/, else ../shared's), or None."""
+    for d in (sdamp.MOTIONS_DATA_DIR, sdamp.REPO_ROOT.parent / "shared" / "motions" / "lafan1_g1"):
+        if all((d / f"{n}.csv").is_file() for n in CLIP_NAMES):
+            return d
+    return None

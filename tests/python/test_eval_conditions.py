@@ -4,8 +4,6 @@ restored exactly; PD scales; measurement latency and noise)."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -23,11 +21,8 @@ SHIPPED = ROOT / "policies" / "g1_unified"
 
 
 @pytest.fixture(scope="module")
-def bundle(tmp_path_factory):
-    out = tmp_path_factory.mktemp("bundle") / "fixture"
-    subprocess.run([sys.executable, str(ROOT / "tools" / "make_fixture_bundle.py"), "--out", str(out)], check=True,
-                   capture_output=True)
-    return out, load_bundle_json(out)
+def bundle(fixture_bundle):
+    return fixture_bundle
 
 
 def test_ranges_contain_trainings():

@@ -3,9 +3,6 @@ against their definitions, the suites' seeds and ramps."""
 
 import copy
 import math
-import subprocess
-import sys
-from pathlib import Path
 from types import SimpleNamespace
 
 import mujoco
@@ -16,20 +13,11 @@ from sdamp import ASSETS_DIR
 from sdamp.envs.observations import LowState as EnvLowState
 from sdamp.envs.observations import ObservationBuilder as EnvObservationBuilder
 from sdamp.eval import metrics as M
-from sdamp.eval.policy import LowState, ObservationBuilder, load_bundle_json
+from sdamp.eval.policy import LowState, ObservationBuilder
 from sdamp.envs.startpose import Mt19937_64, set_start_pose
 from sdamp.eval.suites import RAMP_RATE, SUITES, build_suite, scenario_by_name, trial_seed
 from sdamp.robot import deploy, g1
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-@pytest.fixture(scope="module")
-def fixture_bundle(tmp_path_factory):
-    out = tmp_path_factory.mktemp("bundle") / "fixture"
-    subprocess.run([sys.executable, str(ROOT / "tools" / "make_fixture_bundle.py"), "--out", str(out)], check=True,
-                   capture_output=True)
-    return out, load_bundle_json(out)
 
 
 def random_state(rng):

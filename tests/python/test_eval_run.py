@@ -11,7 +11,6 @@ import pytest
 
 from sdamp.eval import metrics as M
 from sdamp.eval.backend_python import PythonBackend
-from sdamp.eval.policy import load_bundle_json
 from sdamp.eval.runner import evaluate_backend
 from sdamp.eval.suites import build_suite
 
@@ -20,10 +19,8 @@ PY = sys.executable
 
 
 @pytest.fixture(scope="module")
-def bundle(tmp_path_factory):
-    out = tmp_path_factory.mktemp("bundle") / "fixture"
-    subprocess.run([PY, str(ROOT / "tools" / "make_fixture_bundle.py"), "--out", str(out)], check=True, capture_output=True)
-    return out, load_bundle_json(out)
+def bundle(fixture_bundle):
+    return fixture_bundle
 
 
 def small_suite(b, seed=0):

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 import sdamp
+from env_helpers import real_clip_dir
 from sdamp.eval import style as S
 from sdamp.eval.rollout import Rollout
-from sdamp.motions.dataset import CLIP_NAMES
 from sdamp.motions.quat import projected_gravity, quat_mul
 from sdamp.robot import g1
 from sdamp.robot.standing import CriteriaCfg
@@ -27,14 +27,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "policies" / "g1_unified"
 
 
-def _real_clip_dir() -> Path | None:
-    for d in (sdamp.MOTIONS_DATA_DIR, ROOT.parent / "shared" / "motions" / "lafan1_g1"):
-        if all((d / f"{n}.csv").is_file() for n in CLIP_NAMES):
-            return d
-    return None
-
-
-REAL = _real_clip_dir()
+REAL = real_clip_dir()
 needs_clips = pytest.mark.skipif(REAL is None, reason="reference clips absent (python tools/motions.py fetch)")
 needs_policy = pytest.mark.skipif(not (SHIPPED / "bundle.json").is_file(), reason="policies/g1_unified absent")
 

@@ -23,6 +23,7 @@ import pytest
 
 import motions as motions_cli  # tools/motions.py
 import sdamp
+from env_helpers import real_clip_dir
 from sdamp.motions import (CLIP_NAMES, CLIP_SHA256, FEATURE_DIM, FEATURE_LAYOUT, GRAVITY_Z_INDEX, KEY_BODIES,
                            MotionFormatError, MotionLibrary, amp_features, default_data_dir, finite_difference_qvel,
                            gate_signal, key_body_ids, key_body_pos_b, key_body_pos_b_from_data,
@@ -36,14 +37,7 @@ TOOL = ROOT / "tools" / "motions.py"
 FPS = SOURCE_FPS
 
 
-def _real_clip_dir() -> Path | None:
-    for d in (sdamp.MOTIONS_DATA_DIR, ROOT.parent / "shared" / "motions" / "lafan1_g1"):
-        if all((d / f"{n}.csv").is_file() for n in CLIP_NAMES):
-            return d
-    return None
-
-
-REAL = _real_clip_dir()
+REAL = real_clip_dir()
 needs_real = pytest.mark.skipif(REAL is None, reason="reference clips absent: neither motions/data/ "
                                 "(tools/motions.py fetch) nor ../shared/motions/lafan1_g1 has the three CSVs")
 

@@ -20,40 +20,24 @@
 
 #include "g1_motor_table.h"
 #include "plant.h"
+#include "plant_test_util.h"
 #include "toy_model.h"
 
 namespace g1::sim {
 namespace {
 
+using testing::G1MotorNames;
+using testing::HaveG1;
+using testing::kG1Scene;
+using testing::LoadToy;
+using testing::RandomCommand;
+using testing::TestOptions;
 using testing::ToyJointName;
 using testing::ToyOptions;
 using testing::WriteToyMjcf;
 
-const std::string kG1Scene = std::string(SDAMP_SOURCE_DIR) + "/assets/g1/scene.xml";
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-bool HaveG1() { return access(kG1Scene.c_str(), R_OK) == 0; }
-
-// A 2 ms substep and a 50 ms command timeout, the numbers the expectations below assume.
-PlantOptions TestOptions() {
-  PlantOptions o;
-  o.dt_s = 0.002;
-  o.command_timeout_s = 0.05;
-  return o;
-}
-
-std::vector<std::string> G1MotorNames() {
-  return {std::begin(common::kMotorJointNames), std::end(common::kMotorJointNames)};
-}
-
-std::unique_ptr<Plant> LoadToy(const PlantOptions& o = TestOptions(), const ToyOptions& t = {},
-                               const std::vector<std::string>& names = {}) {
-  const std::string path = WriteToyMjcf(t);
-  auto plant = Plant::Load(path, o, names);
-  unlink(path.c_str());
-  return plant;
-}
 
 struct ModelCopy {
   explicit ModelCopy(const mjModel* m) : m(mj_copyModel(nullptr, m)) {}
@@ -70,19 +54,6 @@ bool SameSample(const Sample& a, const Sample& b) {
   return a.step == b.step && a.q == b.q && a.dq == b.dq && a.tau == b.tau && a.imu_gyro_b == b.imu_gyro_b &&
          a.imu_acc_b == b.imu_acc_b && a.base_pos_w == b.base_pos_w && a.base_quat_wxyz == b.base_quat_wxyz &&
          a.base_lin_vel_w == b.base_lin_vel_w && a.foot_force_n == b.foot_force_n;
-}
-
-MotorCommand RandomCommand(std::mt19937_64* gen, double kp, double kd) {
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  MotorCommand c;
-  for (int i = 0; i < kNumMotors; ++i) {
-    c.q_des[i] = 0.8 * u(*gen);
-    c.dq_des[i] = 2.0 * u(*gen);
-    c.kp[i] = kp * (1.0 + u(*gen));
-    c.kd[i] = kd * (1.0 + u(*gen));
-    c.tau_ff[i] = 3.0 * u(*gen);
-  }
-  return c;
 }
 
 int BodyId(const mjModel* m, const std::string& name) { return mj_name2id(m, mjOBJ_BODY, name.c_str()); }

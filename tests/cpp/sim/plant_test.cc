@@ -14,45 +14,21 @@
 #include <nlohmann/json.hpp>
 
 #include "g1_motor_table.h"
+#include "plant_test_util.h"
 #include "toy_model.h"
 
 namespace g1::sim {
 namespace {
 
+using testing::G1MotorNames;
+using testing::HaveG1;
+using testing::kG1Scene;
+using testing::LoadToy;
+using testing::RandomCommand;
+using testing::TestOptions;
 using testing::ToyJointName;
 using testing::ToyOptions;
 using testing::WriteToyMjcf;
-
-const std::string kG1Scene = std::string(SDAMP_SOURCE_DIR) + "/assets/g1/scene.xml";
-
-bool HaveG1() { return access(kG1Scene.c_str(), R_OK) == 0; }
-
-// The options the tests' hand-derived numbers are worked out for: a 2 ms substep and a 50 ms
-// command timeout. Set here, not taken from the generated deploy defaults, so the tests check the
-// plant whatever g1_sim's defaults are.
-PlantOptions TestOptions() {
-  PlantOptions o;
-  o.dt_s = 0.002;
-  o.command_timeout_s = 0.05;
-  return o;
-}
-
-std::vector<std::string> G1MotorNames() {
-  return {std::begin(g1::common::kMotorJointNames), std::end(g1::common::kMotorJointNames)};
-}
-
-std::unique_ptr<Plant> LoadToy(const PlantOptions& o = TestOptions(), const ToyOptions& t = {}) {
-  const std::string path = WriteToyMjcf(t);
-  std::unique_ptr<Plant> plant;
-  try {
-    plant = Plant::Load(path, o);
-  } catch (...) {
-    unlink(path.c_str());
-    throw;
-  }
-  unlink(path.c_str());
-  return plant;
-}
 
 std::string LoadError(const ToyOptions& t) {
   const std::string path = WriteToyMjcf(t);
@@ -64,19 +40,6 @@ std::string LoadError(const ToyOptions& t) {
   }
   unlink(path.c_str());
   return what;
-}
-
-MotorCommand RandomCommand(std::mt19937_64* gen, double kp, double kd) {
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  MotorCommand c;
-  for (int i = 0; i < kNumMotors; ++i) {
-    c.q_des[i] = 0.8 * u(*gen);
-    c.dq_des[i] = 2.0 * u(*gen);
-    c.kp[i] = kp * (1.0 + u(*gen));
-    c.kd[i] = kd * (1.0 + u(*gen));
-    c.tau_ff[i] = 3.0 * u(*gen);
-  }
-  return c;
 }
 
 TEST(Plant, EffortLimitsComeFromActuatorCtrlrange) {
