@@ -4,7 +4,7 @@ and gate statistics, in the training simulator (python) or through the C++ deplo
 Usage:
     python tools/evaluate.py --bundle DIR --backend {python,cpp,both} --suite {quick,full}
                              [--seeds {dev,release} | --seed S] [--conditions nominal,randomized]
-                             [--bank FILE] --out DIR [--kinds tracking,recovery,sequence,push]
+                             [--bank FILE] [--out DIR] [--kinds tracking,recovery,sequence,push]
                              [--compare OTHER_OUT_DIR] [--build-dir DIR] [--sim-dt S] [--no-style]
                              [--no-progress]
 
@@ -58,7 +58,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--conditions", default="nominal", help="comma-separated plant conditions: " + ",".join(CONDITIONS))
     p.add_argument("--bank", help="pose bank file of tools/make_pose_bank.py (default: drawn from the seed)")
     p.add_argument("--no-style", action="store_true", help="skip the style section (it needs the motion clips)")
-    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--out", help="output directory (default out/eval/<bundle folder>_<suite>_<seed>)")
     p.add_argument("--kinds", default=",".join(KINDS), help="comma-separated subset of " + ",".join(KINDS))
     p.add_argument("--compare", help="another evaluation's output directory (its metrics.json) for the difference table")
     p.add_argument("--build-dir", help="CMake build folder with g1_sim and g1_fsm (default $SDAMP_BUILD_DIR or build/)")
@@ -137,7 +137,8 @@ def main(argv: list[str] | None = None) -> int:
             if shutil.which("unshare") is None:
                 return fail("--backend cpp needs `unshare` (util-linux) for the private network namespace")
             os.execv(netns, [netns, sys.executable, str(Path(__file__).resolve()), *argv])
-    out = Path(args.out)
+    out = Path(args.out) if args.out else (ROOT / "out" / "eval"
+                                           / f"{Path(args.bundle).resolve().name}_{args.suite}_{args.seed}")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
