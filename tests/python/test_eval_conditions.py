@@ -68,7 +68,7 @@ def test_python_backend_applies_and_restores_the_plant(bundle):
     d, b = bundle
     be = PythonBackend(d, b)
     nominal = {f: getattr(be.model, f).copy() for f in ("geom_friction", "body_mass", "body_inertia", "body_ipos",
-                                                          "body_subtreemass")}
+                                                          "body_subtreemass", "actuator_ctrlrange")}
     sc = [s for s in build_suite("quick", 1_000_000, b["commands"]["normal"], b["commands"]["fast"])
           if s.kind == "tracking"][0]
     pc = C.draw("randomized", 11, be.model.nbody)
@@ -87,6 +87,12 @@ def test_python_backend_applies_and_restores_the_plant(bundle):
     expect = np.clip(pc.kp_scale * be.kp * (q_des - q) - pc.kd_scale * be.kd * dq, -pc.motor_strength * be.effort,
                      pc.motor_strength * be.effort)
     np.testing.assert_allclose(be.tau, expect)
+    np.testing.assert_array_equal(be.data.actuator_force[be.act_policy], be.tau)  # applied as recorded
+    strong = replace(pc, motor_strength=2.0)  # a torque past the model's own limit is applied too
+    be.reset(replace(sc, plant=strong))
+    be._pd_step(be.data.qpos[be.qadr_policy] + 1.0, be.kp, be.kd)
+    assert (np.abs(be.tau) > be.effort).any()
+    np.testing.assert_array_equal(be.data.actuator_force[be.act_policy], be.tau)
     be.reset(sc)  # nominal again: every body parameter exactly as built
     for f, v in nominal.items():
         np.testing.assert_array_equal(getattr(be.model, f), v, err_msg=f)

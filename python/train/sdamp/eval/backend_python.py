@@ -112,12 +112,14 @@ class PythonBackend:
         m, nom = self.model, self.nominal
         if self.plant is None or not (pc.nominal and self.plant.nominal):
             if pc.nominal:
-                for f in ("geom_friction", "body_mass", "body_inertia", "body_ipos"):
+                for f in ("geom_friction", "body_mass", "body_inertia", "body_ipos", "actuator_ctrlrange"):
                     getattr(m, f)[:] = getattr(nom, f)
             else:
                 set_body_params(m, nom, pc.friction if pc.friction is not None else float(nom.geom_friction[0, 0]),
                                 np.ones(m.nbody) if pc.body_mass_scale is None else np.asarray(pc.body_mass_scale),
                                 pc.base_mass_add_kg, np.asarray(pc.base_com_offset_m))
+                # the motors' own torque limit moves with the strength, or MuJoCo would clamp at the nominal one
+                m.actuator_ctrlrange[:] = nom.actuator_ctrlrange * pc.motor_strength
             mujoco.mj_setConst(m, self.data)
         self.plant = pc
         self.kp_scale, self.kd_scale = pc.kp_scale, pc.kd_scale

@@ -19,12 +19,8 @@ def derived(r: Rollout, cfg: ST.CriteriaCfg) -> dict:
     g = M.projected_gravity(r.base_quat_wxyz)
     gate = M.gate_signal(g[:, 2])
     h = r.base_pos_w[:, 2]
-    return {"height": h, "tilt": np.arccos(np.clip(-g[:, 2], -1.0, 1.0)), "gate": gate,
+    return {"height": h, "tilt": ST.tilt_of_gravity_z(g[:, 2]), "gate": gate,
             "fallen": ST.fallen_mask(h, gate, cfg), "vel_b": M.quat_rotate_inverse(r.base_quat_wxyz, r.base_lin_vel_w)}
-
-
-def _round_none(x):
-    return None if x is None else float(x)
 
 
 IMPACT_BODY_WEIGHTS = 2.0
