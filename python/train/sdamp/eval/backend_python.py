@@ -136,14 +136,15 @@ class PythonBackend:
     def _nonfoot_force(self) -> float:
         """Largest normal force of a floor contact on a robot body other than the feet, N."""
         m, d = self.model, self.data
+        if d.ncon == 0:
+            return 0.0
+        b = m.geom_bodyid[d.contact.geom]  # (ncon, 2) bodies of each contact
+        hit = ((b[:, 0] == 0) & self.nonfoot_body[b[:, 1]]) | ((b[:, 1] == 0) & self.nonfoot_body[b[:, 0]])
         out = 0.0
         f6 = np.zeros(6)
-        for c in range(d.ncon):
-            con = d.contact[c]
-            b1, b2 = m.geom_bodyid[con.geom1], m.geom_bodyid[con.geom2]
-            if (b1 == 0 and self.nonfoot_body[b2]) or (b2 == 0 and self.nonfoot_body[b1]):
-                mujoco.mj_contactForce(m, d, c, f6)
-                out = max(out, float(f6[0]))
+        for c in np.flatnonzero(hit):
+            mujoco.mj_contactForce(m, d, int(c), f6)
+            out = max(out, float(f6[0]))
         return out
 
     def low_state(self) -> LowState:
