@@ -78,27 +78,67 @@ def fail(msg: str) -> int:
     return 2
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    args = parse_args(argv)
+def flag_error(args: argparse.Namespace) -> str | None:
+    """The first bad flag value in words, or None; sets ``args.seed`` from ``--seeds`` and parses
+    ``args.conditions`` and ``args.kinds`` into lists."""
     if args.seed is None:
         args.seed = EVAL_SEED_SETS[args.seeds].start
     elif seed_set(args.seed) is None:
         ranges = ", ".join(f"{n} [{r.start}, {r.stop})" for n, r in EVAL_SEED_SETS.items())
-        return fail(f"--seed: {args.seed} is not an evaluation seed ({ranges}); any other seed may be training's")
-    conditions = [c for c in args.conditions.split(",") if c]
-    bad = [c for c in conditions if c not in CONDITIONS]
-    if bad or not conditions or len(set(conditions)) != len(conditions):
-        return fail(f"--conditions: {args.conditions!r}: choose a comma-separated subset of {','.join(CONDITIONS)}")
-    kinds = [k for k in args.kinds.split(",") if k]
-    bad = [k for k in kinds if k not in KINDS]
-    if bad or not kinds:
-        return fail(f"--kinds: unknown {bad or args.kinds!r}; choose from {','.join(KINDS)}")
+        return f"--seed: {args.seed} is not an evaluation seed ({ranges}); any other seed may be training's"
+    text, args.conditions = args.conditions, [c for c in args.conditions.split(",") if c]
+    if any(c not in CONDITIONS for c in args.conditions) or not args.conditions \
+            or len(set(args.conditions)) != len(args.conditions):
+        return f"--conditions: {text!r}: choose a comma-separated subset of {','.join(CONDITIONS)}"
+    text, args.kinds = args.kinds, [k for k in args.kinds.split(",") if k]
+    bad = [k for k in args.kinds if k not in KINDS]
+    if bad or not args.kinds:
+        return f"--kinds: unknown {bad or text!r}; choose from {','.join(KINDS)}"
     if args.sim_dt is not None:
         if args.backend == "python":
-            return fail("--sim-dt: sets g1_sim's step; use it with --backend cpp or both")
+            return "--sim-dt: sets g1_sim's step; use it with --backend cpp or both"
         if not (math.isfinite(args.sim_dt) and args.sim_dt > 0.0):
-            return fail(f"--sim-dt: {args.sim_dt} must be a finite number of seconds > 0")
+            return f"--sim-dt: {args.sim_dt} must be a finite number of seconds > 0"
+    return None
+
+
+def load_inputs(args: argparse.Namespace) -> tuple[dict, tuple[int, list] | None]:
+    """(bundle.json, (seed, poses) of --bank or None); ValueError naming the flag or file."""
+    from sdamp.eval.policy import BundleError, load_bundle_json
+    from sdamp.eval.posebank import PoseBankError, load_bank
+
+    try:
+        bundle = load_bundle_json(args.bundle)
+    except BundleError as e:
+        raise ValueError(str(e)) from None
+    if args.sim_dt is not None:
+        period = float(bundle["timing"]["policy_dt_s"])
+        steps = period / args.sim_dt
+        if round(steps) < 1 or abs(steps - round(steps)) > 1e-6:
+            raise ValueError(f"--sim-dt: {args.sim_dt} s does not divide the bundle's policy period "
+                             f"timing.policy_dt_s {period} s into whole steps")
+    try:
+        return bundle, None if args.bank is None else load_bank(args.bank)
+    except PoseBankError as e:
+        raise ValueError(f"--bank: {e}") from None
+
+
+def write_both_reports(out: Path, results: dict) -> None:
+    """Each backend's report with the other's difference table; OUT/report.md is cpp's."""
+    from sdamp.eval import report
+
+    for name, other in (("python", "cpp"), ("cpp", "python")):
+        report.write_report(out / name, results[name], sorted((out / name).glob("*.png")), results[other])
+    (out / "report.md").write_text((out / "cpp" / "report.md").read_text().replace("](", "](cpp/"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    args = parse_args(argv)
+    err = flag_error(args)
+    if err:
+        return fail(err)
+    conditions, kinds = args.conditions, args.kinds
     compare = None
     if args.compare:
         f = Path(args.compare) / "metrics.json" if Path(args.compare).is_dir() else Path(args.compare)
@@ -109,24 +149,10 @@ def main(argv: list[str] | None = None) -> int:
 
     from sdamp.cmake_build import build_dir as find_build_dir
     from sdamp.eval.backend_cpp import CppBackendError, missing_binaries
-    from sdamp.eval.policy import BundleError, load_bundle_json
     try:
-        bundle = load_bundle_json(args.bundle)
-    except BundleError as e:
+        bundle, bank_file = load_inputs(args)
+    except ValueError as e:
         return fail(str(e))
-    if args.sim_dt is not None:
-        period = float(bundle["timing"]["policy_dt_s"])
-        steps = period / args.sim_dt
-        if round(steps) < 1 or abs(steps - round(steps)) > 1e-6:
-            return fail(f"--sim-dt: {args.sim_dt} s does not divide the bundle's policy period "
-                        f"timing.policy_dt_s {period} s into whole steps")
-    from sdamp.eval.posebank import PoseBankError, load_bank, make_bank
-    from sdamp.eval.suites import SUITES
-    if args.bank is not None:
-        try:
-            bank_seed, bank = load_bank(args.bank)
-        except PoseBankError as e:
-            return fail(f"--bank: {e}")
     build_dir = find_build_dir(args.build_dir)
     if args.backend in ("cpp", "both"):
         miss = missing_binaries(build_dir)
@@ -147,11 +173,12 @@ def main(argv: list[str] | None = None) -> int:
     from sdamp.eval.backend_cpp import CppBackend
     from sdamp.eval.backend_python import PythonBackend
     from sdamp.eval.runner import evaluate_backend
-    from sdamp.eval import report
+
+    from sdamp.eval.posebank import make_bank
+    from sdamp.eval.suites import SUITES
 
     progress = not args.no_progress
-    if args.bank is None:
-        bank_seed, bank = args.seed, make_bank(args.seed, SUITES[args.suite].bank_per_family)
+    bank_seed, bank = bank_file or (args.seed, make_bank(args.seed, SUITES[args.suite].bank_per_family))
     common = dict(conditions=tuple(conditions), bank=bank, bank_seed=bank_seed, style=not args.no_style)
     results = {}
     child = None
@@ -184,13 +211,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         results["python"] = json.loads((out / "python" / "metrics.json").read_text())
     if args.backend == "both":
-        for name, other in (("python", "cpp"), ("cpp", "python")):
-            od = out / name
-            plots = sorted(od.glob("*.png"))
-            report.write_report(od, results[name], plots, results[other])
-        text = (out / "cpp" / "report.md").read_text()
-        text = text.replace("](", "](cpp/")
-        (out / "report.md").write_text(text)
+        write_both_reports(out, results)
     for name, m in results.items():
         print_summary(name, m)
     where = out / "report.md"
