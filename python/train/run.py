@@ -72,6 +72,9 @@ def train_parser() -> argparse.ArgumentParser:
                    help="checkpoint every K iterations (default: preset; also at the end and on a stop)")
     p.add_argument("--device", default=None, help="learner device, e.g. cpu or cuda (default: preset)")
     p.add_argument("--no-export", action="store_true", help="do not export a bundle at the end")
+    p.add_argument("--reset-discriminators", action="store_true",
+                   help="with --resume: start D_rec and D_loco afresh (weights, normalizers, optimizers, replay) "
+                        "and keep the policy; needed when --set changes amp.disc.objective or its layers")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="set a train config field (runner.num_envs=64, amp.disc.gp_weight=20) or an env "
                         "field (env.terminations.long_down_s=1.5); VALUE is JSON, else a string; repeatable")
@@ -157,6 +160,40 @@ def _env_overrides_line(env_overrides: dict, new_overrides: dict) -> str:
         return "env overrides in effect: none (EnvCfg defaults)"
     parts = [f"{k}={json.dumps(v)}" + (" (new)" if f"env.{k}" in new_overrides else "") for k, v in env_overrides.items()]
     return f"env overrides in effect ({len(parts)}): " + ", ".join(parts)
+
+
+DISC_LAYOUT_KEYS = ("objective", "hidden_dims", "activation")
+
+
+def _check_discriminator_change(old_amp: dict, new_amp: dict, reset: bool) -> None:
+    """A resume whose --set changes what the checkpoint's discriminators are (their objective or
+    layers) must reset them: a least-squares D's outputs read as logits, or the reverse, would give
+    a wrong style reward, silently. UsageError naming the field otherwise."""
+    if reset:
+        return
+    old_disc, new_disc = old_amp.get("disc", {}), new_amp.get("disc", {})
+    for key in DISC_LAYOUT_KEYS:
+        before = old_disc.get(key, "logistic" if key == "objective" else None)
+        after = new_disc.get(key)
+        if _as_list(before) != _as_list(after):
+            raise UsageError(f"--set amp.disc.{key}: {before!r} -> {after!r} changes the checkpoint's discriminators; "
+                             "add --reset-discriminators to start them afresh")
+
+
+def _as_list(value):
+    return list(value) if isinstance(value, (list, tuple)) else value
+
+
+def scale_critic_output(critic, ratio: float) -> None:
+    """Multiply the critic's last linear layer (weight and bias) by ``ratio``: V -> ratio * V, the
+    values of a return whose rewards were all scaled by ``ratio`` (used when a resume changes
+    amp.task_reward_scale; exact for the task part, which is 99 % of the shipped policy's return)."""
+    import torch
+
+    last = [m for m in critic.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        last.weight.mul_(ratio)
+        last.bias.mul_(ratio)
 
 
 def _resume_source(args):
@@ -260,6 +297,8 @@ def train(args) -> int:
         raise UsageError("--distributed: WORLD_SIZE/RANK not set; launch with torchrun --nproc_per_node P python/train/run.py --distributed")
     if not args.distributed and world > 1:
         raise UsageError("WORLD_SIZE > 1 but --distributed not given")
+    if args.reset_discriminators and args.resume is None:
+        raise UsageError("--reset-discriminators: only with --resume (a fresh run's discriminators are new anyway)")
     if world > 1 and args.out is None and args.resume is None:
         raise UsageError("--out DIR is required with --distributed (every rank must use the same run directory)")
 
@@ -291,11 +330,16 @@ def train(args) -> int:
                              "(tools/ship_policy.py makes one) with --out NEW_RUN_DIR")
         if rank == 0:  # the --set values persist in train_cfg.json: say which ones this run trains with
             print(_env_overrides_line(cfg.env, args.parsed_overrides), flush=True)
-        if rank == 0 and args.parsed_overrides:
+        old_amp = json.loads((run_dir / "train_cfg.json").read_text()).get("amp", {})
+        _check_discriminator_change(old_amp, to_dict(cfg)["amp"], args.reset_discriminators)
+        if rank == 0 and (args.parsed_overrides or args.reset_discriminators):
             (run_dir / "train_cfg.json").write_text(json.dumps(to_dict(cfg), indent=2))
+            change = {"from_checkpoint": ckpt.name, "set": args.parsed_overrides}
+            if args.reset_discriminators:
+                change["reset_discriminators"] = True
+            change["utc"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
             with open(run_dir / CONFIG_CHANGES, "a") as f:
-                f.write(json.dumps({"from_checkpoint": ckpt.name, "set": args.parsed_overrides,
-                                    "utc": datetime.datetime.now(datetime.timezone.utc).isoformat()}) + "\n")
+                f.write(json.dumps(change) + "\n")
     else:
         stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%d_%H%M%S")
         run_dir = args.out if args.out is not None else Path("runs") / f"{stamp}_{cfg.preset}"
@@ -322,6 +366,17 @@ def train(args) -> int:
                 group["lr"] = runner.alg.learning_rate
         if "policy.init_noise_std" in args.parsed_overrides:  # a --set action std replaces the checkpoint's
             set_action_std(runner.alg.actor, float(cfg.policy.init_noise_std))
+        if args.reset_discriminators:
+            runner.alg.reset_discriminators()
+            if rank == 0:
+                print("discriminators reset: D_rec and D_loco start afresh, replay buffers empty", flush=True)
+        old_scale = float(old_amp.get("task_reward_scale", 1.0))
+        if float(cfg.amp.task_reward_scale) != old_scale:
+            ratio = float(cfg.amp.task_reward_scale) / old_scale
+            scale_critic_output(runner.alg.critic, ratio)
+            if rank == 0:
+                print(f"amp.task_reward_scale {old_scale} -> {cfg.amp.task_reward_scale}: the critic's output layer is "
+                      f"scaled by {ratio:.6g} so its values stay on the return's new footing", flush=True)
         if rank == 0:
             print(f"resumed {ckpt} at iteration {runner.current_learning_iteration}", flush=True)
 

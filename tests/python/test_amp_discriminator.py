@@ -144,3 +144,24 @@ def test_d_loco_cannot_beat_chance_from_v_hat_alone(paired):
         assert abs(acc - 0.5) < 0.03
     else:
         assert acc > 0.65
+
+
+def test_lsgan_reward_and_loss_at_known_outputs():
+    from sdamp.amp.discriminator import Discriminator, lsgan_style_reward
+
+    d = torch.tensor([1.0, 0.0, -1.0, 3.0, 5.0])
+    # 1 - 0.25 (d - 1)^2: 1 at the expert target, 0.75 at 0, 0 at the policy target -1 and beyond 3
+    assert torch.allclose(lsgan_style_reward(d), torch.tensor([1.0, 0.75, 0.0, 0.0, 0.0]))
+    disc = Discriminator(3, 0, hidden_dims=(8,), objective="lsgan", gp_weight=0.0)
+    with torch.no_grad():
+        for p in disc.trunk.parameters():
+            p.zero_()
+        disc.trunk[-1].bias.fill_(0.5)  # every output 0.5
+    e = (torch.randn(16, 3), torch.randn(16, 3), None)
+    loss, info = disc.compute_loss(e, e)
+    # 0.5 * ((0.5 - 1)^2 + (0.5 + 1)^2) = 0.5 * (0.25 + 2.25) = 1.25
+    assert info["bce"] == pytest.approx(1.25)
+    assert float(loss) == pytest.approx(1.25)
+    assert torch.allclose(disc.style_reward(*e), torch.full((16,), 1 - 0.25 * 0.25))
+    with pytest.raises(ValueError, match="amp.disc.objective"):
+        Discriminator(3, 0, objective="wgan")

@@ -235,3 +235,50 @@ def test_split_optimizer_state_round_trips_and_loads_a_single_adam_state():
 def test_critic_learning_rate_must_be_positive():
     with pytest.raises(ValueError, match="ppo.critic_learning_rate"):
         _split_runner(critic_lr=0.0)
+
+
+def test_task_reward_scale_multiplies_the_task_reward_only():
+    r = _runner(task_reward_scale=0.05)
+    steps = _rollout(r)
+    st = r.alg.storage
+    for t, d in enumerate(steps):
+        expected = 0.05 * d["rew"] + r.alg.style_scale * r.alg.amp_style[t] \
+            + r.alg.gamma * d["values"].squeeze(-1) * d["extras"]["time_outs"]
+        assert torch.allclose(st.rewards[t].squeeze(-1), expected, atol=1e-5)
+    with pytest.raises(ValueError, match="task_reward_scale"):
+        _runner(task_reward_scale=0.0)
+
+
+def test_nan_discriminator_loss_stops_naming_the_discriminator():
+    r = _runner()
+    r.alg.train_mode()
+    _rollout(r)
+    with torch.no_grad():
+        for p in r.alg.disc["loco"].trunk.parameters():
+            p.fill_(float("nan"))
+    with pytest.raises(RuntimeError, match="D_loco: discriminator loss is nan"):
+        r.alg.update()
+
+
+def test_a_discriminator_left_without_transitions_stops_the_run_naming_it():
+    r = _runner(gate_threshold=10.0, max_untrained_updates=2)  # nothing ever reaches D_rec
+    r.alg.train_mode()
+    for _ in range(2):
+        _rollout(r)
+        r.alg.update()
+    _rollout(r)
+    with pytest.raises(RuntimeError, match="D_rec: no policy transition reached it for 3 update rounds"):
+        r.alg.update()
+
+
+def test_reset_discriminators_gives_fresh_weights_and_empty_replay():
+    r = _runner()
+    r.alg.train_mode()
+    _rollout(r)
+    r.alg.update()
+    old = [p.clone() for p in r.alg.disc["loco"].parameters()]
+    assert len(r.alg.replay["loco"]) > 0
+    r.alg.reset_discriminators()
+    assert len(r.alg.replay["loco"]) == 0 and len(r.alg.replay["rec"]) == 0
+    assert int(r.alg.disc["loco"].normalizer.count) == 0
+    assert not all(torch.equal(a, b) for a, b in zip(old, r.alg.disc["loco"].parameters()))

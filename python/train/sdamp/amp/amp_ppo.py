@@ -11,7 +11,7 @@ features for robots that just ended:
     z = rec if |g_z(s_t) + 1| > threshold else loco
     v_hat = clip(v_cmd_x / v_max, 0, 1)
     r_style = -log(max(1 - D_z(s_t, s_t+1 [| v_hat]), 1e-4))
-    r_total = r_task + lambda_amp * r_style * (step_dt if the task terms are dt-scaled else 1)
+    r_total = task_reward_scale * r_task + lambda_amp * r_style * (step_dt if the task terms are dt-scaled else 1)
 """
 
 from __future__ import annotations
@@ -88,20 +88,13 @@ class AmpPPO(PPO):
         self.num_amp_updates = 0
         # Style reward on the task reward's dt footing.
         self.style_scale = self.lambda_amp * (self.amp.step_dt if self.amp.task_reward_dt_scaled else 1.0)
-
-        f = self.amp.feature_dim
-        disc_kwargs = dict(amp_cfg["disc"])
-        self.disc = torch.nn.ModuleDict({
-            "rec": Discriminator(f, 0, device=self.device, **disc_kwargs),
-            "loco": Discriminator(f, 1, device=self.device, **disc_kwargs),
-        })
-        cap = int(amp_cfg["replay_capacity"])
-        self.replay = {
-            "rec": TransitionReplay(cap, f, 0, self.device),
-            "loco": TransitionReplay(cap, f, 1, self.device),
-        }
+        self.task_scale = float(amp_cfg.get("task_reward_scale", 1.0))
+        if not self.task_scale > 0.0:
+            raise ValueError(f"amp.task_reward_scale must be > 0, got {self.task_scale}")
+        self.max_untrained_updates = int(amp_cfg.get("max_untrained_updates", 200))
+        self.reset_discriminators()
         # Rollout buffers of this iteration's AMP transitions, allocated here, not under inference_mode.
-        n = storage.num_envs
+        n, f = storage.num_envs, self.amp.feature_dim
         self.num_steps_per_env = int(num_steps_per_env)
         self.amp_s = torch.zeros(self.num_steps_per_env, n, f, device=self.device)
         self.amp_s_next = torch.zeros(self.num_steps_per_env, n, f, device=self.device)
@@ -114,6 +107,22 @@ class AmpPPO(PPO):
         self.style_rewards = torch.zeros(n, device=self.device)
         self.generator = torch.Generator(device=self.device)
         self.generator.manual_seed(int(amp_cfg.get("seed", 0)) * 1000 + self.gpu_global_rank)
+
+    def reset_discriminators(self) -> None:
+        """Fresh D_rec and D_loco (weights, normalizers, optimizers) and empty replay buffers, from
+        the config (run.py ``--reset-discriminators`` calls it after loading a checkpoint)."""
+        f = self.amp.feature_dim
+        disc_kwargs = dict(self.amp_cfg["disc"])
+        self.disc = torch.nn.ModuleDict({
+            "rec": Discriminator(f, 0, device=self.device, **disc_kwargs),
+            "loco": Discriminator(f, 1, device=self.device, **disc_kwargs),
+        })
+        cap = int(self.amp_cfg["replay_capacity"])
+        self.replay = {
+            "rec": TransitionReplay(cap, f, 0, self.device),
+            "loco": TransitionReplay(cap, f, 1, self.device),
+        }
+        self.untrained_rounds = {k: 0 for k in DISC_KEYS}
 
     def act(self, obs: TensorDict) -> torch.Tensor:
         """PPO's act, plus a record of s_t (noise-free features) and the forward command."""
@@ -143,7 +152,7 @@ class AmpPPO(PPO):
         self.amp_rec[k].copy_(rec)
         self.amp_style[k].copy_(style)
         self.amp_step += 1
-        super().process_env_step(obs, rewards + self.style_scale * style, dones, extras)
+        super().process_env_step(obs, self.task_scale * rewards + self.style_scale * style, dones, extras)
 
     @torch.no_grad()
     def compute_style_reward(self, s: torch.Tensor, s_next: torch.Tensor, v_hat: torch.Tensor, rec: torch.Tensor) -> torch.Tensor:
@@ -224,13 +233,20 @@ class AmpPPO(PPO):
         ranks_with_data = self._global_sum(1.0 if has_data else 0.0)
         sums: dict[str, float] = {}
         if ranks_with_data == 0:
+            self._count_untrained(key)
             return {"trained": 0.0}
+        self.untrained_rounds[key] = 0
         params = list(disc.trunk.parameters())
         for _ in range(self.disc_updates_per_iter):
             disc.optimizer.zero_grad()
             if has_data:
                 expert, policy = self._sample_batches(key)
                 loss, step_info = disc.compute_loss(expert, policy)
+                if not torch.isfinite(loss):
+                    raise RuntimeError(f"D_{key}: discriminator loss is {loss.item()} at AMP update {self.num_amp_updates} "
+                                       f"({', '.join(f'{n} {v:.4g}' for n, v in step_info.items())}); it can no longer be "
+                                       "trained. Resume from an earlier checkpoint with a smaller amp.disc.learning_rate "
+                                       "or a larger amp.disc.gp_weight")
                 loss.backward()
                 for name, v in step_info.items():
                     sums[name] = sums.get(name, 0.0) + v
@@ -255,6 +271,19 @@ class AmpPPO(PPO):
         out["trained"] = 1.0
         out["replay_size"] = float(len(self.replay[key]))
         return out
+
+    def _count_untrained(self, key: str) -> None:
+        """One more update round in which D_key had no policy transition; past
+        ``max_untrained_updates`` in a row a gated discriminator stops the run, naming itself."""
+        if self.discriminators == "global" and key == "loco":
+            return  # untrained by design in the global ablation
+        self.untrained_rounds[key] += 1
+        if self.untrained_rounds[key] > self.max_untrained_updates:
+            raise RuntimeError(
+                f"D_{key}: no policy transition reached it for {self.untrained_rounds[key]} update rounds in a row "
+                f"(replay empty; the gate at |g_z + 1| > {self.gate_threshold} routed every robot to the other "
+                f"discriminator), so it is no longer trained. Give the env starts that reach it (e.g. fallen starts "
+                f"for D_rec) or raise amp.max_untrained_updates ({self.max_untrained_updates})")
 
     def train_mode(self) -> None:
         super().train_mode()

@@ -15,6 +15,17 @@ from sdamp.amp.normalizer import SyncedNormalization
 STYLE_REWARD_MAX = -math.log(1e-4)
 
 
+OBJECTIVES = ("logistic", "lsgan")
+"""``logistic``: the paper's D = sigmoid(logit), BCE loss, r = -log(max(1 - D, 1e-4)).
+``lsgan``: the original AMP's least-squares discriminator (Peng et al. 2021): targets +1 expert,
+-1 policy, r = max(0, 1 - 0.25 (d - 1)^2), bounded in [0, 1]."""
+
+
+def lsgan_style_reward(d: torch.Tensor) -> torch.Tensor:
+    """r = max(0, 1 - 0.25 (d - 1)^2) of least-squares outputs d. Shape: same as ``d``."""
+    return (1.0 - 0.25 * (d - 1.0).square()).clamp(min=0.0)
+
+
 def style_reward_from_logits(logits: torch.Tensor) -> torch.Tensor:
     """AMP style reward r = -log(max(1 - D, 1e-4)) with D = sigmoid(logit).
 
@@ -31,7 +42,8 @@ class Discriminator(nn.Module):
     them; it is fed raw features only (``update_normalization``). The condition c (v_hat in [0, 1]
     for D_loco, nothing for D_rec) is passed through unnormalized.
 
-    Loss: BCE + 0.5 * gp_weight * E_expert ||d logit / d x||^2 (x = the normalized input the BCE
+    Loss: BCE (``objective`` logistic; lsgan: the least-squares loss, reported under the same key)
+    + 0.5 * gp_weight * E_expert ||d logit / d x||^2 (x = the normalized input the BCE
     sees) + logit_reg_weight * ||W_last||^2.
     """
 
@@ -45,9 +57,13 @@ class Discriminator(nn.Module):
         gp_weight: float = 5.0,
         logit_reg_weight: float = 0.0,
         weight_decay: float = 0.0,
+        objective: str = "logistic",
         device: str = "cpu",
     ) -> None:
         super().__init__()
+        if objective not in OBJECTIVES:
+            raise ValueError(f"amp.disc.objective must be one of {OBJECTIVES}, got {objective!r}")
+        self.objective = objective
         self.feature_dim = int(feature_dim)
         self.cond_dim = int(cond_dim)
         self.gp_weight = float(gp_weight)
@@ -74,8 +90,10 @@ class Discriminator(nn.Module):
 
     @torch.no_grad()
     def style_reward(self, s: torch.Tensor, s_next: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
-        """-log(max(1 - D(s, s' | c), 1e-4)) per transition. Shape: (B,), in [0, 9.21]."""
-        return style_reward_from_logits(self.forward(s, s_next, cond))
+        """Per transition: -log(max(1 - D(s, s' | c), 1e-4)) in [0, 9.21] (logistic), or
+        max(0, 1 - 0.25 (d - 1)^2) in [0, 1] (lsgan). Shape: (B,)."""
+        out = self.forward(s, s_next, cond)
+        return lsgan_style_reward(out) if self.objective == "lsgan" else style_reward_from_logits(out)
 
     def compute_loss(
         self,
@@ -91,10 +109,13 @@ class Discriminator(nn.Module):
         x_p = self.normalized_input(*policy).detach()
         logit_e = self.logits_of_input(x_e)
         logit_p = self.logits_of_input(x_p)
-        bce = 0.5 * (
-            F.binary_cross_entropy_with_logits(logit_e, torch.ones_like(logit_e))
-            + F.binary_cross_entropy_with_logits(logit_p, torch.zeros_like(logit_p))
-        )
+        if self.objective == "lsgan":
+            bce = 0.5 * ((logit_e - 1.0).square().mean() + (logit_p + 1.0).square().mean())
+        else:
+            bce = 0.5 * (
+                F.binary_cross_entropy_with_logits(logit_e, torch.ones_like(logit_e))
+                + F.binary_cross_entropy_with_logits(logit_p, torch.zeros_like(logit_p))
+            )
         # Gradient penalty on expert samples, w.r.t. the same normalized input the BCE sees.
         grad = torch.autograd.grad(logit_e.sum(), x_e, create_graph=True)[0]
         gp = grad.square().sum(dim=-1).mean()

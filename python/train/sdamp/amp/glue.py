@@ -60,6 +60,68 @@ def expert_transition_frames(env, library, clips, max_self_penetration_m: float 
     return out
 
 
+def gate_consistent_frames(library, amp_cfg, frames: dict[str, np.ndarray] | None) -> dict[str, np.ndarray]:
+    """``frames`` (None: every transition of each clip) restricted, for the gated discriminators,
+    to the transitions whose s_t the gate routes to the discriminator the clip trains: the
+    recovery clip's tilted frames (|g_z + 1| > gate_threshold) for D_rec, the walk and run clips'
+    upright ones for D_loco. In the ``global`` ablation every transition goes to one discriminator,
+    so nothing is removed there.
+
+    Why: about 40 % of the recovery clip is the subject standing before the fall and after the
+    get-up. A policy transition that reaches D_rec is tilted by construction (the gate sent it
+    there), so those frames can only ever be told apart by the tilt itself, and the tilt is the
+    column that separates D_rec's samples best (projected_gravity_z, one-threshold accuracy 0.87
+    on the shipped policy: docs/training.md, "What gives the policy away"). A clip left with no
+    transition is a ValueError naming it."""
+    from sdamp.motions.features import GRAVITY_Z_INDEX
+    from sdamp.robot.gate import route_rec
+
+    clips = {amp_cfg.rec_clip: True, amp_cfg.walk_clip: False, amp_cfg.run_clip: False}
+    out = {}
+    for clip, want_rec in clips.items():
+        t = frames[clip] if frames is not None and clip in frames else np.arange(library[clip].num_frames - 1)
+        if getattr(amp_cfg, "discriminators", "gated") == "global":
+            out[clip] = t
+            continue
+        rec = np.asarray(route_rec(torch.as_tensor(library[clip].features[t, GRAVITY_Z_INDEX]), amp_cfg.gate_threshold))
+        kept = t[rec == want_rec]
+        if kept.size == 0:
+            raise ValueError(f"amp.expert_gate_consistent: clip {clip!r} has no transition the gate routes to "
+                             f"D_{'rec' if want_rec else 'loco'} (gate_threshold {amp_cfg.gate_threshold})")
+        out[clip] = kept.astype(np.int64)
+    return out
+
+
+def held_out_frames(library, clip: str, fraction: float) -> np.ndarray:
+    """The transitions t of ``clip`` held back from the discriminators: those whose frame t + 1 lies
+    in the clip's last ``fraction`` of frames (one contiguous segment, so a held-back transition
+    never shares a frame with a trained one). Used by tools/style_probe.py to score clip motion
+    the discriminators never saw. Shape (K,), int64; empty for fraction 0."""
+    m = library[clip].num_frames
+    first = int(np.ceil((1.0 - float(fraction)) * m)) if fraction > 0 else m
+    return np.arange(max(first - 1, 0), m - 1, dtype=np.int64)
+
+
+def without_held_out(library, amp_cfg, frames: dict[str, np.ndarray] | None) -> dict[str, np.ndarray] | None:
+    """``frames`` minus each clip's ``held_out_frames`` at ``amp_cfg.expert_holdout_fraction`` (and
+    minus the transition that straddles the boundary); None and fraction 0: unchanged."""
+    fraction = float(getattr(amp_cfg, "expert_holdout_fraction", 0.0) or 0.0)
+    if fraction == 0.0:
+        return frames
+    if not 0.0 < fraction < 0.5:
+        raise ValueError(f"amp.expert_holdout_fraction: {fraction} must be in [0, 0.5)")
+    clips = (amp_cfg.rec_clip, amp_cfg.walk_clip, amp_cfg.run_clip)
+    out = {}
+    for clip in dict.fromkeys(clips):
+        t = frames[clip] if frames is not None and clip in frames else np.arange(library[clip].num_frames - 1)
+        held = held_out_frames(library, clip, fraction)
+        kept = t[t < (held[0] if held.size else library[clip].num_frames) - 1]
+        if kept.size == 0:
+            raise ValueError(f"amp.expert_holdout_fraction {fraction} leaves clip {clip!r} no transition")
+        out[clip] = kept
+    return out
+
+
 def make_amp_interface(env, library, amp_cfg, device: str = "cpu") -> AmpInterface:
     """``AmpInterface`` of a ``sdamp.envs.G1Env`` and a ``sdamp.motions.MotionLibrary``."""
     from sdamp.motions.features import FEATURE_DIM, GRAVITY_Z_INDEX
@@ -74,6 +136,9 @@ def make_amp_interface(env, library, amp_cfg, device: str = "cpu") -> AmpInterfa
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0):
         raise ValueError(f"amp.expert_max_self_penetration_m: {limit!r} must be a positive number of metres or None")
     frames = expert_transition_frames(env, library, clips, limit)
+    if getattr(amp_cfg, "expert_gate_consistent", False):
+        frames = gate_consistent_frames(library, amp_cfg, frames)
+    frames = without_held_out(library, amp_cfg, frames)
     return AmpInterface(
         obs_group="amp",
         feature_dim=FEATURE_DIM,

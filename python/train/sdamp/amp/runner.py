@@ -267,12 +267,16 @@ class AmpRunner(OnPolicyRunner):
                 "steps_per_s": steps / max(collect_s + learn_s, 1e-9),
                 "collect_steps_per_s": steps / max(collect_s, 1e-9),
                 "task_reward": float(task_sum) / n_steps,
+                "task_reward_scaled": self.alg.task_scale * float(task_sum) / n_steps,
                 **stats,
                 **{f"loss/{k}": v for k, v in loss.items()},
                 **{f"env/{k}": log_sums[k] / log_counts[k] for k in log_sums},
                 "learning_rate": self.alg.learning_rate,
                 "action_std": self.alg.get_policy().output_std.mean().item(),
             }
+            # The style reward's share of the per-step reward as it enters the return.
+            record["style_share"] = stats["style_reward_scaled"] / (record["task_reward_scaled"] + stats["style_reward_scaled"]) \
+                if record["task_reward_scaled"] + stats["style_reward_scaled"] != 0.0 else float("nan")
             self.history.append(record)
             if self.is_main:
                 line = self.format_line(record, total_it)

@@ -75,6 +75,8 @@ class DiscriminatorCfg:
     gp_weight: float = 10.0
     logit_reg_weight: float = 0.01
     weight_decay: float = 0.0
+    objective: str = "logistic"
+    """``logistic`` (the paper's -log(1 - D)) or ``lsgan`` (``sdamp.amp.discriminator.OBJECTIVES``)."""
 
 
 @dataclass
@@ -99,6 +101,20 @@ class AmpCfg:
     why); None: every transition, as the paper does. The committed policy's recipe
     (policies/g1_unified/train_cfg.json) sets 0.005, the start filter's
     ``env.resets.rsi_max_self_penetration_m``."""
+    expert_gate_consistent: bool = False
+    """Show each gated discriminator only the expert transitions the gate would route to it
+    (``sdamp.amp.glue.gate_consistent_frames``: why); False: every transition of its clips, as
+    the shipped policy was trained."""
+    expert_holdout_fraction: float = 0.0
+    """Hold back the last fraction of each clip from the discriminators (``sdamp.amp.glue.held_out_frames``),
+    so tools/style_probe.py can score clip motion they never saw; 0: none held back."""
+    task_reward_scale: float = 1.0
+    """The task reward's unit in the return: r = task_reward_scale * r_task + lambda_amp * r_style.
+    The paper fixes lambda_amp = 0.5 but not its task weights; this scales all of them at once
+    (README, Decisions: the task and style balance). 1.0: the shipped policy's footing."""
+    max_untrained_updates: int = 200
+    """A gated discriminator that had no policy transition for this many consecutive update rounds
+    stops the run with an error naming it (the gate sent no robot there: it is no longer trained)."""
     rec_clip: str = RECOVERY_CLIP
     walk_clip: str = WALK_CLIP
     run_clip: str = RUN_CLIP
@@ -290,6 +306,8 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
         "disc_update_interval": a.disc_update_interval,
         "disc_max_grad_norm": a.disc_max_grad_norm,
         "discriminators": a.discriminators,
+        "task_reward_scale": a.task_reward_scale,
+        "max_untrained_updates": a.max_untrained_updates,
         "seed": cfg.runner.seed,
         "disc": {**dataclasses.asdict(a.disc), "hidden_dims": list(a.disc.hidden_dims)},
     }

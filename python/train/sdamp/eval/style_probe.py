@@ -1,0 +1,160 @@
+"""Is the style reward a style signal? Score motion of known quality with a checkpoint's trained
+discriminators (tools/style_probe.py).
+
+Per regime (walk: D_loco at a 1.0 m/s command; run: D_loco at 2.5 m/s; recovery: D_rec from the
+recovery clip's start states), four sources, each scored by the mean style reward of the
+discriminator the gate routes it to (only transitions routed there count):
+
+- ``clip``: the regime's clip, its held-back segment (``sdamp.amp.glue.held_out_frames`` at the
+  run's ``amp.expert_holdout_fraction``; when that is 0 the whole clip, which the discriminators
+  were trained on: the report says so), at the regime's v_hat;
+- ``policy``: the checkpoint's actor (mean action) in its training env recipe, probe settings
+  (``sdamp.eval.probe.probe_env_cfg``: no noise, pushes or curricula), the command held;
+- ``arms_frozen``: the same, with every arm joint held at ``PRESSED_ARMS`` whatever the legs do:
+  the default pose with both shoulder rolls at 0, the upper arms hanging against the torso, as
+  the clock-trained policy holds them (its mean shoulder roll while walking: -0.07 / +0.05 rad,
+  docs/training.md, against the walk clip's +0.43 / -0.44);
+- ``random``: uniform random actions in [-1, 1] (same starts).
+
+A style signal ranks them clip > policy > arms_frozen > random. The ranking is only as
+informative as the discriminator: the score of a policy the discriminators never saw (another
+checkpoint's) says nothing about that policy.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+SOURCES = ("clip", "policy", "arms_frozen", "random")
+REGIMES = {
+    # name: (discriminator, clip attribute of AmpCfg, forward command m/s, fast mode)
+    "walk": ("loco", "walk_clip", 1.0, False),
+    "run": ("loco", "run_clip", 2.5, True),
+    "recovery": ("rec", "rec_clip", 0.0, False),
+}
+ARM_JOINTS = slice(15, 29)
+"""Arm joints (shoulders, elbows, wrists) in the policy's action order (``sdamp.robot.g1.JOINT_NAMES``)."""
+
+
+def pressed_arms_action() -> np.ndarray:
+    """The arm joints' actions (14,) that hold ``PRESSED_ARMS``: the default arm pose with the
+    shoulder rolls at 0 (target = DEFAULT_JOINT_POS + ACTION_SCALE * action, the env's action map)."""
+    from sdamp.robot import g1
+
+    target = g1.DEFAULT_JOINT_POS.copy()
+    for side in ("left", "right"):
+        target[g1.JOINT_NAMES.index(f"{side}_shoulder_roll_joint")] = 0.0
+    return ((target - g1.DEFAULT_JOINT_POS) / g1.ACTION_SCALE)[ARM_JOINTS]
+
+
+@dataclass
+class ProbeResult:
+    regime: str
+    source: str
+    score: float
+    transitions: int
+
+
+def _scores(alg, key: str, s: np.ndarray, s_next: np.ndarray, v_hat: float) -> np.ndarray:
+    disc = alg.disc[key]
+    s_t, n_t = torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(s_next, dtype=torch.float32)
+    cond = torch.full((s_t.shape[0], 1), float(v_hat)) if key == "loco" else None
+    with torch.no_grad():
+        return disc.style_reward(s_t, n_t, cond).numpy()
+
+
+def _rollout(runner_cfg, actor, regime: str, source: str, robots: int, seconds: float, seed: int):
+    """(s, s_next, routed_rec) of one probe rollout; transitions of ended robots dropped."""
+    from sdamp.envs.g1_env import G1Env
+    from sdamp.eval.probe import probe_env_cfg
+    from tensordict import TensorDict
+
+    _, _, vx, fast = REGIMES[regime]
+    cfg = probe_env_cfg(runner_cfg, robots, seconds)
+    cfg.sim.seed = int(seed)
+    if regime == "recovery":
+        r = cfg.resets
+        r.standing_fraction, r.rsi_recovery_fraction = 0.0, 1.0
+    env = G1Env(cfg)
+    ids = np.arange(robots)
+    env.commands_mgr.commands[:] = [vx, 0.0, 0.0]
+    if hasattr(env.commands_mgr, "fast"):
+        env.commands_mgr.fast[:] = fast
+    env._observe(ids, first=True)
+    obs = env.get_observations()
+    rng = np.random.default_rng(seed)
+    out_s, out_n = [], []
+    for _ in range(int(round(seconds / env.step_dt))):
+        s = obs["amp"].numpy().copy()
+        if source == "random":
+            actions = torch.as_tensor(rng.uniform(-1.0, 1.0, size=(robots, env.num_actions)), dtype=torch.float32)
+        else:
+            with torch.no_grad():
+                actions = actor(TensorDict({"policy": obs["policy"]}, batch_size=[robots]))
+            if source == "arms_frozen":
+                actions[:, ARM_JOINTS] = torch.as_tensor(pressed_arms_action(), dtype=actions.dtype)
+        obs, _, dones, _ = env.step(actions)
+        keep = dones.numpy() == 0
+        out_s.append(s[keep])
+        out_n.append(obs["amp"].numpy()[keep])
+    env.close()
+    return np.concatenate(out_s), np.concatenate(out_n)
+
+
+def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, seed: int = 0) -> tuple[list[ProbeResult], bool]:
+    """Every (regime, source) score of checkpoint ``ckpt`` of ``run_dir`` (a run dir or a policy
+    folder with train_cfg.json), and whether the clips' scores come from held-back segments."""
+    from sdamp.amp.glue import build_env, held_out_frames, lifted_expert_features
+    from sdamp.amp.runner import AmpRunner
+    from sdamp.config.train_cfg import from_dict, to_rsl_rl_dict
+    from sdamp.eval.probe import load_actor
+    from sdamp.robot.gate import route_rec
+    from sdamp.motions.features import GRAVITY_Z_INDEX
+
+    tc = from_dict(json.loads((Path(run_dir) / "train_cfg.json").read_text()))
+    _, actor = load_actor(Path(run_dir), ckpt)
+    build = from_dict(json.loads((Path(run_dir) / "train_cfg.json").read_text()))
+    build.runner.num_envs, build.runner.threads = 1, 1
+    env, amp_interface, _ = build_env(build)
+    runner = AmpRunner(env, to_rsl_rl_dict(build), amp_interface, log_dir=None, printer=lambda s: None)
+    runner.load(ckpt)
+    alg = runner.alg
+    alg.eval_mode()
+    library = env._motion_library
+    clips = (tc.amp.rec_clip, tc.amp.walk_clip, tc.amp.run_clip)
+    lifted = lifted_expert_features(env, library, clips)
+    env.close()
+    fraction = float(tc.amp.expert_holdout_fraction)
+    held_back = fraction > 0.0
+    results = []
+    for regime, (key, clip_attr, vx, _) in REGIMES.items():
+        v_hat = float(np.clip(vx / tc.amp.v_max, 0.0, 1.0))
+        clip = getattr(tc.amp, clip_attr)
+        f = lifted[clip]
+        t = held_out_frames(library, clip, fraction) if held_back else np.arange(f.shape[0] - 1)
+        rec = np.asarray(route_rec(torch.as_tensor(f[t, GRAVITY_Z_INDEX]), tc.amp.gate_threshold))
+        t = t[rec] if key == "rec" else t[~rec]
+        sc = _scores(alg, key, f[t], f[t + 1], v_hat) if t.size else np.zeros(0)
+        results.append(ProbeResult(regime, "clip", float(sc.mean()) if sc.size else float("nan"), int(sc.size)))
+        for source in SOURCES[1:]:
+            s, s_next = _rollout(tc, actor, regime, source, robots, seconds, seed)
+            rec = np.asarray(route_rec(torch.as_tensor(s[:, GRAVITY_Z_INDEX]), tc.amp.gate_threshold))
+            mask = rec if key == "rec" else ~rec
+            sc = _scores(alg, key, s[mask], s_next[mask], v_hat) if mask.any() else np.zeros(0)
+            results.append(ProbeResult(regime, source, float(sc.mean()) if sc.size else float("nan"), int(sc.size)))
+    return results, held_back
+
+
+def ranked(results: list[ProbeResult]) -> dict[str, bool]:
+    """Regime -> True when its scores rank clip > policy > arms_frozen > random (NaN fails)."""
+    out = {}
+    for regime in REGIMES:
+        score = {r.source: r.score for r in results if r.regime == regime}
+        seq = [score[s] for s in SOURCES]
+        out[regime] = all(np.isfinite(seq)) and all(a > b for a, b in zip(seq, seq[1:]))
+    return out

@@ -1,0 +1,135 @@
+"""Which AMP features give the policy away: a checkpoint's training-env transitions against the
+expert transitions its discriminators are shown, feature by feature (``sdamp.amp.diagnose``).
+
+    python tools/amp_diagnose.py RUN_OR_POLICY_DIR [--checkpoint FILE] [--robots 64] [--rollouts 4]
+                                 [--top 20] [--json OUT.json] [--seed 0]
+
+RUN_OR_POLICY_DIR is a run directory (its newest checkpoint) or a shipped policy folder (its
+checkpoint.pt). Its train config builds the training env with ``--robots`` robots (resets,
+curricula, randomization and commands as in training; the checkpoint's curriculum levels), and
+the actor runs ``--rollouts`` rollouts with sampled actions, no update. For D_loco and D_rec it
+prints: the trained discriminator's accuracy on these samples, a logistic regression's held-out
+accuracy per feature group, and the ``--top`` columns whose one-threshold accuracy is highest
+(0.5: no signal; 1.0: that column alone separates policy from expert), with the standardized mean
+difference and the accuracy of the column's rate of change over the pair. ``--json`` writes every
+column. Exit status 2 on a bad argument.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+
+def feature_groups(names) -> dict[str, slice]:
+    """Contiguous column groups: the base terms, and joints split into legs, waist and arms."""
+    from sdamp.motions.features import FEATURE_LAYOUT
+
+    groups = {}
+    for term, sl in FEATURE_LAYOUT.items():
+        if term in ("joint_pos", "joint_vel"):
+            groups[f"{term}:legs"] = slice(sl.start, sl.start + 12)
+            groups[f"{term}:waist"] = slice(sl.start + 12, sl.start + 15)
+            groups[f"{term}:arms"] = slice(sl.start + 15, sl.stop)
+        else:
+            groups[term] = sl
+    return groups
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="amp_diagnose.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("source", type=Path, metavar="RUN_OR_POLICY_DIR")
+    p.add_argument("--checkpoint", type=Path, default=None, help="checkpoint file (default: the newest / checkpoint.pt)")
+    p.add_argument("--robots", type=int, default=64, help="robots in the env (default 64)")
+    p.add_argument("--rollouts", type=int, default=4, help="rollouts of the run's num_steps_per_env steps (default 4)")
+    p.add_argument("--threads", type=int, default=1, help="physics threads (default 1)")
+    p.add_argument("--top", type=int, default=20, help="columns printed per discriminator (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="env and sampling seed (default 0)")
+    p.add_argument("--json", type=Path, default=None, help="write every column's numbers here")
+    args = p.parse_args(argv)
+    if not (args.source / "train_cfg.json").is_file():
+        p.error(f"RUN_OR_POLICY_DIR: {args.source / 'train_cfg.json'} not found")
+    for name in ("robots", "rollouts", "threads", "top"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name}: {getattr(args, name)} must be >= 1")
+    ckpt = args.checkpoint
+    if ckpt is None:
+        if (args.source / "checkpoint.pt").is_file():
+            ckpt = args.source / "checkpoint.pt"
+        else:
+            from sdamp.amp.runner import latest_checkpoint
+
+            try:
+                ckpt = latest_checkpoint(args.source)
+            except FileNotFoundError as e:
+                p.error(f"RUN_OR_POLICY_DIR: {e}")
+    if not ckpt.is_file():
+        p.error(f"--checkpoint: {ckpt} not found")
+
+    import numpy as np
+    import torch
+
+    from sdamp.amp.diagnose import (collect, disc_accuracy, expert_like, feature_table, group_accuracy, ks_accuracy,
+                                    logistic_accuracy,
+                                    velocity_consistency)
+    from sdamp.amp.glue import build_env, seed_everything
+    from sdamp.amp.runner import AmpRunner
+    from sdamp.config.train_cfg import from_dict, to_rsl_rl_dict
+    from sdamp.motions.features import FEATURE_NAMES
+
+    torch.set_num_threads(1)
+    cfg = from_dict(json.loads((args.source / "train_cfg.json").read_text()))
+    cfg.runner.num_envs, cfg.runner.threads, cfg.runner.seed = args.robots, args.threads, args.seed
+    seed_everything(args.seed)
+    env, amp_interface, _ = build_env(cfg)
+    runner = AmpRunner(env, to_rsl_rl_dict(cfg), amp_interface, log_dir=None, printer=lambda s: None)
+    runner.load(ckpt)
+    t0 = time.time()
+    print(f"{ckpt}: {args.rollouts} rollouts x {cfg.runner.num_steps_per_env} steps x {args.robots} robots ...",
+          file=sys.stderr, flush=True)
+    data = collect(runner, args.rollouts)
+    env.close()
+    print(f"collected in {time.time() - t0:.0f} s", file=sys.stderr, flush=True)
+    g = torch.Generator().manual_seed(args.seed)
+    out = {"checkpoint": str(ckpt), "robots": args.robots, "rollouts": args.rollouts, "discriminators": {}}
+    groups = feature_groups(FEATURE_NAMES)
+    for key in ("loco", "rec"):
+        pol = data[key]
+        if len(pol) < 50:
+            print(f"\nD_{key}: only {len(pol)} policy transitions routed here; skipped")
+            continue
+        exp = expert_like(runner.alg, key, pol, g)
+        acc = disc_accuracy(runner.alg.disc[key], pol, exp, with_cond=(key == "loco"))
+        grp = group_accuracy(pol, exp, groups, seed=args.seed)
+        rows = feature_table(pol, exp, FEATURE_NAMES, float(amp_interface.step_dt))
+        res_p = velocity_consistency(pol, float(amp_interface.step_dt))
+        res_e = velocity_consistency(exp, float(amp_interface.step_dt))
+        consistency = {"abs_mean_policy": float(np.abs(res_p).mean()), "abs_mean_expert": float(np.abs(res_e).mean()),
+                       "acc_1d_max": max(ks_accuracy(res_p[:, j], res_e[:, j]) for j in range(res_p.shape[1])),
+                       "acc_logistic": logistic_accuracy(res_p, res_e, args.seed)}
+        out["discriminators"][key] = {"transitions": len(pol), "trained_disc": acc, "group_accuracy": grp,
+                                   "velocity_consistency": consistency, "columns": rows}
+        extra = f", v_hat mean {pol.v_hat.mean():.3f}" if key == "loco" else ""
+        print(f"\nD_{key}: {len(pol)} policy transitions{extra}")
+        print(f"  trained D on these samples: expert acc {acc['acc_expert']:.3f}, policy acc {acc['acc_policy']:.3f}, "
+              f"mean logits {acc['logit_expert']:+.2f} / {acc['logit_policy']:+.2f}")
+        print("  logistic regression per group (held-out accuracy): "
+              + ", ".join(f"{k} {v:.3f}" for k, v in sorted(grp.items(), key=lambda kv: -kv[1])))
+        print(f"  velocity consistency |(q'-q)/dt - (qd+qd')/2|: policy {consistency['abs_mean_policy']:.3f}, "
+              f"expert {consistency['abs_mean_expert']:.3f} rad/s; best one-joint accuracy {consistency['acc_1d_max']:.3f}, all joints (logistic) {consistency['acc_logistic']:.3f}")
+        print(f"  {'feature':42s} {'policy mean±std':>18s} {'expert mean±std':>18s} {'smd':>7s} {'acc_1d':>6s} {'rate':>6s}")
+        for r in rows[: args.top]:
+            print(f"  {r['feature']:42s} {r['policy_mean']:+8.3f}±{r['policy_std']:<8.3f} {r['expert_mean']:+8.3f}±"
+                  f"{r['expert_std']:<8.3f} {r['smd']:+7.2f} {r['acc_1d']:6.3f} {r['acc_1d_rate']:6.3f}")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(out, indent=1))
+        print(f"\nwrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,73 @@
+"""Score motion of known quality with a checkpoint's trained discriminators: is the style reward a
+style signal, not a constant? (``sdamp.eval.style_probe``)
+
+    python tools/style_probe.py RUN_OR_POLICY_DIR [--checkpoint FILE] [--robots 16] [--seconds 6]
+                                [--seed 0] [--json OUT.json] [--check]
+
+Per regime (walk, run, recovery) it prints the mean style reward of the clip's held-back segment,
+the policy, the policy with its arms held against the torso, and random actions. A style
+signal ranks them clip > policy > arms_frozen > random; ``--check`` exits 1 when a regime does not.
+Exit status 2 on a bad argument.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="style_probe.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("source", type=Path, metavar="RUN_OR_POLICY_DIR")
+    p.add_argument("--checkpoint", type=Path, default=None, help="checkpoint (default: checkpoint.pt / the newest)")
+    p.add_argument("--robots", type=int, default=16, help="robots per rollout (default 16)")
+    p.add_argument("--seconds", type=float, default=6.0, help="rollout length, s (default 6)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", type=Path, default=None, help="write the scores here")
+    p.add_argument("--check", action="store_true", help="exit 1 unless every regime ranks clip > policy > arms_frozen > random")
+    args = p.parse_args(argv)
+    if not (args.source / "train_cfg.json").is_file():
+        p.error(f"RUN_OR_POLICY_DIR: {args.source / 'train_cfg.json'} not found")
+    if args.robots < 1:
+        p.error(f"--robots: {args.robots} must be >= 1")
+    if not args.seconds > 0:
+        p.error(f"--seconds: {args.seconds} must be > 0")
+    ckpt = args.checkpoint
+    if ckpt is None:
+        if (args.source / "checkpoint.pt").is_file():
+            ckpt = args.source / "checkpoint.pt"
+        else:
+            from sdamp.amp.runner import latest_checkpoint
+
+            try:
+                ckpt = latest_checkpoint(args.source)
+            except FileNotFoundError as e:
+                p.error(f"RUN_OR_POLICY_DIR: {e}")
+    if not ckpt.is_file():
+        p.error(f"--checkpoint: {ckpt} not found")
+    import torch
+
+    from sdamp.eval.style_probe import REGIMES, SOURCES, probe, ranked
+
+    torch.set_num_threads(1)
+    results, held_back = probe(args.source, ckpt, args.robots, args.seconds, args.seed)
+    order = ranked(results)
+    print(f"{ckpt}: mean style reward of each source, by the discriminator of its regime")
+    if not held_back:
+        print("  note: amp.expert_holdout_fraction is 0, so 'clip' is scored on transitions the discriminators trained on")
+    print(f"  {'regime':9s} " + " ".join(f"{s:>14s}" for s in SOURCES) + "  ranked")
+    for regime in REGIMES:
+        row = {r.source: r for r in results if r.regime == regime}
+        print(f"  {regime:9s} " + " ".join(f"{row[s].score:8.4f} ({row[s].transitions:>4d})" for s in SOURCES)
+              + f"  {'yes' if order[regime] else 'NO'}")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"checkpoint": str(ckpt), "held_back": held_back, "ranked": order,
+                                         "scores": [r.__dict__ for r in results]}, indent=1))
+    return 1 if args.check and not all(order.values()) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
