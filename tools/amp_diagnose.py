@@ -39,6 +39,29 @@ def feature_groups(names) -> dict[str, slice]:
     return groups
 
 
+def markdown(out: dict, top: int) -> str:
+    """The printed summary as markdown: per discriminator, the trained D's accuracy, the group
+    accuracies and the ``top`` columns."""
+    lines = [f"Checkpoint `{out['checkpoint']}`, {out['robots']} robots x {out['rollouts']} rollouts "
+             "(tools/amp_diagnose.py).", ""]
+    for key, d in out["discriminators"].items():
+        acc, vc = d["trained_disc"], d["velocity_consistency"]
+        vz = f", {100 * d['v_hat_zero_share']:.1f} % of them at v_hat 0" if key == "loco" else ""
+        lines += [f"**D_{key}** ({d['transitions']} policy transitions{vz}): trained D's accuracy expert "
+                  f"{acc['acc_expert']:.3f} / policy {acc['acc_policy']:.3f}; velocity consistency "
+                  f"|(q'-q)/dt - (qd+qd')/2| policy {vc['abs_mean_policy']:.3f} vs expert {vc['abs_mean_expert']:.3f} "
+                  f"rad/s (best one joint {vc['acc_1d_max']:.3f}).", "",
+                  "| group (logistic regression, held out) | accuracy |", "|---|---|"]
+        lines += [f"| {k} | {v:.3f} |" for k, v in sorted(d["group_accuracy"].items(), key=lambda kv: -kv[1])]
+        lines += ["", "| feature | policy mean ± std | expert mean ± std | smd | acc_1d | acc_1d of rate |",
+                  "|---|---|---|---|---|---|"]
+        lines += [f"| {r['feature']} | {r['policy_mean']:+.3f} ± {r['policy_std']:.3f} | {r['expert_mean']:+.3f} ± "
+                  f"{r['expert_std']:.3f} | {r['smd']:+.2f} | {r['acc_1d']:.3f} | {r['acc_1d_rate']:.3f} |"
+                  for r in d["columns"][:top]]
+        lines.append("")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="amp_diagnose.py", description=__doc__.split("\n\n")[0])
     p.add_argument("source", type=Path, metavar="RUN_OR_POLICY_DIR")
@@ -49,6 +72,8 @@ def main(argv=None) -> int:
     p.add_argument("--top", type=int, default=20, help="columns printed per discriminator (default 20)")
     p.add_argument("--seed", type=int, default=0, help="env and sampling seed (default 0)")
     p.add_argument("--json", type=Path, default=None, help="write every column's numbers here")
+    p.add_argument("--markdown", type=Path, default=None,
+                   help="write the printed tables as markdown here (the tables of docs/training.md)")
     args = p.parse_args(argv)
     if not (args.source / "train_cfg.json").is_file():
         p.error(f"RUN_OR_POLICY_DIR: {args.source / 'train_cfg.json'} not found")
@@ -110,9 +135,10 @@ def main(argv=None) -> int:
         consistency = {"abs_mean_policy": float(np.abs(res_p).mean()), "abs_mean_expert": float(np.abs(res_e).mean()),
                        "acc_1d_max": max(ks_accuracy(res_p[:, j], res_e[:, j]) for j in range(res_p.shape[1])),
                        "acc_logistic": logistic_accuracy(res_p, res_e, args.seed)}
-        out["discriminators"][key] = {"transitions": len(pol), "trained_disc": acc, "group_accuracy": grp,
+        out["discriminators"][key] = {"transitions": len(pol), "v_hat_zero_share": float((pol.v_hat == 0).mean()), "trained_disc": acc, "group_accuracy": grp,
                                    "velocity_consistency": consistency, "columns": rows}
-        extra = f", v_hat mean {pol.v_hat.mean():.3f}" if key == "loco" else ""
+        extra = (f", v_hat mean {pol.v_hat.mean():.3f}, {100 * (pol.v_hat == 0).mean():.1f} % at v_hat 0 (judged against "
+                 "the walk clip alone)") if key == "loco" else ""
         print(f"\nD_{key}: {len(pol)} policy transitions{extra}")
         print(f"  trained D on these samples: expert acc {acc['acc_expert']:.3f}, policy acc {acc['acc_policy']:.3f}, "
               f"mean logits {acc['logit_expert']:+.2f} / {acc['logit_policy']:+.2f}")
@@ -124,6 +150,10 @@ def main(argv=None) -> int:
         for r in rows[: args.top]:
             print(f"  {r['feature']:42s} {r['policy_mean']:+8.3f}±{r['policy_std']:<8.3f} {r['expert_mean']:+8.3f}±"
                   f"{r['expert_std']:<8.3f} {r['smd']:+7.2f} {r['acc_1d']:6.3f} {r['acc_1d_rate']:6.3f}")
+    if args.markdown is not None:
+        args.markdown.parent.mkdir(parents=True, exist_ok=True)
+        args.markdown.write_text(markdown(out, args.top))
+        print(f"wrote {args.markdown}")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(out, indent=1))

@@ -130,3 +130,50 @@ def test_expert_transitions_skip_self_overlapping_frames_when_asked(env_and_ifac
             make_amp_interface(env, lib, AmpCfg(expert_max_self_penetration_m=bad))
     with pytest.raises(ValueError, match="leaves clip"):  # a limit no frame meets
         expert_transition_frames(env, lib, clips, -1.0)
+
+
+def test_gate_consistent_expert_frames_route_like_the_policy(env_and_iface):
+    # amp.expert_gate_consistent: D_rec is shown only recovery-clip transitions whose s_t the gate
+    # routes to D_rec, D_loco only walk/run transitions it routes to D_loco. Oracle: the gate's own
+    # route_rec on each kept frame, and every dropped frame routes the other way.
+    from sdamp.amp.glue import gate_consistent_frames, make_amp_interface
+    from sdamp.config.train_cfg import AmpCfg
+    from sdamp.motions.features import GRAVITY_Z_INDEX
+
+    env, iface = env_and_iface
+    lib = env._library()
+    cfg = AmpCfg(expert_gate_consistent=True)
+    frames = gate_consistent_frames(lib, cfg, None)
+    for clip, want in ((cfg.rec_clip, True), (cfg.walk_clip, False), (cfg.run_clip, False)):
+        gz = torch.as_tensor(lib[clip].features[:, GRAVITY_Z_INDEX])
+        routed = route_rec(gz, cfg.gate_threshold).numpy()
+        assert (routed[frames[clip]] == want).all()
+        rest = np.setdiff1d(np.arange(lib[clip].num_frames - 1), frames[clip])
+        assert (routed[rest] != want).all()
+    # The recovery clip keeps only its tilted part: 2343 of its 8195 transitions (it stands between falls).
+    assert 0.2 < frames[cfg.rec_clip].size / (lib[cfg.rec_clip].num_frames - 1) < 0.9
+    s, _, _ = make_amp_interface(env, lib, cfg).expert.rec(2000, torch.Generator().manual_seed(0))
+    assert route_rec(s[:, GRAVITY_Z_INDEX], cfg.gate_threshold).all()
+    # The global ablation's single discriminator takes every transition: nothing is dropped.
+    every = gate_consistent_frames(lib, AmpCfg(expert_gate_consistent=True, discriminators="global"), None)
+    assert every[cfg.rec_clip].size == lib[cfg.rec_clip].num_frames - 1
+
+
+def test_held_out_frames_are_a_clip_tail_the_discriminators_never_see(env_and_iface):
+    from sdamp.amp.glue import held_out_frames, without_held_out
+    from sdamp.config.train_cfg import AmpCfg
+
+    env, _ = env_and_iface
+    lib = env._library()
+    cfg = AmpCfg(expert_holdout_fraction=0.1)
+    kept = without_held_out(lib, cfg, None)
+    for clip in (cfg.rec_clip, cfg.walk_clip, cfg.run_clip):
+        m = lib[clip].num_frames
+        held = held_out_frames(lib, clip, 0.1)
+        assert np.array_equal(held, np.arange(held[0], m - 1))  # one contiguous tail
+        assert held.size == pytest.approx(0.1 * m, abs=2)
+        # No kept transition touches a frame of a held-back transition.
+        assert kept[clip].max() + 1 < held[0]
+    assert without_held_out(lib, AmpCfg(), None) is None
+    with pytest.raises(ValueError, match="expert_holdout_fraction"):
+        without_held_out(lib, AmpCfg(expert_holdout_fraction=0.7), None)

@@ -305,3 +305,41 @@ def test_probe_getup_bins_the_recovery_clip_and_reports_shares():
     for ln in rows:
         for name in ("stood", "host", "up at end"):
             assert 0.0 <= float(re.search(rf"{name} ([0-9.]+)", ln).group(1)) <= 1.0, ln
+
+
+def _run_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("run_py", RUN_PY)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_reset_discriminators_needs_resume_and_a_changed_discriminator_needs_a_reset(tmp_path):
+    out = _run_py("--preset", "smoke", "--out", str(tmp_path / "r"), "--reset-discriminators")
+    assert out.returncode == 2 and "--reset-discriminators: only with --resume" in out.stderr, out.stderr
+    run_py = _run_module()
+    old = to_dict(smoke())["amp"]
+    new = json.loads(json.dumps(old))
+    run_py._check_discriminator_change(old, new, reset=False)  # same discriminators: fine
+    del old["disc"]["objective"]  # a recipe from before the field: logistic
+    run_py._check_discriminator_change(old, new, reset=False)
+    new["disc"]["objective"] = "lsgan"
+    with pytest.raises(run_py.UsageError, match="amp.disc.objective: 'logistic' -> 'lsgan'.*--reset-discriminators"):
+        run_py._check_discriminator_change(old, new, reset=False)
+    run_py._check_discriminator_change(old, new, reset=True)
+    new = json.loads(json.dumps(to_dict(smoke())["amp"]))
+    new["disc"]["hidden_dims"] = [64]
+    with pytest.raises(run_py.UsageError, match="amp.disc.hidden_dims"):
+        run_py._check_discriminator_change(to_dict(smoke())["amp"], new, reset=False)
+
+
+def test_scale_critic_output_scales_the_values():
+    run_py = _run_module()
+    torch.manual_seed(0)
+    critic = torch.nn.Sequential(torch.nn.Linear(5, 8), torch.nn.ELU(), torch.nn.Linear(8, 1))
+    x = torch.randn(7, 5)
+    before = critic(x).detach()
+    run_py.scale_critic_output(critic, 0.04)
+    assert torch.allclose(critic(x).detach(), 0.04 * before, atol=1e-7)

@@ -1,8 +1,9 @@
 """State-dependent AMP on rsl-rl-lib 5.5.1's PPO, built the way its RND extension is.
 
 The subclass adds its own modules and optimizers (D_rec, D_loco, each with an Adam of its own;
-PPO's optimizer holds only actor and critic), adds the style reward in ``process_env_step``
-before PPO's time-out bootstrapping, and trains the discriminators in ``update`` after the
+PPO's optimizer holds only actor and critic), adds the style reward of the whole rollout to the
+stored rewards in ``compute_returns`` (one discriminator call per rollout; the sum is the one PPO's
+time-out bootstrap would have seen), and trains the discriminators in ``update`` after the
 rollout whose rewards they produced (so an iteration's rewards come from the pre-update
 discriminators).
 
@@ -104,7 +105,6 @@ class AmpPPO(PPO):
         self.amp_step = 0
         self._s_t: torch.Tensor | None = None
         self._v_cmd_x: torch.Tensor | None = None
-        self.style_rewards = torch.zeros(n, device=self.device)
         self.generator = torch.Generator(device=self.device)
         self.generator.manual_seed(int(amp_cfg.get("seed", 0)) * 1000 + self.gpu_global_rank)
 
@@ -131,7 +131,8 @@ class AmpPPO(PPO):
         return super().act(obs)
 
     def process_env_step(self, obs: TensorDict, rewards: torch.Tensor, dones: torch.Tensor, extras: dict) -> None:
-        """Add lambda_amp * r_style to the task reward, then hand over to PPO (which bootstraps time-outs)."""
+        """Record the AMP transition and its route, then hand the scaled task reward to PPO (which
+        bootstraps time-outs); the style reward joins it in ``compute_returns``."""
         s_t = self._s_t
         s_next = obs[self.amp.obs_group].clone()
         done = dones.reshape(-1) > 0
@@ -143,23 +144,38 @@ class AmpPPO(PPO):
         if self.discriminators == "global":
             rec = torch.ones_like(rec)
         vh = compute_v_hat(self._v_cmd_x, self.v_max)
-        style = self.compute_style_reward(s_t, s_next, vh, rec)
-        self.style_rewards = style
         k = self.amp_step
         self.amp_s[k].copy_(s_t)
         self.amp_s_next[k].copy_(s_next)
         self.amp_v_hat[k].copy_(vh)
         self.amp_rec[k].copy_(rec)
-        self.amp_style[k].copy_(style)
         self.amp_step += 1
-        super().process_env_step(obs, self.task_scale * rewards + self.style_scale * style, dones, extras)
+        # The style reward is added to the stored rewards in compute_returns, for the whole rollout
+        # at once (the same pre-update discriminators; addition commutes with the bootstrap).
+        super().process_env_step(obs, self.task_scale * rewards, dones, extras)
 
     @torch.no_grad()
     def compute_style_reward(self, s: torch.Tensor, s_next: torch.Tensor, v_hat: torch.Tensor, rec: torch.Tensor) -> torch.Tensor:
-        """r_style of each transition by the discriminator its s_t routes to. Shape: (N,)."""
-        r_rec = self.disc["rec"].style_reward(s, s_next)
-        r_loco = self.disc["loco"].style_reward(s, s_next, v_hat.unsqueeze(-1))
-        return torch.where(rec, r_rec, r_loco)
+        """r_style of each transition by the discriminator its s_t routes to, each discriminator
+        run on its own rows only. Shapes: s, s_next (B, F), v_hat (B,), rec (B,) bool -> (B,)."""
+        style = torch.zeros(s.shape[0], device=s.device)
+        if bool(rec.any()):
+            style[rec] = self.disc["rec"].style_reward(s[rec], s_next[rec])
+        loco = ~rec
+        if bool(loco.any()):
+            style[loco] = self.disc["loco"].style_reward(s[loco], s_next[loco], v_hat[loco].unsqueeze(-1))
+        return style
+
+    def compute_returns(self, obs: TensorDict) -> None:
+        """Add lambda_amp * r_style of the whole rollout to the stored rewards (one discriminator
+        call per discriminator, not one per step), then PPO's returns and advantages."""
+        k = self.amp_step
+        n = self.amp_s.shape[1]
+        style = self.compute_style_reward(self.amp_s[:k].flatten(0, 1), self.amp_s_next[:k].flatten(0, 1),
+                                          self.amp_v_hat[:k].flatten(0, 1), self.amp_rec[:k].flatten(0, 1)).view(k, n)
+        self.amp_style[:k].copy_(style)
+        self.storage.rewards[:k] += self.style_scale * style.unsqueeze(-1)
+        super().compute_returns(obs)
 
     def rollout_stats(self) -> dict[str, float]:
         """Means over the stored rollout: style reward (unscaled and as added), rec occupancy."""

@@ -7,6 +7,12 @@ Prints, as its last line,
 steps x robots) per second of (a) the env stepped with random actions for ``--seconds``, and
 (b) ``--iterations`` full AMP-PPO iterations (rollout with policy + style reward, PPO update,
 discriminator updates) and their rollout part alone.
+
+``--profile`` also prints, over the ``--iterations`` iterations, where the time goes, per phase:
+the env step (physics, observations, rewards), the policy's act (actor and critic forward,
+sampling), the AMP step bookkeeping with the style reward (``process_env_step``), the returns,
+the PPO update (epochs x mini-batches, mirror loss included) and the discriminator updates, each
+as seconds per iteration and share of the iteration.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--iterations", type=int, default=3)
+    p.add_argument("--profile", action="store_true", help="print the time per phase of the iterations")
     args = p.parse_args(argv)
     if args.envs < 1 or args.threads < 1 or args.seconds <= 0 or args.iterations < 1:
         print("bench_train: --envs, --threads, --iterations must be >= 1 and --seconds > 0", file=sys.stderr)
@@ -46,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
             steps += n
     env_sps = steps / (time.time() - t0)
     runner = AmpRunner(env, to_rsl_rl_dict(cfg), iface, printer=lambda s: None)
+    phases = instrument(runner) if args.profile else None
     runner.learn(args.iterations)
     total = sum(r["total_steps"] for r in runner.history[-1:])
     wall = runner.history[-1]["wall_s"]
@@ -55,8 +63,52 @@ def main(argv: list[str] | None = None) -> int:
     print(f"preset {args.preset}: {n} robots, {args.threads} physics threads, {cfg.runner.torch_threads} torch thread(s)")
     print(f"train_steps_per_s={train_sps:.1f} collect_steps_per_s={collect_sps:.1f} env_steps_per_s={env_sps:.1f} "
           f"ratio={train_sps / env_sps:.3f}")
+    if phases is not None:
+        print(profile_table(phases, runner.history[-1]["wall_s"], args.iterations))
     env.close()
     return 0
+
+
+PHASES = (("env.step", "env", "step"), ("act", "alg", "act"), ("process_env_step", "alg", "process_env_step"),
+          ("compute_returns", "alg", "compute_returns"), ("update", "alg", "update"),
+          ("update_discriminators", "alg", "update_discriminators"))
+
+
+def instrument(runner) -> dict[str, float]:
+    """Wrap the runner's env and algorithm methods of ``PHASES`` with wall-clock accumulators;
+    returns the dict they add their seconds to (instance attributes only; the classes are untouched)."""
+    spent = {name: 0.0 for name, _, _ in PHASES}
+    for name, owner, method in PHASES:
+        obj = runner.env if owner == "env" else runner.alg
+        inner = getattr(obj, method)
+
+        def timed(*a, _inner=inner, _name=name, **k):
+            t = time.perf_counter()
+            try:
+                return _inner(*a, **k)
+            finally:
+                spent[_name] += time.perf_counter() - t
+        setattr(obj, method, timed)
+    return spent
+
+
+def profile_table(spent: dict[str, float], wall_s: float, iterations: int) -> str:
+    """The phases as rows: s per iteration and share of the iterations' wall time. ``update`` is
+    split into the PPO part and the discriminator part; ``other`` is what no phase covers."""
+    rows = {
+        "env step (physics, obs, rewards)": spent["env.step"],
+        "policy act (actor + critic forward)": spent["act"],
+        "AMP step + style reward": spent["process_env_step"],
+        "returns (GAE)": spent["compute_returns"],
+        "PPO update (epochs, mirror loss)": spent["update"] - spent["update_discriminators"],
+        "discriminator updates": spent["update_discriminators"],
+    }
+    rows["other (logging, loop)"] = wall_s - sum(rows.values())
+    lines = [f"{'phase':40s} {'s/iteration':>12s} {'share':>7s}"]
+    for name, sec in rows.items():
+        lines.append(f"{name:40s} {sec / iterations:12.3f} {100 * sec / wall_s:6.1f}%")
+    lines.append(f"{'iteration':40s} {wall_s / iterations:12.3f} {100.0:6.1f}%")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         import torch
 
         from sdamp.amp.glue import actor_from_checkpoint, build_env
-        from sdamp.amp.runner import latest_checkpoint
+        from sdamp.amp.runner import latest_checkpoint, load_checkpoint
         from sdamp.config.train_cfg import from_dict, smoke
         from sdamp.motions.features import GRAVITY_Z_INDEX
 
@@ -115,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
             policy = lambda obs: torch.zeros(env.num_envs, env.num_actions)  # noqa: E731
         else:
             ckpt = latest_checkpoint(args.run)
-            actor = actor_from_checkpoint(torch.load(ckpt, map_location="cpu", weights_only=False), cfg)
+            actor = actor_from_checkpoint(load_checkpoint(ckpt), cfg)
             label = f"rollout, {ckpt.parent.parent.name}/{ckpt.name}"
             policy = lambda obs: actor(obs)  # noqa: E731
         signals[label] = rollout_signal(env, policy, args.steps, GRAVITY_Z_INDEX)

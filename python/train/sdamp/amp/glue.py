@@ -67,9 +67,9 @@ def gate_consistent_frames(library, amp_cfg, frames: dict[str, np.ndarray] | Non
     upright ones for D_loco. In the ``global`` ablation every transition goes to one discriminator,
     so nothing is removed there.
 
-    Why: about 40 % of the recovery clip is the subject standing before the fall and after the
-    get-up. A policy transition that reaches D_rec is tilted by construction (the gate sent it
-    there), so those frames can only ever be told apart by the tilt itself, and the tilt is the
+    Why: 71 % of the recovery clip's transitions (5852 of 8195) have an upright s_t: the subject
+    stands between falls. A policy transition that reaches D_rec is tilted by construction (the
+    gate sent it there), so those frames can only ever be told apart by the tilt itself, and it is the
     column that separates D_rec's samples best (projected_gravity_z, one-threshold accuracy 0.87
     on the shipped policy: docs/training.md, "What gives the policy away"). A clip left with no
     transition is a ValueError naming it."""
@@ -266,7 +266,7 @@ def export_run(run_dir, out_dir, ckpt=None):
     import json
     from pathlib import Path
 
-    from sdamp.amp.runner import checkpoint_recipe, latest_checkpoint
+    from sdamp.amp.runner import checkpoint_recipe, latest_checkpoint, load_checkpoint
     from sdamp.config.train_cfg import from_dict
     from sdamp.export import ObsTermSpec, g1_bundle_spec, spec_from_env_info, write_bundle
 
@@ -274,7 +274,7 @@ def export_run(run_dir, out_dir, ckpt=None):
     ckpt = Path(ckpt) if ckpt is not None else latest_checkpoint(run_dir)
     if not (run_dir / "train_cfg.json").is_file():
         raise FileNotFoundError(f"{run_dir / 'train_cfg.json'} not found (is {run_dir} a run directory?)")
-    loaded = torch.load(ckpt, map_location="cpu", weights_only=False)
+    loaded = load_checkpoint(ckpt)
     recipe = checkpoint_recipe(run_dir, loaded, ckpt)
     train_cfg = from_dict(json.loads(recipe["train_cfg.json"]))
     actor = actor_from_checkpoint(loaded, train_cfg)

@@ -73,17 +73,59 @@ def set_rng_state(state: dict) -> None:
 
 
 def atomic_torch_save(obj, path: Path) -> None:
-    """torch.save to ``path`` via a temp file in the same folder and a rename (never a torn file)."""
+    """torch.save to ``path`` via a temp file in the same folder, fsync'd, then a rename and an
+    fsync of the folder: never a torn file, and the rename never reaches the disk before the
+    bytes do (a power cut leaves the old checkpoint or the new one)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp.{os.getpid()}")
-    torch.save(obj, tmp)
+    with open(tmp, "wb") as f:
+        torch.save(obj, f)
+        f.flush()
+        os.fsync(f.fileno())
     os.replace(tmp, path)
+    fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
-def latest_checkpoint(run_dir: Path) -> Path:
-    """Newest checkpoint of a run dir: ``checkpoints/model_<iterations>.pt`` (full), or a
-    ``slim_<iterations>.pt`` when it is newer (a full one wins a tie); a clear error if none."""
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be read: the message is one line naming the file."""
+
+
+# What torch.load(weights_only=True) must additionally accept in our checkpoints: the numpy RNG
+# state (an array and its dtype). Nothing that runs code: no pickled classes or functions.
+_NUMPY_SAFE_GLOBALS = [np.ndarray, np.dtype, np.dtypes.UInt32DType, np.dtypes.Float64DType, np.dtypes.Int64DType]
+try:
+    from numpy._core.multiarray import _reconstruct as _np_reconstruct
+except ImportError:  # numpy 1
+    from numpy.core.multiarray import _reconstruct as _np_reconstruct
+_NUMPY_SAFE_GLOBALS.append(_np_reconstruct)
+
+
+def load_checkpoint(path: str | Path, map_location: str | None = "cpu", *, require_iter: bool = True) -> dict:
+    """Reads a checkpoint with ``torch.load(weights_only=True)``: tensors, containers, numbers,
+    strings and the numpy RNG state only, so a checkpoint (a shipped one included) cannot run
+    code when it is loaded. Raises CheckpointError naming the file for a truncated, corrupt or
+    foreign file (``require_iter``: it must be a training checkpoint with an ``iter``)."""
+    path = Path(path)
+    try:
+        with torch.serialization.safe_globals(_NUMPY_SAFE_GLOBALS):
+            loaded = torch.load(path, weights_only=True, map_location=map_location)
+    except FileNotFoundError:
+        raise CheckpointError(f"{path}: no such checkpoint") from None
+    except Exception as e:  # torch, pickle and zipfile raise many types for a bad file
+        reason = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__}: {reason[:200]})") from None
+    if require_iter and not (isinstance(loaded, dict) and "iter" in loaded):
+        raise CheckpointError(f"{path}: not a training checkpoint (no 'iter')")
+    return loaded
+
+
+def _checkpoints(run_dir: Path) -> list[tuple[int, int, Path]]:
+    """(iterations, preference, path) of a run dir's checkpoints (a full one prefers over a slim one)."""
     ckpt_dir = Path(run_dir) / CHECKPOINT_DIR
     found = []
     if ckpt_dir.is_dir():
@@ -92,9 +134,31 @@ def latest_checkpoint(run_dir: Path) -> Path:
                 m = pattern.match(p.name)
                 if m:
                     found.append((int(m.group(1)), preference, p))
+    return sorted(found)
+
+
+def latest_checkpoint(run_dir: Path) -> Path:
+    """Newest checkpoint of a run dir: ``checkpoints/model_<iterations>.pt`` (full), or a
+    ``slim_<iterations>.pt`` when it is newer (a full one wins a tie); a clear error if none."""
+    found = _checkpoints(run_dir)
     if not found:
-        raise FileNotFoundError(f"no checkpoint model_<N>.pt or slim_<N>.pt in {ckpt_dir}")
-    return max(found)[2]
+        raise FileNotFoundError(f"no checkpoint model_<N>.pt or slim_<N>.pt in {Path(run_dir) / CHECKPOINT_DIR}")
+    return found[-1][2]
+
+
+def newest_intact_checkpoint(run_dir: Path, older_than: Path | None = None) -> Path | None:
+    """The newest checkpoint of a run dir that ``load_checkpoint`` reads, optionally only those
+    before ``older_than`` in latest_checkpoint's order; None if there is none."""
+    found = [f[2] for f in _checkpoints(run_dir)]
+    if older_than is not None and Path(older_than) in found:
+        found = found[:found.index(Path(older_than))]
+    for p in reversed(found):
+        try:
+            load_checkpoint(p)
+            return p
+        except CheckpointError:
+            continue
+    return None
 
 
 def read_recipe(run_dir: Path) -> dict[str, str]:
@@ -376,7 +440,7 @@ class AmpRunner(OnPolicyRunner):
         state; Adam starts afresh at the saved learning rate and the replay buffers start empty."""
         path = Path(path)
         # CPU first: RNG/generator states must stay CPU tensors; modules and optimizers copy to their device.
-        loaded = torch.load(path, weights_only=False, map_location=map_location or "cpu")
+        loaded = load_checkpoint(path, map_location or "cpu")
         slim = bool(loaded.get("slim"))
         if slim:
             self.alg.load_slim(loaded, strict)
@@ -388,7 +452,7 @@ class AmpRunner(OnPolicyRunner):
         rank_state = loaded
         side = rank_sidecar(path, self.gpu_global_rank)
         if self.gpu_global_rank > 0 and side.exists():
-            rank_state = torch.load(side, weights_only=False, map_location=map_location or "cpu")
+            rank_state = load_checkpoint(side, map_location or "cpu", require_iter=False)
         if not slim:
             self.alg.load_rank_state(rank_state)
         if "env_state" in rank_state and hasattr(self.env, "load_state_dict"):

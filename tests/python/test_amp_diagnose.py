@@ -1,0 +1,50 @@
+"""sdamp.amp.diagnose: the per-feature separability measures against hand-derived values."""
+
+import numpy as np
+import pytest
+
+from sdamp.amp.diagnose import Transitions, feature_table, ks_accuracy, logistic_accuracy, smd, velocity_consistency
+
+
+def test_ks_accuracy_of_identical_disjoint_and_shifted_samples():
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=4000)
+    assert ks_accuracy(a, a) == pytest.approx(0.5)
+    assert ks_accuracy(a, a + 100.0) == pytest.approx(1.0)
+    # Two unit normals one std apart: KS = 2 Phi(0.5) - 1 = 0.3829, so (1 + KS) / 2 = 0.691
+    assert ks_accuracy(a, rng.normal(size=4000) + 1.0) == pytest.approx(0.691, abs=0.02)
+
+
+def test_standardized_mean_difference():
+    a, b = np.array([1.0, 3.0]), np.array([0.0, 2.0])  # means 2 and 1, variances 1 and 1
+    assert smd(a, b) == pytest.approx(1.0)
+    assert smd(np.ones(3), np.ones(3)) == 0.0
+
+
+def test_velocity_consistency_is_zero_for_velocities_that_are_the_positions_rate():
+    from sdamp.motions.features import FEATURE_DIM, FEATURE_LAYOUT
+
+    dt = 0.02
+    rng = np.random.default_rng(1)
+    s = rng.normal(size=(10, FEATURE_DIM))
+    qd = rng.normal(size=(10, 29))
+    s_next = s.copy()
+    s[:, FEATURE_LAYOUT["joint_vel"]] = qd
+    s_next[:, FEATURE_LAYOUT["joint_vel"]] = qd
+    s_next[:, FEATURE_LAYOUT["joint_pos"]] = s[:, FEATURE_LAYOUT["joint_pos"]] + dt * qd
+    res = velocity_consistency(Transitions(s, s_next, np.zeros(10)), dt)
+    assert np.allclose(res, 0.0, atol=1e-12)
+
+
+def test_feature_table_and_logistic_accuracy_find_the_one_column_that_differs():
+    rng = np.random.default_rng(2)
+    n, f = 2000, 6
+    pol = Transitions(rng.normal(size=(n, f)), rng.normal(size=(n, f)), np.zeros(n))
+    exp = Transitions(rng.normal(size=(n, f)), rng.normal(size=(n, f)), np.zeros(n))
+    exp.s[:, 3] += 5.0
+    exp.s_next[:, 3] += 5.0
+    rows = feature_table(pol, exp, [f"c{i}" for i in range(f)], 0.02)
+    assert rows[0]["feature"] == "c3" and rows[0]["acc_1d"] > 0.99 and rows[0]["smd"] < -4
+    assert all(r["acc_1d"] < 0.6 for r in rows[1:])
+    assert logistic_accuracy(np.c_[pol.s[:, 3], pol.s_next[:, 3]], np.c_[exp.s[:, 3], exp.s_next[:, 3]]) > 0.99
+    assert logistic_accuracy(pol.s[:, :3], exp.s[:, :3]) < 0.56
