@@ -10,12 +10,34 @@ APT_PACKAGES=(
   libmujoco-dev liblcm-dev liblcm-bin libeigen3-dev pybind11-dev
   libonnx-dev libprotobuf-dev protobuf-compiler nlohmann-json3-dev libgtest-dev
   libglib2.0-dev libqhull-dev iproute2 util-linux libosmesa6 libegl1 libgl1 ffmpeg
+  cyclonedds-dev cyclonedds-tools
+  libglfw3-dev xvfb tmux
 )
 PYTHON=${PYTHON:-python3}
 VENV="$root/.venv"
 STAMP="$root/.setup-stamp"
 
 say() { printf 'setup: %s\n' "$*"; }
+
+# ticking WHAT LOG CMD...: runs CMD with its output into LOG and, while it runs, says every 10 s
+# that WHAT is still going (elapsed seconds, and ninja's [done/total] when LOG has one); on
+# failure prints LOG. Returns CMD's status.
+ticking() {
+  local what=$1 log=$2; shift 2
+  "$@" >"$log" 2>&1 &
+  local pid=$! t0=$SECONDS last=$SECONDS
+  while kill -0 "$pid" 2>/dev/null; do
+    sleep 1
+    if [ $((SECONDS - last)) -ge 10 ]; then
+      last=$SECONDS
+      local step; step=$(grep -o '^\[[0-9]*/[0-9]*\]' "$log" 2>/dev/null | tail -n1 || true)
+      say "$what: still going after $((SECONDS - t0)) s${step:+ $step}"
+    fi
+  done
+  local rc=0; wait "$pid" || rc=$?
+  [ $rc -eq 0 ] || cat "$log"
+  return $rc
+}
 
 # 1. Debian packages (only the missing ones).
 missing=()
@@ -25,13 +47,15 @@ done
 if [ ${#missing[@]} -gt 0 ]; then
   say "installing Debian packages: ${missing[*]}"
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  ticking "apt-get update" /tmp/sdamp_setup_apt.log $SUDO apt-get update -qq
+  ticking "apt-get install" /tmp/sdamp_setup_apt.log env DEBIAN_FRONTEND=noninteractive \
+    $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 else
   say "Debian packages: all ${#APT_PACKAGES[@]} present"
 fi
 
-pip_quiet() { "$VENV/bin/pip" install -q --disable-pip-version-check "$@" 2>&1 | { grep -v "^WARNING: Location 'file:" || true; }; return "${PIPESTATUS[0]}"; }
+pip_quiet_now() { "$VENV/bin/pip" install -q --disable-pip-version-check "$@" 2>&1 | { grep -v "^WARNING: Location 'file:" || true; }; return "${PIPESTATUS[0]}"; }
+pip_quiet() { ticking "pip install" "$VENV/.setup_pip.log" pip_quiet_now "$@"; }
 
 # 2. The virtual environment with exact pins.
 req_hash=$(sha256sum requirements.txt | cut -d' ' -f1)
@@ -69,6 +93,6 @@ if [ ! -f build/CMakeCache.txt ]; then
   say "configuring build/"
   cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPython_EXECUTABLE="$VENV/bin/python" >/dev/null
 fi
-out=$(cmake --build build 2>&1) || { echo "$out"; exit 1; }
-if echo "$out" | grep -q 'no work to do'; then say "build/: up to date"; else say "build/: built"; fi
+ticking "build/ (cmake --build, about 2 min from scratch on 2 cores)" build/.setup_build.log cmake --build build || exit 1
+if grep -q 'no work to do' build/.setup_build.log; then say "build/: up to date"; else say "build/: built"; fi
 say "done"

@@ -4,13 +4,18 @@ Picks the policy: the shipped one (policies/g1_unified/) if it exists, else the 
 bundle under runs/ (any folder with a bundle.json), else a fixture made on the spot by
 tools/make_fixture_bundle.py (a random MLP: it will not get up; the demo then shows the
 machinery, not a skill) and says which. Runs g1_sim --lockstep and g1_fsm --sync (inside a
-private network namespace) on supine -> get up -> walk 1 m/s -> fast mode, run 2.5 m/s -> walk ->
-stop, prints a short metrics table and writes into out/demo/: metrics.json, report.md, the
-timeline plot and demo.mp4 (offscreen MuJoCo on the CPU).
+private network namespace) on the evaluation's own sequence trial: lying on the back (or front)
+in the first pose of the held-out bank of the seed (``sdamp.eval.posebank``, the release seed by
+default: the release evaluation's ``sequence_supine_00``), its settle pushes, then get up -> walk
+1 m/s -> fast mode, run 2.5 m/s -> walk -> stop. The pose is the bank's first, not one picked for
+how it goes. Prints a metrics table that says when the robot fell (also before it stood for good)
+and writes into out/demo/: metrics.json, report.md, the timeline plot and demo.mp4 (offscreen
+MuJoCo on the CPU, 1280x720 by default, with the FSM state, command and measured speed drawn).
 
 Usage: python tools/demo.py [--out DIR] [--bundle DIR] [--start supine|prone] [--seed S]
-                            [--no-video] [--meshes DIR] [--build-dir DIR]
-Exit status 2 when something it needs is missing (it names it), 1 if the deploy stack fails.
+                            [--no-video] [--width PX] [--height PX] [--meshes DIR] [--build-dir DIR]
+Exit status 2 when something it needs is missing or a flag is bad (it names it), 1 if the deploy
+stack fails.
 """
 
 from __future__ import annotations
@@ -60,11 +65,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=str(ROOT / "out" / "demo"))
     p.add_argument("--bundle", help="use this bundle instead of the automatic choice")
     p.add_argument("--start", choices=("supine", "prone"), default="supine")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=None,
+                   help="evaluation seed of the pose bank and the trial (default: the first release seed)")
     p.add_argument("--no-video", action="store_true")
+    p.add_argument("--width", type=int, default=1280, help="video width, pixels (default 1280)")
+    p.add_argument("--height", type=int, default=720, help="video height, pixels (default 720)")
     p.add_argument("--meshes", help=f"STL folder for the video (default {DEFAULT_MESHES} if present)")
     p.add_argument("--build-dir", help="build folder with g1_sim and g1_fsm (default $SDAMP_BUILD_DIR or build/)")
     a = p.parse_args(argv)
+    for flag, v in (("--width", a.width), ("--height", a.height)):
+        if not 64 <= v <= 4096:
+            return fail(f"{flag}: expected 64..4096 pixels, got {v}")
+    from sdamp.robot.seeds import EVAL_SEED_SETS
+    if a.seed is None:
+        a.seed = EVAL_SEED_SETS["release"].start
+    from sdamp.eval.posebank import check_eval_seed
+    try:
+        check_eval_seed(a.seed, "--seed")
+    except ValueError as e:
+        return fail(str(e))
     from sdamp.cmake_build import build_dir as find_build_dir
     from sdamp.eval.backend_cpp import missing_binaries
     build_dir = find_build_dir(a.build_dir)
@@ -84,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     from sdamp.eval.backend_cpp import CppBackendError
     from sdamp.eval.policy import BundleError, load_bundle_json
     from sdamp.eval.runner import bundle_info, derived, trial_metrics
-    from sdamp.eval.suites import demo_scenario, steady_windows
+    from sdamp.eval.suites import steady_windows
     from sdamp.eval.video import record_poses, write_video
     from sdamp.robot import standing as ST
 
@@ -99,17 +118,20 @@ def main(argv: list[str] | None = None) -> int:
         bundle = load_bundle_json(bundle_dir)
     except BundleError as e:
         return fail(str(e))
-    scenario = demo_scenario(a.seed, a.start)
+    scenario = evaluation_sequence(a.seed, a.start, bundle)
     fps = 20.0
-    print(f"demo: running {scenario.name} ({scenario.duration_s:g} s) through g1_sim --lockstep + g1_fsm --sync ...")
+    print(f"demo: running {scenario.name} of seed {a.seed} (the evaluation's trial: bank pose {scenario.pose.family} "
+          f"#0, {scenario.duration_s:g} s) through g1_sim --lockstep + g1_fsm --sync ...", flush=True)
     try:
-        poses, rollout = record_poses(bundle_dir, bundle, scenario, fps, "cpp", build_dir)
+        with ticking("demo: running the trial"):
+            poses, rollout = record_poses(bundle_dir, bundle, scenario, fps, "cpp", build_dir)
     except CppBackendError as e:
         print(f"demo: {e}", file=sys.stderr)
         return 1
     cfg = ST.CriteriaCfg()
     t = trial_metrics(scenario, rollout, cfg)
     d = derived(rollout, cfg)
+    falls = fall_times(rollout.t_s, d["fallen"])
     phases = []
     for w in steady_windows(scenario.commands, scenario.duration_s):
         if w.target[0] == 0.0:
@@ -120,7 +142,8 @@ def main(argv: list[str] | None = None) -> int:
                        "t0_s": w.t0_s, "t1_s": w.t1_s, "mean_vx_mps": e["mean_vx_mps"], "err_mps": e["err_mps"]})
     gate = M.gate_stats([d["gate"]], cfg.gate_threshold)
     metrics = {"bundle": bundle_info(bundle_dir, bundle), "backend": "cpp", "scenario": scenario.name, "seed": a.seed,
-               "notice": notice, "trial": t, "phases": phases, "gate": gate}
+               "start_pose": {"family": scenario.pose.family, "index": 0}, "notice": notice, "trial": t,
+               "falls_s": falls, "phases": phases, "gate": gate}
     report.write_metrics(out / "metrics.json", metrics)
     report.save_rollouts(out / "rollouts.npz", [rollout])
     timeline = report.plot_timeline(rollout, out / "timeline.png", cfg,
@@ -129,13 +152,15 @@ def main(argv: list[str] | None = None) -> int:
     if not a.no_video:
         meshes = a.meshes or (str(DEFAULT_MESHES) if DEFAULT_MESHES.is_dir() else None)
         video = out / "demo.mp4"
-        print(f"demo: drawing {len(poses)} frames into {video} ({'meshes' if meshes else 'collision shapes'}) ...")
-        write_video(poses, video, fps_of(bundle, fps), meshes, 320, 240, False, ROOT)
+        print(f"demo: drawing {len(poses)} frames at {a.width}x{a.height} into {video} "
+              f"({'meshes' if meshes else 'collision shapes'}) ...", flush=True)
+        write_video(poses, video, fps_of(bundle, fps), meshes, a.width, a.height, False, ROOT)
     lines = [f"# make demo: `{bundle['name']}` through g1_sim + g1_fsm", "", notice, "",
              "| metric | value |", "|---|---|",
              f"| stood up ({report.stand_rule(cfg, short=True)}) | {report._fmt(t['time_to_stand_s'] is not None)} |",
              f"| time to stand (s) | {report._fmt(t['time_to_stand_s'])} |",
-             f"| fell after standing at (s) | {report._fmt(t['fall_time_s'])} |",
+             f"| fell, after having been up (s) | {', '.join(f'{x:.2f}' for x in falls) if falls else 'never'} |",
+             f"| fell after standing for good at (s) | {report._fmt(t['fall_time_s']) if t['fall_time_s'] is not None else 'never'} |",
              f"| sequence success | {report._fmt(t['success'])} |",
              f"| top forward speed (m/s) | {report._fmt(t['max_speed_mps'])} |"]
     for ph in phases:
@@ -153,6 +178,54 @@ def main(argv: list[str] | None = None) -> int:
     if video:
         print(f"demo: video {video}")
     return 0
+
+
+def evaluation_sequence(seed: int, start: str, bundle: dict):
+    """The full suite's sequence trial ``sequence_<start>_00`` of ``seed`` (nominal plant): the
+    first pose of the bank family (the same draw as evaluate.py's bank, which is per family and
+    index), the same trial seed, settle pushes and commands (``sdamp.eval.suites``)."""
+    from sdamp.eval import suites
+    from sdamp.eval.posebank import make_bank
+
+    bank = make_bank(seed, suites.SUITES["full"].sequence_trials, families=tuple(suites.SEQUENCE_FAMILIES.values()))
+    name = f"sequence_{start}_00"
+    trials = suites.build_suite("full", seed, bundle["commands"]["normal"], bundle["commands"]["fast"], bank=bank)
+    return next(s for s in trials if s.name == name)
+
+
+def fall_times(t_s, fallen) -> list[float]:
+    """Times (s) the robot went down after it had been up: each fallen sample after a not-fallen one."""
+    import numpy as np
+
+    f = np.asarray(fallen, dtype=bool)
+    idx = np.flatnonzero(f[1:] & ~f[:-1]) + 1
+    return [float(t_s[i]) for i in idx]
+
+
+class ticking:
+    """Context manager: prints ``what: still going after N s`` every 10 s while its block runs."""
+
+    def __init__(self, what: str):
+        import threading
+
+        self.what, self.stop = what, threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        import time
+
+        t0 = time.monotonic()
+        while not self.stop.wait(10.0):
+            print(f"{self.what}: still going after {time.monotonic() - t0:.0f} s", flush=True)
+
+    def __enter__(self):
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.stop.set()
+        self.thread.join()
+        return False
 
 
 def fps_of(bundle: dict, fps: float) -> float:

@@ -2,8 +2,9 @@
 
 - ``g1_motor_table.h`` from ``sdamp/robot/g1.py``: the joint names in motor order (``g1.JOINT_NAMES``),
   the per-motor effort limits and the two foot links (``g1.FEET_BODIES``);
-- ``g1_deploy_defaults.h`` from ``sdamp/robot/deploy.py``: g1_fsm's command rate limits and
-  stale-state limit, g1_sim's physics step, control period and command timeout;
+- ``g1_deploy_defaults.h`` from ``sdamp/robot/deploy.py``: g1_fsm's command rate limits,
+  stale-state limits and operator queue size, the bundle loaders' size limits, g1_sim's physics
+  step, control period and command timeout;
 - ``g1_obs_terms.h`` from ``sdamp/export/bundle.py``: the observation terms of the bundle schema
   and their per-frame dims (``TERM_DIMS``).
 
@@ -95,6 +96,15 @@ inline constexpr float kFsmRateLimitWz = {_float(wz)};  // rad/s^2
 
 // g1_fsm: no low state for longer than this -> DAMP (fsm::FsmOptions), us.
 inline constexpr int64_t kFsmStaleLimitUs = {int(deploy.FSM_STALE_LIMIT_US)};
+// g1_fsm --sync: no low state with a new seq for this long on the wall clock -> DAMP, us.
+inline constexpr int64_t kFsmSyncWallLimitUs = {int(deploy.FSM_SYNC_WALL_LIMIT_US)};
+// g1_fsm: operator inputs held between two ticks (set points coalesce), count.
+inline constexpr int kFsmOperatorQueueSize = {int(deploy.FSM_OPERATOR_QUEUE_SIZE)};
+
+// Policy bundle loaders: largest bundle.json and ONNX file, bytes; deepest JSON nesting.
+inline constexpr int64_t kBundleJsonMaxBytes = {int(deploy.BUNDLE_JSON_MAX_BYTES)};
+inline constexpr int64_t kBundleOnnxMaxBytes = {int(deploy.BUNDLE_ONNX_MAX_BYTES)};
+inline constexpr int kBundleJsonMaxDepth = {int(deploy.BUNDLE_JSON_MAX_DEPTH)};
 
 // g1_sim: physics substep without --dt (replaces the MJCF timestep), s.
 inline constexpr double kSimDtS = {_double(deploy.SIM_DT_S)};

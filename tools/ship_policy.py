@@ -170,7 +170,7 @@ def main(argv=None) -> int:
     import training_curves
     from sdamp.amp.glue import export_run
     from sdamp.amp.runner import (CONFIG_CHANGES, SHIPPED_PROGRESS, atomic_torch_save, change_iteration, checkpoint_recipe,
-                                  latest_checkpoint, slim_state, write_shipped_progress)
+                                  latest_checkpoint, load_checkpoint, slim_state, write_shipped_progress)
 
     def fail(msg: str) -> int:
         print(f"ship_policy: {msg}", file=sys.stderr)
@@ -195,7 +195,7 @@ def main(argv=None) -> int:
         return fail(f"--ablations: {args.ablations} is not a file")
 
     torch.set_num_threads(1)
-    loaded = torch.load(ckpt, map_location="cpu", weights_only=False)
+    loaded = load_checkpoint(ckpt)
     shipped_it = int(loaded["iter"])
     try:
         recipe = checkpoint_recipe(args.run_dir, loaded, ckpt)  # the recipe it was trained with

@@ -1,10 +1,17 @@
 #include "bundle.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <climits>
 #include <cmath>
-#include <fstream>
+#include <cstdlib>
+#include <cstring>
 #include <set>
-#include <sstream>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -223,13 +230,121 @@ int KnownObsTermDim(const std::string& name) {
   return -1;
 }
 
-Bundle ParseBundle(const std::string& json_text, const std::string& onnx_bytes, const std::string& dir) {
-  json root;
+namespace {
+
+// Deepest nesting of arrays and objects in a JSON text (strings skipped); stops counting once
+// past `limit`.
+int MaxDepth(const std::string& text, int limit) {
+  int depth = 0, deepest = 0;
+  bool in_string = false, escaped = false;
+  for (char c : text) {
+    if (in_string) {
+      if (escaped) {
+        escaped = false;
+      } else if (c == '\\') {
+        escaped = true;
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      deepest = std::max(deepest, ++depth);
+      if (deepest > limit) return deepest;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return deepest;
+}
+
+// The token that ends at (or contains) byte `end` of the text: the run of characters that are
+// not JSON delimiters.
+std::string TokenBefore(const std::string& text, size_t end) {
+  auto delimiter = [](char c) { return c == ',' || c == '[' || c == ']' || c == '{' || c == '}' || c == ':' ||
+                                       c == ' ' || c == '\n' || c == '\t' || c == '\r'; };
+  size_t b = std::min(end, text.size());
+  while (b > 0 && !delimiter(text[b - 1])) --b;
+  size_t e = b;
+  while (e < text.size() && !delimiter(text[e])) ++e;
+  return text.substr(b, e - b);
+}
+
+// json::parse with the path of the value being parsed tracked, so that a NaN / Infinity token or
+// a number beyond the double range is reported as that field ("joints.kp[3]: not finite").
+json ParseJsonText(const std::string& text) {
+  if (MaxDepth(text, kBundleJsonMaxDepth) > kBundleJsonMaxDepth) {
+    Fail("(top level)", "arrays and objects nested deeper than " + std::to_string(kBundleJsonMaxDepth) + " levels");
+  }
+  struct Frame {
+    bool array;
+    size_t index;
+    std::string key;
+  };
+  std::vector<Frame> stack;
+  auto path = [&stack]() {
+    std::string p;
+    for (const Frame& f : stack) {
+      if (f.array) {
+        p += "[" + std::to_string(f.index) + "]";
+      } else if (!f.key.empty()) {
+        p += (p.empty() ? "" : ".") + f.key;
+      }
+    }
+    return p.empty() ? std::string("(top level)") : p;
+  };
+  const json::parser_callback_t track = [&stack](int /*depth*/, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start: stack.push_back({false, 0, ""}); break;
+      case json::parse_event_t::array_start: stack.push_back({true, 0, ""}); break;
+      case json::parse_event_t::key:
+        if (!stack.empty() && parsed.is_string()) stack.back().key = parsed.get<std::string>();
+        break;
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        if (!stack.empty()) stack.pop_back();
+        if (!stack.empty() && stack.back().array) ++stack.back().index;
+        break;
+      case json::parse_event_t::value:
+        if (!stack.empty() && stack.back().array) ++stack.back().index;
+        break;
+    }
+    return true;
+  };
   try {
-    root = json::parse(json_text);
+    return json::parse(text, track);
+  } catch (const json::out_of_range& e) {
+    if (e.id == 406) {  // "number overflow parsing '1e999'"
+      const std::string what = e.what();
+      const size_t a = what.find('\''), b = what.rfind('\'');
+      Fail(path(), "not finite (" + (a != std::string::npos && b > a ? what.substr(a + 1, b - a - 1) : "overflow") + ")");
+    }
+    throw BundleError(std::string(kJsonFile) + ": not valid JSON: " + e.what());
+  } catch (const json::parse_error& e) {
+    std::string token = TokenBefore(text, e.byte > 0 ? e.byte - 1 : 0);
+    std::string lower;
+    for (char c : token) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (!lower.empty() && (lower[0] == '-' || lower[0] == '+')) lower = lower.substr(1);
+    if (lower.rfind("nan", 0) == 0 || lower.rfind("inf", 0) == 0) Fail(path(), "not finite (" + token + ")");
+    throw BundleError(std::string(kJsonFile) + ": not valid JSON: " + e.what());
   } catch (const json::exception& e) {
     throw BundleError(std::string(kJsonFile) + ": not valid JSON: " + e.what());
   }
+}
+
+Bundle ParseRoot(const json& root, const std::string& onnx_bytes, const std::string& dir);
+
+}  // namespace
+
+Bundle ParseBundle(const std::string& json_text, const std::string& onnx_bytes, const std::string& dir) {
+  return ParseRoot(ParseJsonText(json_text), onnx_bytes, dir);
+}
+
+namespace {
+
+Bundle ParseRoot(const json& root, const std::string& onnx_bytes, const std::string& dir) {
   Object(root, "", {"schema_version", "name", "robot", "joint_names", "motor_index", "timing", "joints",
                     "action_clip", "stand", "damping", "observation", "commands", "onnx", "selftest",
                     "provenance"});
@@ -378,49 +493,103 @@ Bundle ParseBundle(const std::string& json_text, const std::string& onnx_bytes, 
   return b;
 }
 
+}  // namespace
+
 namespace {
 
-bool ReadFile(const std::string& path, std::string& out) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return false;
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  if (f.bad()) return false;
-  out = ss.str();
-  return true;
+const char* FileKind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a plain file";
+}
+
+std::string RealPath(const std::string& path) {
+  char buf[PATH_MAX];
+  if (::realpath(path.c_str(), buf) == nullptr) return std::string();
+  return buf;
 }
 
 }  // namespace
 
-Bundle LoadBundle(const std::string& dir) {
-  const std::string json_path = dir + "/" + kJsonFile;
-  std::string text;
-  if (!ReadFile(json_path, text)) throw BundleError(json_path + ": cannot read file");
-  // The ONNX file name comes from the JSON; peek it without validating (ParseBundle does).
-  std::string onnx_file = "policy.onnx";
-  try {
-    const json root = json::parse(text);
-    if (root.is_object() && root.contains("onnx") && root["onnx"].is_object() && root["onnx"].contains("file") &&
-        root["onnx"]["file"].is_string()) {
-      onnx_file = root["onnx"]["file"].get<std::string>();
+std::string ReadBundleFile(const std::string& dir, const std::string& name, int64_t max_bytes) {
+  const std::string path = dir.empty() ? name : dir + "/" + name;
+  const std::string real_dir = RealPath(dir.empty() ? "." : dir);
+  const std::string real = RealPath(path);
+  if (real_dir.empty() || real.empty()) {
+    throw BundleError(name + ": cannot read file " + path + " (" + std::strerror(errno) + ")");
+  }
+  const std::string inside = real_dir == "/" ? real_dir : real_dir + "/";
+  if (real.compare(0, inside.size(), inside) != 0 || real.size() == inside.size()) {
+    throw BundleError(name + ": resolves to " + real + ", outside the bundle directory " + real_dir);
+  }
+  // O_NONBLOCK: opening a FIFO must not wait for a writer; O_NOFOLLOW: the resolved path.
+  const int fd = ::open(real.c_str(), O_RDONLY | O_NONBLOCK | O_NOFOLLOW | O_CLOEXEC);
+  if (fd < 0) throw BundleError(name + ": cannot read file " + path + " (" + std::strerror(errno) + ")");
+  struct FdCloser {
+    int fd;
+    ~FdCloser() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw BundleError(name + ": cannot read file " + path + " (" + std::strerror(errno) + ")");
+  if (!S_ISREG(st.st_mode)) throw BundleError(name + ": not a regular file (" + FileKind(st.st_mode) + ")");
+  auto too_big = [&](int64_t n) {
+    return BundleError(name + ": " + std::to_string(n) + " bytes is more than the limit of " +
+                       std::to_string(max_bytes) + " bytes");
+  };
+  if (st.st_size > max_bytes) throw too_big(st.st_size);
+  std::string out(static_cast<size_t>(st.st_size), '\0');
+  size_t got = 0;
+  char extra;
+  while (true) {
+    // Reads at most the size fstat reported, then one byte more to see whether it grew.
+    char* at = got < out.size() ? &out[got] : &extra;
+    const size_t want = got < out.size() ? out.size() - got : 1;
+    const ssize_t n = ::read(fd, at, want);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw BundleError(name + ": cannot read file " + path + " (" + std::strerror(errno) + ")");
     }
-  } catch (const json::exception&) {
-    return ParseBundle(text, std::string(), dir);  // reports the JSON error
+    if (n == 0) break;
+    if (got >= out.size()) throw BundleError(name + ": changed while it was read (" + path + ")");
+    got += static_cast<size_t>(n);
+  }
+  out.resize(got);
+  return out;
+}
+
+Bundle LoadBundle(const std::string& dir) {
+  const std::string text = ReadBundleFile(dir, kJsonFile, kBundleJsonMaxBytes);
+  const json root = ParseJsonText(text);
+  // The ONNX file name comes from the JSON; peek it without validating (ParseRoot does).
+  std::string onnx_file = "policy.onnx";
+  if (root.is_object() && root.contains("onnx") && root["onnx"].is_object() && root["onnx"].contains("file") &&
+      root["onnx"]["file"].is_string()) {
+    onnx_file = root["onnx"]["file"].get<std::string>();
   }
   std::string onnx_bytes;
-  const bool have_onnx = !onnx_file.empty() && onnx_file.front() != '/' &&
-                         onnx_file.find("..") == std::string::npos &&
-                         ReadFile(dir + "/" + onnx_file, onnx_bytes);
-  if (!have_onnx) {
-    // Validate the JSON first so a bad field is reported as such, then the missing file.
+  std::string read_error;
+  if (onnx_file.empty() || onnx_file.front() == '/' || onnx_file.find("..") != std::string::npos) {
+    read_error = onnx_file + ": cannot read file " + dir + "/" + onnx_file;
+  } else {
     try {
-      ParseBundle(text, std::string(), dir);
+      onnx_bytes = ReadBundleFile(dir, onnx_file, kBundleOnnxMaxBytes);
+    } catch (const BundleError& e) {
+      read_error = e.what();
+    }
+  }
+  if (!read_error.empty()) {
+    // Validate the JSON first so a bad field is reported as such, then the file's problem.
+    try {
+      ParseRoot(root, std::string(), dir);
     } catch (const BundleError& e) {
       if (std::string(e.what()).find("onnx.sha256: does not match") == std::string::npos) throw;
     }
-    throw BundleError(onnx_file + ": cannot read file " + dir + "/" + onnx_file);
+    throw BundleError(read_error);
   }
-  return ParseBundle(text, onnx_bytes, dir);
+  return ParseRoot(root, onnx_bytes, dir);
 }
 
 }  // namespace g1::common

@@ -13,12 +13,14 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <map>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "g1_deploy_defaults.h"
 #include "g1_motor_table.h"
 
 namespace g1::common {
@@ -146,8 +148,18 @@ struct Bundle {
 // Throws BundleError naming the file and the field.
 Bundle LoadBundle(const std::string& dir);
 
+// The bytes of <dir>/<name>, read the way both loaders read a bundle's files: the path with its
+// symlinks resolved must lie inside the resolved bundle directory, be a regular file (never a
+// FIFO or a device: nothing blocks or streams) and hold at most max_bytes
+// (kBundleJsonMaxBytes, kBundleOnnxMaxBytes of the generated g1_deploy_defaults.h). Throws
+// BundleError "<name>: <problem>" (a missing file: "<name>: cannot read file <dir>/<name>").
+std::string ReadBundleFile(const std::string& dir, const std::string& name, int64_t max_bytes);
+
 // Same validation on an in-memory bundle.json text; onnx_bytes is the ONNX file's content
-// (its sha256 is checked). dir is only recorded (Bundle::dir, Bundle::onnx.path).
+// (its sha256 is checked). dir is only recorded (Bundle::dir, Bundle::onnx.path). The text is
+// parsed strictly: arrays and objects nested deeper than kBundleJsonMaxDepth, and a NaN,
+// Infinity or a number beyond the double range (1e999), are refused naming the field
+// ("bundle.json: joints.kp[3]: not finite").
 Bundle ParseBundle(const std::string& json_text, const std::string& onnx_bytes,
                    const std::string& dir);
 

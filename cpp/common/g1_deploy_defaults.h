@@ -15,6 +15,15 @@ inline constexpr float kFsmRateLimitWz = 1.0f;  // rad/s^2
 
 // g1_fsm: no low state for longer than this -> DAMP (fsm::FsmOptions), us.
 inline constexpr int64_t kFsmStaleLimitUs = 50000;
+// g1_fsm --sync: no low state with a new seq for this long on the wall clock -> DAMP, us.
+inline constexpr int64_t kFsmSyncWallLimitUs = 1000000;
+// g1_fsm: operator inputs held between two ticks (set points coalesce), count.
+inline constexpr int kFsmOperatorQueueSize = 256;
+
+// Policy bundle loaders: largest bundle.json and ONNX file, bytes; deepest JSON nesting.
+inline constexpr int64_t kBundleJsonMaxBytes = 16777216;
+inline constexpr int64_t kBundleOnnxMaxBytes = 268435456;
+inline constexpr int kBundleJsonMaxDepth = 32;
 
 // g1_sim: physics substep without --dt (replaces the MJCF timestep), s.
 inline constexpr double kSimDtS = 0.002;

@@ -7,6 +7,7 @@ add_library(g1_fsm_core STATIC
   operator_input.cc
   policy.cc
   states.cc
+  status_line.cc
   tick_timer.cc
   transition_table.cc
 )

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <exception>
 #include <string>
+#include <utility>
 
 #include "quat.h"
 
@@ -12,6 +13,58 @@ namespace g1::fsm {
 namespace {
 
 bool IsPolicyState(FsmState s) { return s == FsmState::kPolicy || s == FsmState::kFast; }
+
+// Only a velocity update: no request, no fast-mode change, no e-stop.
+bool IsSetPointOnly(const OperatorInput& in) {
+  return !in.estop && in.request == StateRequest::kNone && in.fast == FastRequest::kNoChange;
+}
+
+bool SameRequest(const OperatorInput& a, const OperatorInput& b) {
+  return a.estop == b.estop && a.request == b.request && a.fast == b.fast;
+}
+
+// into's velocity update followed by in's, as one update. Exact for kSet / kZero and for kAdd
+// onto no update; kAdd onto kSet / kAdd sums the steps (the range clamp then applies once).
+void MergeVelocity(OperatorInput& into, const OperatorInput& in) {
+  switch (in.velocity_update) {
+    case VelocityUpdate::kNone: return;
+    case VelocityUpdate::kSet:
+    case VelocityUpdate::kZero:
+      into.velocity_update = in.velocity_update;
+      into.velocity = in.velocity;
+      return;
+    case VelocityUpdate::kAdd:
+      switch (into.velocity_update) {
+        case VelocityUpdate::kNone:
+          into.velocity_update = VelocityUpdate::kAdd;
+          into.velocity = in.velocity;
+          return;
+        case VelocityUpdate::kZero:
+          into.velocity_update = VelocityUpdate::kSet;
+          into.velocity = in.velocity;
+          return;
+        case VelocityUpdate::kSet:
+        case VelocityUpdate::kAdd:
+          into.velocity.vx += in.velocity.vx;
+          into.velocity.vy += in.velocity.vy;
+          into.velocity.wz += in.velocity.wz;
+          return;
+      }
+  }
+}
+
+std::string FaultNames(int32_t bits) {
+  static const std::pair<int32_t, const char*> kNames[] = {
+      {kFaultStaleState, "STALE_STATE"},   {kFaultNanState, "NAN_STATE"},
+      {kFaultNanAction, "NAN_ACTION"},     {kFaultPolicyError, "POLICY_ERROR"},
+      {kFaultEstop, "ESTOP"},              {kFaultNotUpright, "NOT_UPRIGHT"},
+      {kFaultFrozenState, "FROZEN_STATE"}, {kFaultOperatorOverflow, "OPERATOR_OVERFLOW"}};
+  std::string out;
+  for (const auto& [bit, name] : kNames) {
+    if (bits & bit) out += (out.empty() ? "" : "|") + std::string(name);
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -46,23 +99,71 @@ void Fsm::OnLowState(const LowState& s, int64_t rx_wall_us) {
     nonfinite_pending_ = true;
     return;
   }
+  last_any_rx_wall_us_ = rx_wall_us;
+  bool restart = false;
+  if (have_state_ && s.seq == last_seq_) {
+    ++status_.repeated_low_states;
+    return;
+  }
+  if (have_state_ && s.seq < last_seq_) {
+    ++status_.backward_low_states;
+    if (state() != FsmState::kDamp) return;
+    restart = true;
+  }
+  if (options_.plant_clock && have_state_ && !restart && s.utime - last_utime_ > options_.stale_limit_us) {
+    plant_gap_pending_ = true;
+    plant_gap_us_ = s.utime - last_utime_;
+  }
+  if (restart) have_tick_ = false;
+  if (s.tick != 0 && (!have_tick_ || s.tick != last_tick_)) {
+    have_tick_ = true;
+    last_tick_ = s.tick;
+    tick_change_wall_us_ = rx_wall_us;
+  }
   robot_ = s.robot;
   last_seq_ = s.seq;
+  last_utime_ = s.utime;
   last_rx_wall_us_ = rx_wall_us;
   have_state_ = true;
 }
 
 void Fsm::OnOperator(const OperatorInput& input) {
   if (input.estop) estop_pending_ = true;
-  if (queue_len_ >= kQueueSize) {
-    ++status_.operator_overflow;
+  if (queue_len_ > 0 && IsSetPointOnly(input)) {
+    OperatorInput& last = queue_[queue_len_ - 1];
+    const bool exact = input.velocity_update != VelocityUpdate::kAdd ||
+                       last.velocity_update == VelocityUpdate::kNone;
+    if (exact || queue_len_ >= kQueueSize) {
+      MergeVelocity(last, input);
+      ++status_.operator_coalesced;
+      return;
+    }
+  }
+  if (queue_len_ < kQueueSize) {
+    queue_[queue_len_++] = input;
     return;
   }
-  queue_[queue_len_++] = input;
+  OperatorInput& last = queue_[kQueueSize - 1];
+  if (SameRequest(last, input)) {
+    MergeVelocity(last, input);
+    ++status_.operator_coalesced;
+    return;
+  }
+  ++status_.operator_overflow;
+  ++overflow_pending_;
+}
+
+int64_t Fsm::StaleLimitUs() const {
+  return options_.plant_clock ? options_.sync_wall_limit_us : options_.stale_limit_us;
+}
+
+bool Fsm::TickStuck(int64_t wall_us) const {
+  return have_tick_ && wall_us - tick_change_wall_us_ > StaleLimitUs();
 }
 
 bool Fsm::HaveFreshState(int64_t wall_us) const {
-  return have_state_ && !nonfinite_pending_ && wall_us - last_rx_wall_us_ <= options_.stale_limit_us;
+  return have_state_ && !nonfinite_pending_ && !plant_gap_pending_ && !TickStuck(wall_us) &&
+         wall_us - last_rx_wall_us_ <= StaleLimitUs();
 }
 
 State* Fsm::StateFor(FsmState s) {
@@ -139,8 +240,8 @@ void Fsm::ApplyInput(const OperatorInput& in, ControlContext& ctx) {
   if (in.estop) {
     status_.fault_bits |= kFaultEstop;
     Fire(Event::kEstop, ctx);
-    return;
   }
+  // An e-stop's own request fields are empty; a set point merged into it still applies.
   switch (in.request) {
     case StateRequest::kNone: break;
     case StateRequest::kPassive: Fire(Event::kRequestPassive, ctx); break;
@@ -179,6 +280,7 @@ bool Fsm::DampAfterException(const char* what, int64_t wall_us, JointCommand* cm
   status_.fault_bits |= kFaultPolicyError;
   queue_len_ = 0;
   estop_pending_ = false;
+  overflow_pending_ = 0;
   if (current_ != &damp_) {
     shaper_.Reset();
     current_ = &damp_;
@@ -222,10 +324,35 @@ bool Fsm::RunTick(int64_t control_us, int64_t wall_us, JointCommand* cmd) {
   for (int i = 0; i < queued; ++i) ApplyInput(queue_[i], ctx);
 
   int32_t faults = 0;
-  if (have_state_ && wall_us - last_rx_wall_us_ > options_.stale_limit_us) faults |= kFaultStaleState;
+  if (have_state_ && wall_us - last_rx_wall_us_ > StaleLimitUs()) {
+    // Finite states still arrive, but none with a new seq: a frozen source.
+    faults |= wall_us - last_any_rx_wall_us_ <= StaleLimitUs() ? kFaultFrozenState : kFaultStaleState;
+  } else if (have_state_ && TickStuck(wall_us)) {
+    faults |= kFaultFrozenState;  // new seqs, but the source's own clock stands still
+  }
+  if (plant_gap_pending_) {
+    faults |= kFaultStaleState;
+    plant_gap_pending_ = false;
+  }
   if (nonfinite_pending_) {
     faults |= kFaultNanState;
     nonfinite_pending_ = false;
+  }
+  if (overflow_pending_) {
+    faults |= kFaultOperatorOverflow;
+    if (log_) {
+      log_("operator queue full (" + std::to_string(kQueueSize) + " inputs): " +
+           std::to_string(overflow_pending_) + " input(s) refused this tick, " +
+           std::to_string(status_.operator_overflow) + " in all");
+    }
+    overflow_pending_ = 0;
+  }
+  if (status_.backward_low_states > backward_logged_) {
+    if (log_) {
+      log_(std::to_string(status_.backward_low_states - backward_logged_) +
+           " low state(s) with a seq below the held " + std::to_string(last_seq_) + " dropped");
+    }
+    backward_logged_ = status_.backward_low_states;
   }
   if (options_.upright_timeout_s && have_state_ && IsPolicyState(state())) {
     float g_b[3];
@@ -236,7 +363,10 @@ bool Fsm::RunTick(int64_t control_us, int64_t wall_us, JointCommand* cmd) {
       faults |= kFaultNotUpright;
     }
   }
-  if (faults) RaiseFault(faults, ctx);
+  if (faults) {
+    if ((faults & ~status_.fault_bits) && log_) LogFault(faults & ~status_.fault_bits, wall_us);
+    RaiseFault(faults, ctx);
+  }
   if (estop_pending_) {
     estop_pending_ = false;
     status_.fault_bits |= kFaultEstop;
@@ -267,6 +397,24 @@ bool Fsm::RunTick(int64_t control_us, int64_t wall_us, JointCommand* cmd) {
   }
   UpdateStatus(wall_us);
   return publish;
+}
+
+void Fsm::LogFault(int32_t bits, int64_t wall_us) {
+  std::string why = "fault " + FaultNames(bits);
+  if (bits & (kFaultStaleState | kFaultFrozenState)) {
+    why += ": newest low state seq " + std::to_string(last_seq_) + " received " +
+           std::to_string((wall_us - last_rx_wall_us_) / 1000) + " ms ago (wall clock)";
+    if (plant_gap_us_ > options_.stale_limit_us) {
+      why += ", plant-time gap " + std::to_string(plant_gap_us_ / 1000) + " ms";
+      plant_gap_us_ = 0;
+    }
+    if (bits & kFaultFrozenState) why += ", " + std::to_string(status_.repeated_low_states) + " repeats in all";
+    if (have_tick_ && TickStuck(wall_us)) {
+      why += ", tick " + std::to_string(last_tick_) + " unchanged for " +
+             std::to_string((wall_us - tick_change_wall_us_) / 1000) + " ms";
+    }
+  }
+  log_(why);
 }
 
 void Fsm::UpdateStatus(int64_t wall_us) {

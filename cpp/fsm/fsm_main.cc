@@ -1,8 +1,11 @@
 // g1_fsm: the deploy controller. One thread, one deadline-driven 50 Hz loop (docs/fsm.md):
-// G1_LOW_STATE + G1_OPERATOR + keyboard in, G1_LOW_CMD + G1_FSM_STATUS out.
+// G1_LOW_STATE + G1_OPERATOR + keyboard in, G1_LOW_CMD + G1_FSM_STATUS out; the operator's
+// status line on stderr (G1_SIM_TRUTH, when a plant sends it, only for its measured speed).
 #include <poll.h>
+#include <sys/ioctl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -18,8 +21,10 @@
 
 #include "bundle.h"
 #include "fsm.h"
+#include "g1lcm/sim_truth_t.hpp"
 #include "messages.h"
 #include "policy.h"
+#include "status_line.h"
 #include "terminal.h"
 #include "tick_timer.h"
 
@@ -34,9 +39,18 @@ constexpr char kUsage[] =
     "  --no-keyboard         do not read the terminal (tests, scripts)\n"
     "  --log FILE            one JSON line per tick and per transition\n"
     "  --sync                one tick per received low state (for g1_sim --lockstep); the\n"
-    "                        low_cmd seq echoes the low_state seq; stale watchdog on the wall clock\n"
+    "                        low_cmd seq echoes the low_state seq; staleness in the plant's time\n"
+    "                        (low_state utime); a dead plant is caught on the wall clock\n"
     "  --upright-timeout S   in POLICY/FAST: not upright again within S seconds -> DAMP\n"
-    "  --help                this text\n";
+    "  --help                this text\n"
+    "\n"
+    "Status line (stderr): on a terminal one line redrawn in place at most 10 times a second;\n"
+    "otherwise the same line every 5 s. state, fast/ramp flags, set point and the command given\n"
+    "to the policy (vx m/s, vy m/s, wz rad/s), measured speed (from g1_sim's G1_SIM_TRUTH when\n"
+    "it is there: display only, the controller never reads it; n/a on the robot), faults by\n"
+    "name, tick count, period / nominal, latency, low state age, overruns.\n"
+    "\n"
+    "Keys (terminal on stdin; the same requests on LCM G1_OPERATOR):\n";
 
 struct Args {
   std::string policy_dir;
@@ -62,6 +76,7 @@ int ParseArgs(int argc, char** argv, Args* args) {
     };
     if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
+      std::fputs(KeyHelpBlock().c_str(), stdout);
       return 0;
     } else if (a == "--policy") {
       if (!value(&args->policy_dir)) return bad("--policy needs a directory");
@@ -95,10 +110,12 @@ class Node {
   Node(Fsm* fsm, lcm::LCM* lcm, const Clock* clock, int64_t period_us, int64_t stale_limit_us,
        bool sync, RawTerminal* keyboard, std::FILE* log)
       : fsm_(fsm), lcm_(lcm), clock_(clock), timer_(period_us), period_us_(period_us),
-        stale_limit_us_(stale_limit_us), sync_(sync), keyboard_(keyboard), log_(log) {
+        stale_limit_us_(stale_limit_us), sync_(sync), keyboard_(keyboard), log_(log),
+        status_tty_(isatty(STDERR_FILENO) == 1) {
     lcm_->subscribe("G1_LOW_STATE", &Node::OnLowStateRaw, this);
     lcm_->subscribe("G1_OPERATOR", &Node::OnOperatorRaw, this);
-    fsm_->SetEventLog([this](const std::string& line) { LogEvent(line); });
+    lcm_->subscribe("G1_SIM_TRUTH", &Node::OnTruthRaw, this);
+    fsm_->SetEventLog([this](const std::string& line) { OnFsmEvent(line); });
   }
 
   void Run() {
@@ -141,6 +158,8 @@ class Node {
     fsm_->OnOperator(stop);
     const int64_t now = clock_->NowUs();
     DoTick(sync_ ? control_origin_us_ + sync_ticks_ * period_us_ : now, now, now, false, false);
+    DrawStatus(now, true);
+    if (status_tty_) std::fputc('\n', stderr);
     const TickTiming& t = timer_.timing();
     std::fprintf(stderr,
                  "g1_fsm: stopped after %lld ticks; latency max %.1f us, jitter max %.1f us, "
@@ -194,7 +213,91 @@ class Node {
     for (int i = 0; i < k; ++i) {
       bool mapped = false;
       const OperatorInput in = KeyToOperatorInput(keys[i], &mapped);
-      if (mapped) fsm_->OnOperator(in);
+      if (mapped) {
+        fsm_->OnOperator(in);
+      } else if (IsHelpKey(keys[i])) {
+        PrintAboveStatus(KeyHelp());
+      } else {
+        const std::string hint = UnboundKeyHint(keys[i]);
+        if (!hint.empty()) PrintAboveStatus(hint);
+      }
+    }
+    // A key's effect shows on the next tick's line; draw it then, not after 100 ms.
+    redraw_now_ = true;
+  }
+
+  // G1_SIM_TRUTH: kept raw, decoded only when the status line is drawn (display only).
+  void OnTruthRaw(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/) {
+    if (rbuf->data_size == 0 || rbuf->data_size > truth_raw_.size()) return;
+    std::copy_n(static_cast<const uint8_t*>(rbuf->data), rbuf->data_size, truth_raw_.begin());
+    truth_raw_size_ = static_cast<int>(rbuf->data_size);
+  }
+
+  MeasuredSpeed DecodeMeasured() {
+    MeasuredSpeed m;
+    if (truth_raw_size_ <= 0) return m;
+    g1lcm::sim_truth_t t;
+    if (t.decode(truth_raw_.data(), 0, truth_raw_size_) != truth_raw_size_) return m;
+    const double w = t.base_quat_wxyz[0], x = t.base_quat_wxyz[1], y = t.base_quat_wxyz[2],
+                 z = t.base_quat_wxyz[3];
+    const double yaw = std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z));
+    const double c = std::cos(yaw), s = std::sin(yaw);
+    m.valid = true;
+    m.vx = static_cast<float>(c * t.base_lin_vel_w[0] + s * t.base_lin_vel_w[1]);
+    m.vy = static_cast<float>(-s * t.base_lin_vel_w[0] + c * t.base_lin_vel_w[1]);
+    m.wz = static_cast<float>(t.base_ang_vel_b[2]);
+    m.sim_time_s = t.sim_time_s;
+    return m;
+  }
+
+  // On a terminal: redrawn in place, at most every kRedrawUs (sooner after a key or an event);
+  // otherwise one plain line every kPlainEveryUs of wall time.
+  void DrawStatus(int64_t wall_us, bool force = false) {
+    static constexpr int64_t kRedrawUs = 100000;
+    static constexpr int64_t kPlainEveryUs = 5000000;
+    const int64_t every = status_tty_ ? kRedrawUs : kPlainEveryUs;
+    const bool due = last_draw_us_ < 0 || wall_us - last_draw_us_ >= every;
+    // A key or event redraws at the next tick, but never more often than 10 Hz on average.
+    const bool early = status_tty_ && redraw_now_ && wall_us - last_draw_us_ >= kRedrawUs / 2;
+    if (!force && !due && !early) return;
+    last_draw_us_ = wall_us;
+    redraw_now_ = false;
+    StatusLineInput in;
+    in.status = fsm_->status();
+    in.set_point = fsm_->shaper().target();
+    in.timing = timer_.timing();
+    in.nominal_period_us = period_us_;
+    in.dropped = drops_.low_state + drops_.op;
+    in.measured = DecodeMeasured();
+    std::string line = FormatStatusLine(in);
+    if (status_tty_) {
+      winsize ws{};
+      if (ioctl(STDERR_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 1 && line.size() >= ws.ws_col) {
+        line.resize(ws.ws_col - 1);  // a wrapped line cannot be redrawn in place
+      }
+      std::fprintf(stderr, "\r%s\x1b[K", line.c_str());
+    } else {
+      std::fprintf(stderr, "g1_fsm: status: %s\n", line.c_str());
+    }
+    std::fflush(stderr);
+  }
+
+  // A message line above the status line (which the next draw puts back).
+  void PrintAboveStatus(const std::string& text) {
+    if (status_tty_) std::fputs("\r\x1b[K", stderr);
+    std::fprintf(stderr, "g1_fsm: %s\n", text.c_str());
+    redraw_now_ = true;
+  }
+
+  // The FSM's transition and refusal lines; a refusal gets what would work.
+  void OnFsmEvent(const std::string& line) {
+    if (line.rfind("refused", 0) == 0) {
+      const FsmStatus& st = fsm_->status();
+      LogEvent(line + "; " +
+               RefusalHint(static_cast<FsmState>(st.last_refused_from),
+                           static_cast<FsmState>(st.last_refused_state), st.last_refused_reason));
+    } else {
+      LogEvent(line);
     }
   }
 
@@ -206,7 +309,8 @@ class Node {
       return;
     }
     fsm_->OnLowState(s, now);
-    last_state_wall_us_ = now;
+    // A repeated seq is not a new state (the sync watchdog counts from the newest fresh one).
+    last_state_wall_us_ = fsm_->last_fresh_state_wall_us() > 0 ? fsm_->last_fresh_state_wall_us() : now;
     if (sync_) {
       pending_ = true;
       pending_seq_ = s.seq;
@@ -238,6 +342,7 @@ class Node {
     FillStatus(fsm_->status(), timer_.timing(), drops_, sync_, wall_us, &status_msg_);
     Publish("G1_FSM_STATUS", status_msg_);
     if (log_) LogTick();
+    DrawStatus(clock_->NowUs());
   }
 
   // Encodes into a buffer sized once (lcm::LCM::publish(msg) would allocate every call).
@@ -261,7 +366,7 @@ class Node {
   }
 
   void LogEvent(const std::string& line) {
-    std::fprintf(stderr, "g1_fsm: %s\n", line.c_str());
+    PrintAboveStatus(line);
     if (log_) {
       std::string escaped;
       for (char c : line) {
@@ -300,6 +405,12 @@ class Node {
   int64_t answered_seq_ = 0;
   int64_t sync_ticks_ = 0;
   int64_t last_watchdog_tick_us_ = 0;
+
+  bool status_tty_;
+  bool redraw_now_ = false;
+  int64_t last_draw_us_ = -1;
+  std::vector<uint8_t> truth_raw_ = std::vector<uint8_t>(4096);
+  int truth_raw_size_ = 0;
 };
 
 int Main(int argc, char** argv) {
@@ -349,6 +460,7 @@ int Main(int argc, char** argv) {
 
   FsmOptions options;
   options.upright_timeout_s = args.upright_timeout_s;
+  options.plant_clock = args.sync;
   Fsm fsm(bundle, std::move(policy), options);
 
   InstallSignalHandlers();
@@ -356,7 +468,7 @@ int Main(int argc, char** argv) {
   if (!args.no_keyboard) {
     keyboard = std::make_unique<RawTerminal>(STDIN_FILENO);
     if (keyboard->ok()) {
-      std::fprintf(stderr, "g1_fsm: %s\n", KeyHelp());
+      std::fprintf(stderr, "g1_fsm: %s\n", KeyHelp().c_str());
     } else {
       std::fprintf(stderr, "g1_fsm: stdin is not a terminal; keyboard off (G1_OPERATOR only)\n");
       keyboard.reset();
@@ -364,7 +476,9 @@ int Main(int argc, char** argv) {
   }
 
   MonotonicClock clock;
-  Node node(&fsm, &lcm, &clock, period_us, options.stale_limit_us, args.sync, keyboard.get(), log);
+  Node node(&fsm, &lcm, &clock, period_us,
+            args.sync ? options.sync_wall_limit_us : options.stale_limit_us, args.sync,
+            keyboard.get(), log);
   node.Run();
   keyboard.reset();
   if (log) std::fclose(log);

@@ -31,6 +31,8 @@ enum FaultBit : int32_t {
   kFaultPolicyError = 8,
   kFaultEstop = 16,
   kFaultNotUpright = 32,
+  kFaultFrozenState = 64,        // low states keep arriving, but none with a new seq
+  kFaultOperatorOverflow = 128,  // an operator input found the queue full
 };
 
 // Why a request was refused (fsm_status_t REFUSED_*).

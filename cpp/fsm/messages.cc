@@ -8,7 +8,9 @@ namespace g1::fsm {
 bool DecodeLowState(const void* data, int size, LowState* out) {
   g1lcm::low_state_t msg{};
   if (size <= 0 || msg.decode(data, 0, size) != size) return false;
+  out->utime = msg.utime;
   out->seq = msg.seq;
+  out->tick = msg.tick;
   std::copy(msg.q, msg.q + kNumJoints, out->robot.q);
   std::copy(msg.dq, msg.dq + kNumJoints, out->robot.dq);
   std::copy(msg.imu_quat_wxyz, msg.imu_quat_wxyz + 4, out->robot.imu_quat_wxyz);
@@ -48,7 +50,7 @@ void FillStatus(const FsmStatus& s, const TickTiming& t, const DropCounts& drops
   msg->last_refused_state = s.last_refused_state;
   msg->last_refused_from = s.last_refused_from;
   msg->last_refused_reason = static_cast<int8_t>(s.last_refused_reason);
-  msg->refused_requests = s.refused_requests + s.operator_overflow;
+  msg->refused_requests = s.refused_requests;
   msg->dropped_low_state = drops.low_state;
   msg->dropped_operator = drops.op;
   msg->dropped_messages = drops.low_state + drops.op;
@@ -62,6 +64,10 @@ void FillStatus(const FsmStatus& s, const TickTiming& t, const DropCounts& drops
   msg->latency_max_us = t.latency_max_us;
   msg->jitter_max_us = t.jitter_max_us;
   msg->overruns = t.overruns;
+  msg->operator_overflow = s.operator_overflow;
+  msg->operator_coalesced = s.operator_coalesced;
+  msg->repeated_low_states = s.repeated_low_states;
+  msg->backward_low_states = s.backward_low_states;
 }
 
 }  // namespace g1::fsm

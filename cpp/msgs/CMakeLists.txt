@@ -5,7 +5,7 @@ find_program(LCM_GEN lcm-gen REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
 
-set(G1_MSG_TYPES low_state_t low_cmd_t operator_t fsm_status_t sim_truth_t sim_control_t)
+set(G1_MSG_TYPES low_state_t low_cmd_t operator_t fsm_status_t sim_truth_t sim_control_t sim_remote_t)
 set(G1_MSG_CPP_DIR ${CMAKE_CURRENT_BINARY_DIR}/cpp)
 set(G1_MSG_PY_DIR ${CMAKE_CURRENT_BINARY_DIR}/python CACHE INTERNAL "")
 set(g1_msg_srcs)

@@ -14,7 +14,9 @@ PolicyRunner::PolicyRunner(const common::Bundle& bundle) {
   io.output_name = bundle.onnx.output_name;
   io.input_dim = bundle.onnx.input_dim;
   io.output_dim = bundle.onnx.output_dim;
-  model_ = OnnxModel::FromFile(bundle.onnx.path, io);
+  // Read as LoadBundle reads it: a regular file inside the bundle directory, size-limited.
+  model_ = OnnxModel::FromBytes(
+      common::ReadBundleFile(bundle.dir, bundle.onnx.file, common::kBundleOnnxMaxBytes), io, bundle.onnx.file);
   if (static_cast<int>(bundle.selftest.obs.size()) != io.input_dim ||
       static_cast<int>(bundle.selftest.actions.size()) != io.output_dim) {
     throw common::BundleError("bundle.json: selftest: sizes do not match onnx.input_dim/output_dim");

@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <map>
 
+#include "sim_keys.h"
+
 namespace g1::sim {
 namespace {
 
@@ -55,7 +57,7 @@ std::string HelpText() {
   return R"(g1_sim: MuJoCo plant of the Unitree G1 29-DoF on LCM (stands in for the robot).
 
 usage: g1_sim [--model FILE] [--dt S] [--lockstep | --realtime | --freerun] [--lcm-url URL]
-              [--scenario NAME] [--seed S] [--duration S] [--headless] [--help] [options]
+              [--scenario NAME] [--seed S] [--duration S] [--headless | --viewer] [--help] [options]
 
   --model FILE         MJCF scene (default assets/g1/scene.xml)
   --dt S               physics substep, s (default )" + Number(d.plant.dt_s) + R"(; replaces the MJCF timestep)
@@ -83,7 +85,12 @@ usage: g1_sim [--model FILE] [--dt S] [--lockstep | --realtime | --freerun] [--l
                        --noise-gyro (rad/s), --noise-acc (m/s^2)
   --push-impulse NS    keyboard push magnitude, N s (default )" + Number(d.push_impulse_ns) + R"()
   --no-keyboard        do not read the terminal
-  --headless           no viewer (this build has none: always headless)
+  --headless           no viewer (the default unless a display is there and stdin is a terminal)
+  --viewer             a viewer window (GLFW, MuJoCo's renderer), or exit 2 saying why not; by
+                       default there is one when DISPLAY is set and stdin is a terminal
+  --width PX, --height PX  viewer window size (default )" + std::to_string(d.width) + "x" +
+         std::to_string(d.height) + R"()
+  --screenshot FILE    viewer: write the last frame as a PPM image at exit
   --list-motors        print the motor order (motor index, joint name, effort range) and exit
   --help               this text
 
@@ -102,10 +109,9 @@ sim_control_t actions: RESET_STAND, RESET_PRONE, RESET_SUPINE, RESET_FALLEN (see
     replace --noise-*), latency_s (replaces --latency), seed (the noise generator's).
   A bad field refuses the whole control (nothing changes): counted in
   sim_truth_t.controls_dropped and named on stderr.
-Keys (terminal): 1 stand  2 prone  3 supine  4 random fallen  5 side (flanks alternate)
-                 i/k/j/l push +x/-x/+y/-y
-                 b band on  n band lower  m band off  h help  q quit
-Exit status: 0 done, 1 runtime failure (LCM), 2 bad flag, value or model.
+The viewer's overlay: g1_fsm's state, fast mode, faults and command (from G1_FSM_STATUS, when
+g1_fsm runs), the measured base speed (heading frame), sim time, mode, pause.
+)" + SimKeyHelp() + DdsHelp() + R"(Exit status: 0 done, 1 runtime failure (LCM), 2 bad flag, value or model.
 )";
 }
 
@@ -120,6 +126,12 @@ ParseResult ParseArgs(const std::vector<std::string>& argv) {
   int modes = 0;
   for (size_t i = 0; i < argv.size(); ++i) {
     const std::string& flag = argv[i];
+    bool dds_flag = false;
+    const std::string dds_err = ParseDdsFlag(argv, &i, &a.dds, &dds_flag);
+    if (dds_flag) {
+      if (!dds_err.empty()) return fail(dds_err);
+      continue;
+    }
     auto value = [&](std::string* out) {
       if (i + 1 >= argv.size()) return false;
       *out = argv[++i];
@@ -196,6 +208,17 @@ ParseResult ParseArgs(const std::vector<std::string>& argv) {
       err = number(&a.push_impulse_ns, 0.0, true, "an impulse in N s >= 0");
     } else if (flag == "--headless") {
       a.headless = true;
+    } else if (flag == "--viewer") {
+      a.viewer = true;
+    } else if (flag == "--width" || flag == "--height") {
+      std::string v;
+      uint64_t px = 0;
+      if (!value(&v) || !ParseU64(v, &px) || px < 64 || px > 8192) {
+        return fail(flag + ": expected a whole number of pixels in 64..8192, got '" + v + "'");
+      }
+      (flag == "--width" ? a.width : a.height) = static_cast<int>(px);
+    } else if (flag == "--screenshot") {
+      if (!value(&a.screenshot_path) || a.screenshot_path.empty()) return fail("--screenshot: missing FILE");
     } else if (flag == "--no-keyboard") {
       a.keyboard = false;
     } else if (flag == "--list-motors") {
@@ -206,6 +229,8 @@ ParseResult ParseArgs(const std::vector<std::string>& argv) {
     if (!err.empty()) return fail(err);
   }
   if (modes > 1) return fail("--lockstep, --realtime and --freerun are exclusive: give one");
+  if (a.headless && a.viewer) return fail("--headless and --viewer are exclusive: give one");
+  if (!a.screenshot_path.empty() && !a.viewer) return fail("--screenshot needs --viewer");
   a.plant.seed = a.seed;
   const double dt = a.plant.dt_s;
   const double per_period = a.control_period_s / dt;

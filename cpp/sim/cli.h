@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "dds_args.h"
 #include "g1_deploy_defaults.h"
 #include "plant.h"
 
@@ -26,11 +27,16 @@ struct SimArgs {
   double state_rate_hz = 500.0;           // realtime: low_state publish rate
   double resend_s = 0.1;                  // lockstep: re-publish the last state after this wall time
   double push_impulse_ns = 20.0;          // keyboard pushes, N s
-  bool headless = false;
+  bool headless = false;                  // never a viewer
+  bool viewer = false;                    // a viewer, or exit 2 saying why there is none
+  int width = 960;                        // viewer window, pixels
+  int height = 540;
+  std::string screenshot_path;            // viewer: PPM of the last frame, written at exit
   bool keyboard = true;                   // only used when stdin is a terminal
   bool list_motors = false;
   bool help = false;
   PlantOptions plant;
+  DdsArgs dds;                            // --dds and its options (dds_args.h)
 };
 
 struct ParseResult {

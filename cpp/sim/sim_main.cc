@@ -21,12 +21,18 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "cli.h"
+#include "dds_io.h"
 #include "g1_motor_table.h"
+#include "g1lcm/fsm_status_t.hpp"
 #include "g1lcm/low_cmd_t.hpp"
 #include "g1lcm/low_state_t.hpp"
 #include "g1lcm/sim_control_t.hpp"
+#include "g1lcm/sim_remote_t.hpp"
 #include "g1lcm/sim_truth_t.hpp"
+#include "operator_keys.h"
 #include "plant.h"
+#include "sim_keys.h"
+#include "viewer.h"
 
 namespace g1::sim {
 namespace {
@@ -126,10 +132,11 @@ class RawTerminal {
 
 class SimNode {
  public:
-  SimNode(lcm::LCM* lcm, Plant* plant, const SimArgs& args, bool keyboard)
-      : lcm_(lcm), plant_(plant), args_(args), keyboard_(keyboard) {
+  SimNode(lcm::LCM* lcm, Plant* plant, const SimArgs& args, bool keyboard, Viewer* viewer = nullptr)
+      : lcm_(lcm), plant_(plant), args_(args), keyboard_(keyboard), viewer_(viewer) {
     lcm_->subscribe("G1_LOW_CMD", &SimNode::OnLowCmd, this);
     lcm_->subscribe("G1_SIM_CONTROL", &SimNode::OnControl, this);
+    if (viewer_) lcm_->subscribe("G1_FSM_STATUS", &SimNode::OnFsmStatus, this);
   }
 
   int Run() {
@@ -146,6 +153,15 @@ class SimNode {
       const double w = WallSince(first_cmd_wall_);
       rtf_cmd = w > 0 ? (sim - *first_cmd_sim_s_) / w : 0.0;
     }
+    if (viewer_ && !args_.screenshot_path.empty()) {
+      viewer_->Frame(plant_->model(), plant_->data(), Overlay(), true);
+      std::string why;
+      if (!viewer_->SaveScreenshot(&why)) {
+        std::fprintf(stderr, "g1_sim: --screenshot: %s\n", why.c_str());
+        screenshot_failed_ = true;
+      }
+    }
+    if (viewer_) std::fprintf(stderr, "g1_sim: %s\n", viewer_->Stats().c_str());
     std::fprintf(stderr,
                  "g1_sim: done: %.3f s simulated in %.3f s wall, real-time factor %.3f "
                  "(%.3f since the first command); "
@@ -157,7 +173,7 @@ class SimNode {
                  static_cast<long long>(plant_->commands_dropped_nonfinite()),
                  static_cast<long long>(cmd_undecodable_), static_cast<long long>(cmd_ignored_),
                  static_cast<long long>(ControlsDropped()));
-    return lcm_error_ ? 1 : 0;
+    return lcm_error_ || screenshot_failed_ ? 1 : 0;
   }
 
  private:
@@ -166,13 +182,17 @@ class SimNode {
            (args_.duration_s > 0 && plant_->sim_time_s() >= args_.duration_s - 1e-9);
   }
 
-  int64_t CommandsDropped() const { return plant_->commands_dropped_nonfinite() + cmd_undecodable_; }
+  int64_t CommandsDropped() const {
+    return plant_->commands_dropped_nonfinite() + cmd_undecodable_ + (dds_ ? dds_->dropped() : 0);
+  }
   int64_t ControlsDropped() const { return controls_dropped_ + plant_->controls_refused(); }
 
   // Waits up to timeout_s for LCM or keyboard input and handles at most one LCM message.
   void WaitAndHandle(double timeout_s) {
-    pollfd fds[2] = {{lcm_->getFileno(), POLLIN, 0}, {STDIN_FILENO, POLLIN, 0}};
-    const nfds_t n = keyboard_ ? 2 : 1;
+    pollfd fds[3] = {{lcm_->getFileno(), POLLIN, 0}, {STDIN_FILENO, POLLIN, 0},
+                     {dds_ ? dds_->fd() : -1, POLLIN, 0}};
+    const nfds_t n = 3;
+    if (!keyboard_) fds[1].fd = -1;
     timespec ts;
     timeout_s = std::max(0.0, timeout_s);
     ts.tv_sec = static_cast<time_t>(timeout_s);
@@ -182,7 +202,8 @@ class SimNode {
     if (fds[0].revents & POLLIN) {
       if (lcm_->handle() != 0) lcm_error_ = true;
     }
-    if (n > 1 && (fds[1].revents & POLLIN)) ReadKeys();
+    if (keyboard_ && (fds[1].revents & POLLIN)) ReadKeys();
+    if (fds[2].revents & POLLIN) HandleDds();
   }
 
   void DrainLcm() {
@@ -191,6 +212,7 @@ class SimNode {
       if (poll(&fd, 1, 0) <= 0 || !(fd.revents & POLLIN)) break;
       if (lcm_->handle() != 0) lcm_error_ = true;
     }
+    if (dds_) HandleDds();
   }
 
   void RunRealtime() {
@@ -206,8 +228,15 @@ class SimNode {
         WaitAndHandle(std::chrono::duration<double>(deadline - now).count());
       }
       if (Clock::now() - deadline > std::chrono::milliseconds(100)) deadline = Clock::now();
-      plant_->Step();
-      if (plant_->step_count() % every == 0) Publish();
+      if (!paused_) {
+        plant_->Step();
+      } else if (step_requested_) {
+        step_requested_ = false;
+        plant_->Advance(static_cast<int>(std::lround(args_.control_period_s / plant_->dt_s())));
+      }
+      // Paused, the plant keeps publishing its still state at the same rate (fresh seqs).
+      if ((paused_ ? ++paused_ticks_ : plant_->step_count()) % every == 0) Publish();
+      ViewerTick();
       const double wall = WallSince(start_);
       if (wall >= next_report) {
         std::fprintf(stderr, "g1_sim: t=%.1f s, real-time factor %.3f\n", plant_->sim_time_s(),
@@ -233,11 +262,13 @@ class SimNode {
           resend_at = now + std::chrono::duration_cast<Clock::duration>(
                                 std::chrono::duration<double>(args_.resend_s));
         }
-        WaitAndHandle(std::chrono::duration<double>(resend_at - Clock::now()).count());
+        WaitAndHandle(std::min(0.01, std::chrono::duration<double>(resend_at - Clock::now()).count()));
+        ViewerTick();
       }
       if (!got_cmd_) break;
       plant_->Advance(substeps);
       Publish();
+      ViewerTick();
     }
   }
 
@@ -262,6 +293,7 @@ class SimNode {
       }
       plant_->Advance(substeps);
       Publish();
+      ViewerTick();
     }
   }
 
@@ -315,16 +347,29 @@ class SimNode {
     }
     truth_ = truth;
     lcm_->publish("G1_SIM_TRUTH", &truth_);
-    lcm_->publish("G1_LOW_STATE", &state_);
+    state_.tick = std::llround(t.time_s * 1000.0);
+    if (dds_) {
+      dds_->PublishState(m, t.time_s, plant_->motors_limp());
+    } else {
+      lcm_->publish("G1_LOW_STATE", &state_);
+    }
   }
 
   void Republish() {
     lcm_->publish("G1_SIM_TRUTH", &truth_);
-    lcm_->publish("G1_LOW_STATE", &state_);
+    if (dds_) {
+      dds_->Republish();
+    } else {
+      lcm_->publish("G1_LOW_STATE", &state_);
+    }
   }
 
   void OnLowCmd(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     g1lcm::low_cmd_t msg;
+    if (dds_) {  // --dds: commands come from rt/lowcmd only
+      ++cmd_ignored_;
+      return;
+    }
     if (!DecodeExactly(rbuf, &msg)) {
       ++cmd_undecodable_;
       return;
@@ -337,10 +382,6 @@ class SimNode {
       last_cmd_seq_ = msg.seq;
       got_cmd_ = true;
     }
-    if (!first_cmd_sim_s_) {
-      first_cmd_sim_s_ = plant_->sim_time_s();
-      first_cmd_wall_ = Clock::now();
-    }
     MotorCommand cmd;
     for (int i = 0; i < kNumMotors; ++i) {
       cmd.q_des[i] = msg.q_des[i];
@@ -349,11 +390,50 @@ class SimNode {
       cmd.kd[i] = msg.kd[i];
       cmd.tau_ff[i] = msg.tau_ff[i];
     }
+    ApplyCommand(cmd, msg.seq);
+  }
+
+  void ApplyCommand(const MotorCommand& cmd, int64_t seq) {
+    if (!first_cmd_sim_s_) {
+      first_cmd_sim_s_ = plant_->sim_time_s();
+      first_cmd_wall_ = Clock::now();
+    }
     if (!plant_->SetCommand(cmd) && plant_->commands_dropped_nonfinite() <= 10) {
       std::fprintf(stderr, "g1_sim: low_cmd seq %lld has a non-finite value: dropped, motors limp\n",
-                   static_cast<long long>(msg.seq));
+                   static_cast<long long>(seq));
     }
   }
+
+  // --dds: the commands waiting on rt/lowcmd (checked by DdsPort). Lockstep takes the first that
+  // echoes the published state's tick (g1_bridge --echo-tick), as the LCM path takes cmd.seq.
+  void HandleDds() {
+    DdsCommand c;
+    while (dds_->Take(&c)) {
+      if (args_.mode == Mode::kLockstep) {
+        if (got_cmd_ || !c.echo || c.echo_tick != dds_->tick()) {
+          ++cmd_ignored_;
+          continue;
+        }
+        got_cmd_ = true;
+      }
+      ApplyCommand(c.cmd, c.echo_tick);
+    }
+  }
+
+  void OnRemote(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    g1lcm::sim_remote_t msg;
+    if (!dds_ || !DecodeExactly(rbuf, &msg)) return;
+    dds_->SetRemote(reinterpret_cast<const uint8_t*>(msg.wireless_remote), 40);
+  }
+
+ public:
+  // --dds: states go to rt/lowstate, commands come from rt/lowcmd, the remote from G1_SIM_REMOTE.
+  void AttachDds(DdsPort* dds) {
+    dds_ = dds;
+    lcm_->subscribe("G1_SIM_REMOTE", &SimNode::OnRemote, this);
+  }
+
+ private:
 
   void OnControl(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     g1lcm::sim_control_t msg;
@@ -401,32 +481,129 @@ class SimNode {
   }
 
   void ReadKeys() {
-    char buf[64];
+    unsigned char buf[64];
     const ssize_t n = read(STDIN_FILENO, buf, sizeof(buf));
     if (n <= 0) {
       keyboard_ = false;
       return;
     }
+    int keys[64];
+    const int k = common::DecodeTerminalKeys(buf, static_cast<size_t>(n), keys, 64);
+    for (int i = 0; i < k; ++i) HandleKey(keys[i]);
+  }
+
+  // One key from the terminal or the viewer window (cpp/sim/sim_keys.h).
+  void HandleKey(int key) {
     const double j = args_.push_impulse_ns;
-    for (ssize_t k = 0; k < n; ++k) {
-      switch (buf[k]) {
-        case '1': plant_->ResetStand(); break;
-        case '2': plant_->ResetProne(); break;
-        case '3': plant_->ResetSupine(); break;
-        case '4': plant_->ResetFallen(args_.seed + (++fallen_count_)); break;
-        case '5': plant_->ResetSide(++side_count_); break;
-        case 'i': plant_->Push({j, 0, 0}); break;
-        case 'k': plant_->Push({-j, 0, 0}); break;
-        case 'j': plant_->Push({0, j, 0}); break;
-        case 'l': plant_->Push({0, -j, 0}); break;
-        case 'b': plant_->BandOn(); break;
-        case 'n': plant_->BandLower(args_.plant.band.lower_step_m); break;
-        case 'm': plant_->BandOff(); break;
-        case 'q': quit_ = true; break;
-        case 'h': std::fprintf(stderr, "%s", HelpText().c_str()); break;
-        default: break;
+    switch (KeyToSimAction(key)) {
+      case SimAction::kResetStand: plant_->ResetStand(); break;
+      case SimAction::kResetProne: plant_->ResetProne(); break;
+      case SimAction::kResetSupine: plant_->ResetSupine(); break;
+      case SimAction::kResetFallen: plant_->ResetFallen(args_.seed + (++fallen_count_)); break;
+      case SimAction::kResetSide: plant_->ResetSide(++side_count_); break;
+      case SimAction::kPushForward: plant_->Push({j, 0, 0}); break;
+      case SimAction::kPushBackward: plant_->Push({-j, 0, 0}); break;
+      case SimAction::kPushLeft: plant_->Push({0, j, 0}); break;
+      case SimAction::kPushRight: plant_->Push({0, -j, 0}); break;
+      case SimAction::kBandOn: plant_->BandOn(); break;
+      case SimAction::kBandLower: plant_->BandLower(args_.plant.band.lower_step_m); break;
+      case SimAction::kBandOff: plant_->BandOff(); break;
+      case SimAction::kToggleFollow:
+      case SimAction::kToggleContactPoints:
+      case SimAction::kToggleContactForces:
+        if (!viewer_) {
+          std::fprintf(stderr, "g1_sim: no viewer: '%c' changes nothing\n", key);
+        } else if (KeyToSimAction(key) == SimAction::kToggleFollow) {
+          viewer_->ToggleFollow();
+        } else if (KeyToSimAction(key) == SimAction::kToggleContactPoints) {
+          viewer_->ToggleContactPoints();
+        } else {
+          viewer_->ToggleContactForces();
+        }
+        break;
+      case SimAction::kPause:
+        if (args_.mode != Mode::kRealtime) {
+          std::fprintf(stderr, "g1_sim: pause only in --realtime (in lockstep g1_fsm would see a stale plant and damp)\n");
+        } else {
+          paused_ = !paused_;
+          std::fprintf(stderr, "g1_sim: %s at t=%.3f s\n", paused_ ? "paused (A: one step)" : "resumed",
+                       plant_->sim_time_s());
+        }
+        break;
+      case SimAction::kStep:
+        if (paused_) step_requested_ = true;
+        else std::fprintf(stderr, "g1_sim: A steps only while paused (Z pauses)\n");
+        break;
+      case SimAction::kHelp: std::fprintf(stderr, "%s", SimKeyHelp().c_str()); break;
+      case SimAction::kQuit: quit_ = true; break;
+      case SimAction::kNone: {
+        const std::string hint = SimUnboundKeyHint(key);
+        if (!hint.empty()) std::fprintf(stderr, "g1_sim: %s\n", hint.c_str());
+        break;
       }
     }
+  }
+
+  // G1_FSM_STATUS, for the viewer's overlay only.
+  void OnFsmStatus(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    g1lcm::fsm_status_t msg;
+    if (DecodeExactly(rbuf, &msg)) {
+      fsm_status_ = msg;
+      have_fsm_status_ = true;
+    }
+  }
+
+  ViewerOverlay Overlay() const {
+    using S = g1lcm::fsm_status_t;
+    ViewerOverlay o;
+    o.have_fsm = have_fsm_status_;
+    if (have_fsm_status_) {
+      const S& f = fsm_status_;
+      o.fsm_state = f.state == S::PASSIVE ? "PASSIVE" : f.state == S::STAND ? "STAND"
+                  : f.state == S::POLICY ? "POLICY" : f.state == S::FAST ? "FAST"
+                  : f.state == S::DAMP ? "DAMP" : "?";
+      o.fast_mode = f.fast_mode;
+      o.cmd[0] = f.cmd_vx;
+      o.cmd[1] = f.cmd_vy;
+      o.cmd[2] = f.cmd_wz;
+      static constexpr struct { int32_t bit; const char* name; } kFaults[] = {
+          {S::FAULT_STALE_STATE, "STALE_STATE"}, {S::FAULT_NAN_STATE, "NAN_STATE"},
+          {S::FAULT_NAN_ACTION, "NAN_ACTION"}, {S::FAULT_POLICY_ERROR, "POLICY_ERROR"},
+          {S::FAULT_ESTOP, "ESTOP"}, {S::FAULT_NOT_UPRIGHT, "NOT_UPRIGHT"}};
+      for (const auto& ft : kFaults) {
+        if (f.fault_bits & ft.bit) o.faults += (o.faults.empty() ? "" : "|") + std::string(ft.name);
+      }
+      if (o.faults.empty()) o.faults = f.fault_bits ? "other" : "none";
+    }
+    const Sample& t = plant_->Truth();
+    const double w = t.base_quat_wxyz[0], x = t.base_quat_wxyz[1], y = t.base_quat_wxyz[2], z = t.base_quat_wxyz[3];
+    const double yaw = std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z));
+    o.meas[0] = std::cos(yaw) * t.base_lin_vel_w[0] + std::sin(yaw) * t.base_lin_vel_w[1];
+    o.meas[1] = -std::sin(yaw) * t.base_lin_vel_w[0] + std::cos(yaw) * t.base_lin_vel_w[1];
+    o.meas[2] = t.base_ang_vel_b[2];
+    o.sim_time_s = plant_->sim_time_s();
+    o.paused = paused_;
+    o.follow = viewer_ && viewer_->follow();
+    o.mode = args_.mode == Mode::kRealtime ? "realtime" : args_.mode == Mode::kLockstep ? "lockstep" : "freerun";
+    return o;
+  }
+
+  // Draws a frame when one is due and takes the window's keys; closing the window quits.
+  void ViewerTick() {
+    if (!viewer_) return;
+    viewer_->Frame(plant_->model(), plant_->data(), Overlay(), false);
+    // No low state goes out while a frame is drawn: say so once if that nears g1_fsm's watchdog.
+    if (!slow_frame_warned_ && ++viewer_frames_seen_ > 1 &&  // the first frame uploads the model
+        viewer_->last_draw_s() * 1e6 > 0.5 * common::kFsmStaleLimitUs) {
+      slow_frame_warned_ = true;
+      std::fprintf(stderr,
+                   "g1_sim: viewer: a frame took %.0f ms to draw (software OpenGL?) and no low state goes out "
+                   "meanwhile; g1_fsm damps after %.0f ms without one: use a smaller window (--width 480 "
+                   "--height 270) or --headless\n",
+                   1e3 * viewer_->last_draw_s(), common::kFsmStaleLimitUs / 1e3);
+    }
+    for (int key : viewer_->TakeKeys()) HandleKey(key);
+    if (viewer_->ShouldClose()) quit_ = true;
   }
 
   lcm::LCM* lcm_;
@@ -448,7 +625,17 @@ class SimNode {
   uint64_t fallen_count_ = 0;
   uint64_t side_count_ = 0;
   g1lcm::low_state_t state_{};
+  DdsPort* dds_ = nullptr;
   g1lcm::sim_truth_t truth_{};
+  Viewer* viewer_;
+  g1lcm::fsm_status_t fsm_status_{};
+  bool have_fsm_status_ = false;
+  bool paused_ = false;
+  bool step_requested_ = false;
+  int64_t paused_ticks_ = 0;
+  bool screenshot_failed_ = false;
+  bool slow_frame_warned_ = false;
+  int64_t viewer_frames_seen_ = 0;
 };
 
 std::string DefaultModel() {
@@ -510,12 +697,43 @@ int Main(int argc, char** argv) {
   std::optional<RawTerminal> term;
   if (args.keyboard && isatty(STDIN_FILENO)) term.emplace();
   const bool keyboard = term && term->active();
+  // A viewer with --viewer, or by default when there is a display and a person at a terminal.
+  std::unique_ptr<Viewer> viewer;
+  std::string no_viewer = "--headless";
+  if (args.viewer || (!args.headless && isatty(STDIN_FILENO))) {
+    ViewerOptions vo;
+    vo.width = args.width;
+    vo.height = args.height;
+    vo.screenshot_path = args.screenshot_path;
+    viewer = Viewer::Open(plant->model(), vo, &no_viewer);
+    if (!viewer && args.viewer) {
+      std::fprintf(stderr, "g1_sim: --viewer: %s\n", no_viewer.c_str());
+      return 2;
+    }
+  } else if (!args.headless) {
+    no_viewer = "stdin is not a terminal; --viewer opens one";
+  }
   const char* mode = args.mode == Mode::kRealtime ? "realtime" : args.mode == Mode::kLockstep ? "lockstep" : "freerun";
-  std::fprintf(stderr, "g1_sim: %s, MuJoCo %s, dt %g s, %s, scenario %s, %s\n", model.c_str(),
+  std::fprintf(stderr, "g1_sim: %s, MuJoCo %s, dt %g s, %s, scenario %s, %s, %s\n", model.c_str(),
                mj_versionString(), plant->dt_s(), mode, ScenarioName(args.scenario),
-               keyboard ? "keyboard on (h: help)" : "no keyboard");
-  SimNode node(&lcm, plant.get(), args, keyboard);
-  return node.Run();
+               keyboard ? "keyboard on (H: help; Shift+letter)" : "no keyboard",
+               viewer ? "viewer on" : ("headless (" + no_viewer + ")").c_str());
+  SimNode node(&lcm, plant.get(), args, keyboard, viewer.get());
+  std::unique_ptr<DdsPort> dds;
+  if (args.dds.enabled) {
+    std::string why;
+    dds = DdsPort::Open(args.dds, &why);
+    if (!dds) {
+      std::fprintf(stderr, "g1_sim: %s\n", why.c_str());
+      return DdsPort::Built() ? 1 : 2;
+    }
+    node.AttachDds(dds.get());
+    std::fprintf(stderr, "g1_sim: DDS domain %d, interface %s, mode_machine %d: rt/lowstate out, rt/lowcmd in\n",
+                 args.dds.domain, args.dds.interface.c_str(), args.dds.mode_machine);
+  }
+  const int rc = node.Run();
+  if (dds) std::fprintf(stderr, "g1_sim: dds: %s\n", dds->Summary().c_str());
+  return rc;
 }
 
 }  // namespace

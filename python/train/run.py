@@ -1,6 +1,6 @@
 """Train the unified G1 policy with state-dependent AMP, or export a run's policy bundle.
 
-    python python/train/run.py [--preset smoke|full] [--envs N] [--max-iterations K] [--seed S]
+    python python/train/run.py --preset smoke|full [--envs N] [--max-iterations K] [--seed S]
                                [--out DIR] [--resume RUN_DIR] [--distributed] [--threads T]
                                [--save-interval K] [--device cpu|cuda] [--no-export]
                                [--set KEY=VALUE ...]
@@ -15,7 +15,10 @@ end, bundle/ (policy.onnx + bundle.json). ``--set`` changes any train config fie
 train_cfg.json and recorded in config_changes.jsonl with the iteration it took effect.
 ``--resume`` also takes a shipped policy folder (policies/g1_unified: train_cfg.json +
 checkpoint.pt) together with ``--out NEW_RUN_DIR``. Ctrl-C / SIGTERM finish the current iteration, save a checkpoint and exit 130/143.
-Bad arguments exit with status 2 and a message naming the argument.
+Bad arguments exit with status 2 and a message naming the argument. Without ``--preset`` (and
+without ``--resume``) the smoke preset runs, with a notice. One progress line per iteration of at
+most 120 columns, with an ETA (every term: progress.jsonl and TensorBoard). A clean exit removes
+RUN_DIR/run.lock.
 """
 
 from __future__ import annotations
@@ -57,7 +60,9 @@ def train_parser() -> argparse.ArgumentParser:
         description="Train the unified walk/run/recovery G1 policy with state-dependent AMP (rsl-rl-lib 5.5.1 PPO). "
                     "Subcommand: 'run.py export RUN_DIR [--out DIR] [--checkpoint FILE]' writes policy.onnx + bundle.json.",
     )
-    p.add_argument("--preset", choices=("smoke", "full"), default="full", help="configuration preset (default full)")
+    p.add_argument("--preset", choices=("smoke", "full"), default=None,
+                   help="configuration preset: smoke (< 3 min, what CI runs) or full (about 24 h on 2 cores); "
+                        "without it and without --resume, smoke, with a notice")
     p.add_argument("--envs", type=_positive_int("--envs"), default=None, help="robots per process (default: preset)")
     p.add_argument("--max-iterations", type=_positive_int("--max-iterations"), default=None,
                    help="total PPO iterations of the run, counting those before a resume (default: preset)")
@@ -65,6 +70,9 @@ def train_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, help="run directory (default runs/<utc time>_<preset>)")
     p.add_argument("--resume", type=Path, default=None, metavar="RUN_DIR",
                    help="continue RUN_DIR from its newest checkpoint with its saved configuration")
+    p.add_argument("--checkpoint", type=Path, default=None, metavar="CKPT",
+                   help="with --resume RUN_DIR: resume from this checkpoint instead of the newest (e.g. the "
+                        "newest intact one that the error names when the newest is corrupt)")
     p.add_argument("--distributed", action="store_true",
                    help="one learner per process under torchrun (gloo on CPU, NCCL on GPU)")
     p.add_argument("--threads", type=_positive_int("--threads"), default=None, help="physics worker threads per process")
@@ -115,6 +123,11 @@ def _build_cfg(args):
         except ValueError as e:  # bad JSON or an unknown/ill-typed config key
             raise UsageError(f"--resume: {cfg_path}: {e}") from e
     else:
+        if args.preset is None:
+            args.preset = "smoke"
+            if os.environ.get("RANK", "0") == "0":
+                print("run.py: no --preset given: training the smoke preset (< 3 min on 2 cores); the full "
+                      "training (about 24 h on 2 cores) is --preset full", flush=True)
         cfg = PRESETS[args.preset]()
     if args.envs is not None:
         cfg.runner.num_envs = args.envs
@@ -208,16 +221,23 @@ def _resume_source(args):
     if (src / CHECKPOINT_DIR).is_dir():
         if args.out is not None and args.out.resolve() != src.resolve():
             raise UsageError(f"--out: a resumed run stays in {src}; --out is only for resuming a policy folder")
-        return src, latest_checkpoint(src)
+        ckpt = args.checkpoint if args.checkpoint is not None else latest_checkpoint(src)
+        _check_resumable(src, ckpt, chosen=args.checkpoint is not None)
+        return src, ckpt
+    if args.checkpoint is not None:
+        raise UsageError("--checkpoint: only with --resume RUN_DIR (a policy folder has one checkpoint.pt)")
     if not (src / "checkpoint.pt").is_file():
         raise UsageError(f"--resume: {src} has neither {CHECKPOINT_DIR}/ nor checkpoint.pt")
     if args.out is None:
         raise UsageError(f"--resume {src} is a policy folder: give --out NEW_RUN_DIR to continue it there")
     if (args.out / CHECKPOINT_DIR).is_dir():
         raise UsageError(f"--out: {args.out} already has {CHECKPOINT_DIR}/; resume it directly")
-    import torch
+    from sdamp.amp.runner import CheckpointError, load_checkpoint
 
-    iters = int(torch.load(src / "checkpoint.pt", weights_only=False, map_location="cpu")["iter"])
+    try:
+        iters = int(load_checkpoint(src / "checkpoint.pt")["iter"])
+    except CheckpointError as e:
+        raise UsageError(f"--resume: {e}") from None
     (args.out / CHECKPOINT_DIR).mkdir(parents=True)
     for name in (*RECIPE_FILES, CONFIG_CHANGES):
         if (src / name).is_file():
@@ -227,6 +247,21 @@ def _resume_source(args):
     dst = args.out / CHECKPOINT_DIR / f"slim_{iters}.pt"
     shutil.copy2(src / "checkpoint.pt", dst)
     return args.out, dst
+
+
+def _check_resumable(run_dir: Path, ckpt: Path, chosen: bool) -> None:
+    """UsageError (one line) when ``ckpt`` cannot be read: it names the file and the newest
+    intact checkpoint, which ``--checkpoint`` resumes from."""
+    from sdamp.amp.runner import CheckpointError, load_checkpoint, newest_intact_checkpoint
+
+    try:
+        load_checkpoint(ckpt)
+    except CheckpointError as e:
+        what = "the chosen" if chosen else "the newest"
+        intact = newest_intact_checkpoint(run_dir, older_than=ckpt)
+        hint = (f"the newest intact one is {intact}: resume from it with --resume {run_dir} --checkpoint {intact}"
+                if intact is not None else f"no intact checkpoint in {run_dir / 'checkpoints'}")
+        raise UsageError(f"--resume: {what} checkpoint is corrupt: {e}; {hint}") from None
 
 
 def _layouts(old_env_overrides: dict, new_env_overrides: dict):
@@ -245,13 +280,11 @@ def _widen_if_needed(ckpt: Path, old: dict, new: dict, rank: int) -> Path:
     unchanged layout returns ``ckpt`` as it is."""
     if old == new:
         return ckpt
-    import torch
-
-    from sdamp.amp.runner import atomic_torch_save
+    from sdamp.amp.runner import atomic_torch_save, load_checkpoint
     from sdamp.amp.widen import LayoutError, widen_checkpoint
 
     try:
-        widened = widen_checkpoint(torch.load(ckpt, weights_only=False, map_location="cpu"), old, new)
+        widened = widen_checkpoint(load_checkpoint(ckpt), old, new)
     except LayoutError as e:
         raise UsageError(f"--set: {e}") from None
     if rank == 0:
@@ -410,7 +443,20 @@ def train(args) -> int:
         print(f"exported {out}", flush=True)
     if world > 1:
         torch.distributed.destroy_process_group()
+    _release_run_dir(lock, run_dir)
     return status
+
+
+def _release_run_dir(lock, run_dir: Path) -> None:
+    """On a clean exit (the end, or a stop that saved its checkpoint): remove RUN_DIR/run.lock and
+    release it. A crash leaves the file, whose lock the kernel releases with the process."""
+    if lock is None:
+        return
+    try:
+        (run_dir / LOCK_FILE).unlink()
+    except FileNotFoundError:
+        pass
+    lock.close()
 
 
 def export(args) -> int:

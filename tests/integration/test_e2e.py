@@ -15,6 +15,7 @@ import pytest
 
 import bench_sim as harness
 from sdamp.cmake_build import lcm_types
+from sdamp.robot import deploy
 
 pytestmark = [
     pytest.mark.skipif(not harness.in_netns(),
@@ -106,13 +107,15 @@ def test_fsm_stands_the_simulated_robot_estop_and_plant_loss(bundle):
         plant.send_signal(signal.SIGKILL)
         t_kill_us = time.monotonic_ns() // 1000
         plant.wait(timeout=5)
-        assert bus.wait(lambda: status().state == fsm_status_t.DAMP, 2.0), "g1_fsm did not enter DAMP"
+        # --sync: staleness is in the plant's time; a dead plant is caught by the wall-clock bound.
+        limit_us = deploy.FSM_SYNC_WALL_LIMIT_US
+        assert bus.wait(lambda: status().state == fsm_status_t.DAMP, limit_us / 1e6 + 5.0), "g1_fsm did not enter DAMP"
         damp = next(s for _, s, _ in bus.msgs["G1_FSM_STATUS"]
                     if s.utime >= t_kill_us and s.state == fsm_status_t.DAMP)
         delay_ms = (damp.utime - t_kill_us) / 1000.0
         print(f"e2e: plant killed -> g1_fsm DAMP after {delay_ms:.1f} ms (status utime)")
         assert damp.fault_bits & fsm_status_t.FAULT_STALE_STATE
-        assert delay_ms <= 100.0
+        assert delay_ms > limit_us / 1000.0 and damp.low_state_age_us > limit_us
     finally:
         if plant.poll() is None:
             harness.stop(plant)

@@ -114,3 +114,89 @@ def test_sim_dt_sets_g1_sims_step_and_is_noted(bundle, tmp_path):
         m = evaluate_backend(be, d, b, "quick", 0, tmp_path / "cpp", progress=False, scenarios=sc)
     assert (r.support_substeps[1:, 0] == decimation).all()
     assert f"g1_sim ran with --dt {sim_dt!r} s, not its default" in m["notes"]
+
+
+def test_a_trial_that_faults_at_any_point_is_rerun_and_reported(bundle, backend):
+    """Issue 32, item 6: g1_fsm --sync measures staleness in the plant's time; a plant silent for
+    longer than the wall-clock bound (FSM_SYNC_WALL_LIMIT_US) still damps. Whether that lands
+    mid-trial or on the POLICY request, the trial is re-run and ``reruns`` says which and why.
+    The bridge (this process) stalls the plant by sleeping: no low state reaches g1_fsm."""
+    import time
+
+    _, b = bundle
+    stall_s = deploy.FSM_SYNC_WALL_LIMIT_US / 1e6 + 1.5
+    s = short(b, "track_normal_vx+0.5_vy+0.0_wz+0.0", 0.6)
+    stalled = []
+
+    def stall_once(_data, info):
+        if info["t_s"] >= 0.3 and not stalled:
+            stalled.append(info["t_s"])
+            time.sleep(stall_s)
+
+    n0 = backend.retries
+    r = backend.run(s, on_step=stall_once)
+    assert len(r.t_s) == 30 and (r.fsm_state == 3).all()  # the kept attempt ran in POLICY throughout
+    assert backend.retries == n0 + 1
+    rerun = backend.reruns[-1]
+    assert rerun["trial"] == s.name and rerun["attempt"] == 1 and rerun["phase"] == "trial"
+    assert rerun["faults"] == ["STALE_STATE"] and rerun["t_s"] > stalled[0]
+
+    # The stall lands between the start's preparation and the POLICY request.
+    prepare = backend._prepare
+    calls = []
+
+    def prepare_then_stall(scenario):
+        ok = prepare(scenario)
+        if not calls:
+            calls.append(1)
+            time.sleep(stall_s)
+        return ok
+
+    backend._prepare = prepare_then_stall
+    try:
+        r = backend.run(s)
+    finally:
+        backend._prepare = prepare
+    assert len(r.t_s) == 30 and backend.retries == n0 + 2
+    assert backend.reruns[-1]["phase"] == "policy request" and backend.reruns[-1]["faults"] == ["STALE_STATE"]
+
+
+def test_a_foreign_bundles_standing_start_is_its_own_default_pose(bundle, tmp_path, monkeypatch):
+    """Issue 32, item 8: a bundle whose joints.default_pos is not the project's keyframe (the
+    legs of unitree_rl_lab's G1 velocity policy: hip pitch -0.1, knee 0.3, ankle pitch -0.2
+    rad) starts its standing trials in that pose on the floor, in both backends. Measured two
+    control periods after the reset (the stand hold shortened to 40 ms): the joints are at
+    default_pos and the base is still, where a reset to the keyframe had STAND snap the legs
+    0.18 rad (the base moving at 0.4 m/s: the lurch)."""
+    import shutil
+
+    import sdamp.eval.suites as suites
+    from sdamp.eval.backend_python import PythonBackend
+    from sdamp.eval.policy import load_bundle_json
+    from sdamp.eval.standing_start import default_pos_motor_order, standing_start_pose
+
+    d, b = bundle
+    foreign = tmp_path / "foreign"
+    shutil.copytree(d, foreign)
+    doc = json.loads((foreign / "bundle.json").read_text())
+    legs = {"hip_pitch": -0.1, "knee": 0.3, "ankle_pitch": -0.2}
+    for i, name in enumerate(doc["joint_names"]):
+        for part, q in legs.items():
+            if part in name:
+                doc["joints"]["default_pos"][i] = q
+    (foreign / "bundle.json").write_text(json.dumps(doc))
+    fb = load_bundle_json(foreign)
+    q = default_pos_motor_order(fb)
+    monkeypatch.setattr(suites, "STAND_HOLD_S", 2 * fb["timing"]["policy_dt_s"])
+    s = short(fb, "track_normal_vx+0.5_vy+0.0_wz+0.0", fb["timing"]["policy_dt_s"])
+    py = PythonBackend(foreign, fb).run(s)
+    with CppBackend(foreign, fb, build_dir=BUILD, log_dir=tmp_path, port_offset=40) as be:
+        pose = be.stand_pose
+        assert pose is not None and standing_start_pose(be.fk_model, b) is None  # ours: the keyframe
+        cpp = be.run(s)
+    for r in (py, cpp):
+        assert np.abs(r.joint_pos[0] - q).max() < 0.03
+        assert np.linalg.norm(r.base_pos_w[0, :2] - pose[0][:2]) < 1e-3
+        assert abs(r.base_pos_w[0, 2] - pose[0][2]) < 5e-3
+        assert np.linalg.norm(r.base_lin_vel_w[0]) < 0.1
+    assert np.abs(py.base_pos_w[0] - cpp.base_pos_w[0]).max() < 1e-3

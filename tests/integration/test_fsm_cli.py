@@ -105,3 +105,43 @@ def test_help_prints_usage_and_exits_0():
 def test_unwritable_log_exits_2(fixture_bundle_dir, tmp_path):
     r = run_fsm("--policy", str(fixture_bundle_dir), "--no-keyboard", "--log", str(tmp_path / "no" / "dir" / "f"))
     assert r.returncode == 2 and "--log" in r.stderr
+
+
+def _fifo_onnx(d: Path) -> str:
+    (d / "policy.onnx").unlink()
+    os.mkfifo(d / "policy.onnx")
+    return "policy.onnx: not a regular file (a FIFO)"
+
+
+def _dev_zero_onnx(d: Path) -> str:
+    (d / "policy.onnx").unlink()
+    (d / "policy.onnx").symlink_to("/dev/zero")
+    return "policy.onnx: resolves to /dev/zero, outside the bundle directory"
+
+
+def _huge_json(d: Path) -> str:
+    from sdamp.robot import deploy
+
+    os.truncate(d / "bundle.json", deploy.BUNDLE_JSON_MAX_BYTES + 1)
+    return f"bundle.json: {deploy.BUNDLE_JSON_MAX_BYTES + 1} bytes is more than the limit"
+
+
+def _nan_kp(d: Path) -> str:
+    b = json.loads((d / "bundle.json").read_text())
+    b["joints"]["kp"][3] = 123456.75
+    (d / "bundle.json").write_text(json.dumps(b).replace("123456.75", "NaN"))
+    return "bundle.json: joints.kp[3]: not finite (NaN)"
+
+
+@pytest.mark.parametrize("setup", [_fifo_onnx, _dev_zero_onnx, _huge_json, _nan_kp],
+                         ids=["onnx_fifo", "onnx_dev_zero", "json_too_big", "kp_nan"])
+def test_bundle_file_rules_exit_2_at_once_naming_the_file_and_field(fixture_bundle_dir, tmp_path, setup):
+    """A FIFO or /dev/zero as policy.onnx used to hang g1_fsm (reading forever); an oversize
+    bundle.json was parsed; NaN was reported by line and column. Each now exits 2 at once
+    (run_fsm's 20 s timeout would fail the test) with a message naming the file and field."""
+    bad = tmp_path / "bad"
+    shutil.copytree(fixture_bundle_dir, bad)
+    needle = setup(bad)
+    r = run_fsm("--policy", str(bad), "--no-keyboard")
+    assert r.returncode == 2, r.stderr
+    assert needle in r.stderr, r.stderr

@@ -54,13 +54,16 @@ class Lockstep:
         self.bus.listen("G1_LOW_STATE", msgs.low_state_t)
         self.bus.listen("G1_SIM_TRUTH", msgs.sim_truth_t)
         self.proc = harness.start_plant(self.url, "--lockstep", *args)
-        self.used = 0
+        self.last_seq = -1
 
     def next_state(self, timeout_s: float = 5.0):
+        """The newest low state with a seq above the last one returned. g1_sim --lockstep
+        re-sends its state after --resend wall seconds without a command (a loaded machine),
+        so the same seq may arrive more than once: taken once, by seq, never by arrival count."""
         states = self.bus.msgs["G1_LOW_STATE"]
-        assert self.bus.wait(lambda: len(states) > self.used, timeout_s), "no low_state from g1_sim"
-        _, s, raw = states[self.used]
-        self.used = len(states)
+        assert self.bus.wait(lambda: states and states[-1][1].seq > self.last_seq, timeout_s), "no low_state from g1_sim"
+        _, s, raw = max((m for m in states if m[1].seq > self.last_seq), key=lambda m: m[1].seq)
+        self.last_seq = s.seq
         return s, raw
 
     def truth(self, seq: int):
@@ -327,7 +330,11 @@ def test_realtime_paces_to_the_wall_clock_and_publishes_at_500_hz(msgs):
     err = proc.communicate()[1]
     assert proc.returncode == 0, err
     seqs = [m.seq for _, m, _ in bus.msgs["G1_LOW_STATE"]]
-    assert seqs == list(range(501))  # seq 0 at start, then one every 2 ms of simulated time for 1 s
+    # seq 0 at start, then one every 2 ms of simulated time for 1 s: 501 published. This process
+    # may miss some on a loaded machine (its socket buffer overflows while it is not scheduled),
+    # so the oracle is the plant's own count: the last seq, in order, none twice.
+    assert seqs[-1] == 500 and seqs == sorted(set(seqs)) and set(seqs) <= set(range(501))
+    assert len(seqs) >= 250, f"received only {len(seqs)} of 501 low states"
     assert wall >= 1.0  # paced: never faster than the wall clock
     rtf = float(re.search(r"real-time factor ([0-9.]+)", err).group(1))
     assert rtf <= 1.01

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -29,6 +30,7 @@ sdamp_cpp = cpp_module()
 ROOT = Path(__file__).resolve().parents[2]
 SUPPORTED_OPS = {"Gemm", "MatMul", "Add", "Sub", "Mul", "Div", "Relu", "Elu", "LeakyRelu", "Tanh", "Sigmoid",
                  "Identity", "Flatten", "Reshape", "Concat", "Clip", "Constant", "Squeeze", "Unsqueeze", "Neg"}
+assert bundle_mod.SUPPORTED_OPERATORS == SUPPORTED_OPS
 
 
 @pytest.fixture(scope="module")
@@ -249,10 +251,11 @@ def test_missing_and_corrupt_onnx_are_named(fixture_dir, tmp_path):
     sha = sdamp_cpp.sha256_hex(truncated)
     assert sha == __import__("hashlib").sha256(truncated).hexdigest()
     bad = _copy_with(fixture_dir, tmp_path / "trunc", _set("onnx/sha256", sha), onnx_bytes=truncated)
-    with pytest.raises(sdamp_cpp.BundleError, match=r"^policy\.onnx: "):
+    with pytest.raises(sdamp_cpp.BundleError, match=r"^policy\.onnx: ") as cpp_err:
         sdamp_cpp.PolicyRunner(str(bad))
-    with pytest.raises(BundleError, match=r"^policy\.onnx: onnxruntime cannot load it"):
+    with pytest.raises(BundleError, match=r"^policy\.onnx: ") as py_err:
         load_bundle(bad)
+    assert str(py_err.value).split(":")[:2] == str(cpp_err.value).split(":")[:2], (py_err.value, cpp_err.value)
 
 
 def test_fixture_cli_bad_arguments_exit_2(tmp_path):
@@ -339,8 +342,9 @@ def test_libonnx_1_12_accepts_our_export_and_refuses_the_dynamo_one(fixture_dir,
 
 
 def test_random_tree_mutations_python_and_cpp_agree(fixture_dir, tmp_path):
-    """Bounded fuzz of the JSON tree: both loaders accept or refuse the same documents, naming
-    the same field; only BundleError escapes."""
+    """Bounded fuzz of the JSON tree: both loaders (Python's load_bundle, C++'s loader with the
+    runner's graph checks and selftest) accept or refuse the same documents, naming the same
+    field; only BundleError escapes."""
     base = json.loads((fixture_dir / "bundle.json").read_text())
     onnx_bytes = (fixture_dir / "policy.onnx").read_bytes()
     rng = np.random.default_rng(2024)
@@ -366,11 +370,11 @@ def test_random_tree_mutations_python_and_cpp_agree(fixture_dir, tmp_path):
         (d / "policy.onnx").write_bytes(onnx_bytes)
         py_msg = cpp_msg = None
         try:
-            load_bundle(d, check_selftest=False)
+            load_bundle(d)
         except BundleError as e:
             py_msg = str(e)
         try:
-            sdamp_cpp.load_bundle(str(d))
+            sdamp_cpp.PolicyRunner(str(d))  # the C++ loader, then its graph checks and selftest
         except sdamp_cpp.BundleError as e:
             cpp_msg = str(e)
         assert (py_msg is None) == (cpp_msg is None), (py_msg, cpp_msg)
@@ -412,3 +416,147 @@ def test_committed_policy_loads_and_passes_its_selftest_in_python_and_cpp():
     assert {k: clock[k] for k in want} == want
     cpp_clock = sdamp_cpp.load_bundle(str(folder))["terms"][-1]
     assert {k: cpp_clock[k] for k in want} == want
+
+
+# --- The bundle's files and its ONNX graph: both loaders, the same rules and the same message. ---
+
+def _text_with(fixture_dir: Path, dst: Path, path: str, token: str) -> None:
+    """The fixture's bundle.json with the number at ``path`` written as the raw token (NaN, 1e999)."""
+    marker = 123456.75
+    _copy_with(fixture_dir, dst, _set(path, marker))
+    text = (dst / "bundle.json").read_text()
+    assert text.count(repr(marker)) == 1
+    (dst / "bundle.json").write_text(text.replace(repr(marker), token))
+
+
+def _with_graph(fixture_dir: Path, dst: Path, build) -> None:
+    """The fixture with policy.onnx replaced by the graph ``build(obs_dim)`` (onnx.helper) and
+    onnx.sha256 updated: valid JSON, a graph the C++ evaluator must refuse."""
+    from onnx import helper
+
+    dim = json.loads((fixture_dir / "bundle.json").read_text())["observation"]["dim"]
+    graph = build(dim, helper)
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)], ir_version=8)
+    data = model.SerializeToString()
+    _copy_with(fixture_dir, dst, _set("onnx/sha256", __import__("hashlib").sha256(data).hexdigest()), onnx_bytes=data)
+
+
+def _gemm_graph(in_dim: int, out_dim: int, in_name: str = "obs"):
+    def build(dim, helper):
+        w = helper.make_tensor("W", onnx.TensorProto.FLOAT, [in_dim, out_dim], [0.01] * (in_dim * out_dim))
+        node = helper.make_node("Gemm", [in_name, "W"], ["actions"])
+        return helper.make_graph([node], "g", [helper.make_tensor_value_info(in_name, onnx.TensorProto.FLOAT, [1, in_dim])],
+                                 [helper.make_tensor_value_info("actions", onnx.TensorProto.FLOAT, [1, "n"])], [w])
+    return build
+
+
+def _conv_graph(dim, helper):
+    w = helper.make_tensor("W", onnx.TensorProto.FLOAT, [29, 1, 1], [0.5] * 29)
+    node = helper.make_node("Conv", ["obs", "W"], ["actions"])
+    return helper.make_graph([node], "g", [helper.make_tensor_value_info("obs", onnx.TensorProto.FLOAT, [1, dim])],
+                             [helper.make_tensor_value_info("actions", onnx.TensorProto.FLOAT, [1, 29])], [w])
+
+
+def _fifo(fixture_dir, dst):
+    _copy_with(fixture_dir, dst)
+    (dst / "policy.onnx").unlink()
+    os.mkfifo(dst / "policy.onnx")
+
+
+def _link_onnx_to(target):
+    def setup(fixture_dir, dst):
+        _copy_with(fixture_dir, dst)
+        (dst / "policy.onnx").unlink()
+        (dst / "policy.onnx").symlink_to(target(dst))
+    return setup
+
+
+def _outside_copy(dst: Path) -> Path:
+    other = dst.parent / (dst.name + "_outside")
+    other.mkdir()
+    shutil.copy(dst.parent / "src_onnx", other / "policy.onnx")
+    return other / "policy.onnx"
+
+
+def _json_outside(fixture_dir, dst):
+    _copy_with(fixture_dir, dst)
+    other = dst.parent / (dst.name + "_outside")
+    other.mkdir()
+    (dst / "bundle.json").rename(other / "bundle.json")
+    (dst / "bundle.json").symlink_to(other / "bundle.json")
+
+
+def _grow(name: str, size: int):
+    def setup(fixture_dir, dst):
+        _copy_with(fixture_dir, dst)
+        os.truncate(dst / name, size)  # sparse: no disk space
+    return setup
+
+
+def _deep(fixture_dir, dst):
+    _copy_with(fixture_dir, dst)
+    text = (dst / "bundle.json").read_text().rstrip()
+    assert text.endswith("}")
+    (dst / "bundle.json").write_text(text[:-1] + ', "deep": ' + "[" * 100_000 + "]" * 100_000 + "}")
+
+
+JSON_MAX, ONNX_MAX = deploy.BUNDLE_JSON_MAX_BYTES, deploy.BUNDLE_ONNX_MAX_BYTES
+FILE_CASES = [
+    # (id, setup(fixture_dir, dst), expected message prefix, the C++ entry that must refuse it)
+    ("onnx_fifo", _fifo, "policy.onnx: not a regular file (a FIFO)", "load"),
+    ("onnx_link_dev_zero", _link_onnx_to(lambda d: Path("/dev/zero")),
+     "policy.onnx: resolves to /dev/zero, outside the bundle directory", "load"),
+    ("onnx_link_outside", _link_onnx_to(_outside_copy), "policy.onnx: resolves to ", "load"),
+    ("onnx_link_inside", _link_onnx_to(lambda d: (shutil.copy(d / ".." / "src_onnx", d / "real.onnx"), "real.onnx")[1]),
+     None, "load"),
+    ("json_link_outside", _json_outside, "bundle.json: resolves to ", "load"),
+    ("json_too_big", _grow("bundle.json", JSON_MAX + 1),
+     f"bundle.json: {JSON_MAX + 1} bytes is more than the limit of {JSON_MAX} bytes", "load"),
+    ("onnx_too_big", _grow("policy.onnx", ONNX_MAX + 1),
+     f"policy.onnx: {ONNX_MAX + 1} bytes is more than the limit of {ONNX_MAX} bytes", "load"),
+    ("kp_nan", lambda f, d: _text_with(f, d, "joints/kp/3", "NaN"), "bundle.json: joints.kp[3]: not finite", "load"),
+    ("kd_1e999", lambda f, d: _text_with(f, d, "joints/kd/0", "1e999"), "bundle.json: joints.kd[0]: not finite", "load"),
+    ("obs_minus_infinity", lambda f, d: _text_with(f, d, "selftest/obs/5", "-Infinity"),
+     "bundle.json: selftest.obs[5]: not finite", "load"),
+    ("json_100k_deep", _deep, "bundle.json: (top level): arrays and objects nested deeper than "
+     f"{deploy.BUNDLE_JSON_MAX_DEPTH} levels", "load"),
+    ("conv_graph", lambda f, d: _with_graph(f, d, _conv_graph), "policy.onnx: node 0 (Conv): unsupported operator Conv",
+     "runner"),
+    ("input_dim", lambda f, d: _with_graph(f, d, _gemm_graph(383, 29)), "policy.onnx: input 'obs' has dim 383, expected 384",
+     "runner"),
+    ("input_name", lambda f, d: _with_graph(f, d, _gemm_graph(384, 29, "x")), "policy.onnx: input name is 'x', expected 'obs'",
+     "runner"),
+    ("output_dim", lambda f, d: _with_graph(f, d, _gemm_graph(384, 28)),
+     "policy.onnx: output 'actions' has shape [1, 28], expected 29 values", "runner"),
+]
+
+
+@pytest.mark.parametrize("setup,expected,cpp_entry", [c[1:] for c in FILE_CASES], ids=[c[0] for c in FILE_CASES])
+def test_python_and_cpp_loaders_apply_the_same_file_and_graph_rules(fixture_dir, tmp_path, setup, expected, cpp_entry):
+    """Every case in both loaders: the same BundleError (never a hang, a raw exception or a
+    parser's line and column), named by file and field; a symlink inside the directory is fine."""
+    import signal
+
+    shutil.copy(fixture_dir / "policy.onnx", tmp_path / "src_onnx")
+    bad = tmp_path / "bad"
+    setup(fixture_dir, bad)
+    cpp_load = sdamp_cpp.load_bundle if cpp_entry == "load" else sdamp_cpp.PolicyRunner
+    old = signal.signal(signal.SIGALRM, lambda *_: (_ for _ in ()).throw(TimeoutError("a loader blocked")))
+    signal.alarm(60)
+    try:
+        if expected is None:
+            load_bundle(bad)
+            sdamp_cpp.PolicyRunner(str(bad))
+            return
+        with pytest.raises(BundleError) as py_err:
+            load_bundle(bad)
+        with pytest.raises(sdamp_cpp.BundleError) as cpp_err:
+            cpp_load(str(bad))
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    assert str(py_err.value).startswith(expected), str(py_err.value)
+    assert str(cpp_err.value).startswith(expected), str(cpp_err.value)
+    assert str(py_err.value).split(":")[:2] == str(cpp_err.value).split(":")[:2]
+    if "resolves to" in expected:
+        assert "outside the bundle directory" in str(py_err.value) and "outside the bundle directory" in str(cpp_err.value)

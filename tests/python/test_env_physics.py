@@ -141,3 +141,37 @@ def test_amp_features_equal_motion_library_features():
     ref = amp_features(qpos, qvel, key_body_pos_b(load_model(), qpos))
     np.testing.assert_allclose(obs["amp"].numpy(), ref.astype(np.float32), atol=1e-5)
     env.close()
+
+
+def test_domain_randomization_redrawn_per_episode_reaches_the_robots_models():
+    # domain_rand.redraw_per_episode: a reset robot gets new friction, masses, COM, gains and motor
+    # strength, in its own model copy (what the physics steps) and in env.params (what the critic
+    # and the torque record read); robots that were not reset keep theirs.
+    from sdamp.envs.g1_env import G1Env
+
+    cfg = small_cfg(3, dr=True)
+    cfg.domain_rand.redraw_per_episode = True
+    env = G1Env(cfg)
+    before = {k: getattr(env.params, k).copy() for k in ("friction", "kp", "effort", "base_mass_add_kg")}
+    mass_before = [m.body_mass.copy() for m in env.physics._model_list]
+    env._reset(np.array([1]))
+    for k, old in before.items():
+        new = getattr(env.params, k)
+        assert not np.allclose(new[1], old[1]), k
+        np.testing.assert_array_equal(np.delete(new, 1, axis=0), np.delete(old, 1, axis=0))
+    m1 = env.physics._model_list[1]
+    aids = env.layout.actuator_ids
+    assert m1.geom_friction[0, 0] == env.params.friction[1]
+    np.testing.assert_array_equal(m1.actuator_gainprm[aids, 0], env.params.kp[1])
+    np.testing.assert_array_equal(m1.actuator_forcerange[aids, 1], env.params.effort[1])
+    np.testing.assert_array_equal(env._kp[1, 0], env.params.kp[1])  # the env's PD view follows
+    assert not np.allclose(m1.body_mass, mass_before[1])
+    np.testing.assert_array_equal(env.physics._model_list[0].body_mass, mass_before[0])
+    env.close()
+    # Off (the default): a reset keeps the robot's parameters.
+    cfg.domain_rand.redraw_per_episode = False
+    env = G1Env(cfg)
+    kp = env.params.kp.copy()
+    env._reset(np.array([1]))
+    np.testing.assert_array_equal(env.params.kp, kp)
+    env.close()

@@ -1,5 +1,7 @@
 """Checkpoints: round trip of every piece of state, exact resume, atomic files, stop on request."""
 
+from pathlib import Path
+
 import pytest
 import torch
 
@@ -91,7 +93,8 @@ def test_stop_request_saves_a_checkpoint_and_ends(tmp_path):
     r.learn(50)
     assert r.current_learning_iteration == 1
     assert latest_checkpoint(tmp_path / "x").name == "model_1.pt"
-    assert lines[0].startswith("it 1/50 |") and "steps/s" in lines[0] and "rec " in lines[0]
+    assert lines[0].startswith("it 1/50 ETA ") and "steps/s" in lines[0] and "rec " in lines[0]
+    assert len(lines[0]) <= 120
 
 
 def test_only_the_newest_checkpoints_are_kept(tmp_path):
@@ -100,3 +103,106 @@ def test_only_the_newest_checkpoints_are_kept(tmp_path):
     r.learn(9)  # saves at 2, 4, 6, 8 and at the end (9)
     names = sorted((tmp_path / "k" / "checkpoints").glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
     assert [p.name for p in names] == ["model_6.pt", "model_8.pt", "model_9.pt"]
+
+
+class _RunsCode:
+    """A pickle payload: unpickling it calls ``open(marker, "w")`` (what a booby-trapped
+    checkpoint would do with os.system)."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_checkpoints_load_with_weights_only_so_a_pickle_cannot_run_code(tmp_path):
+    """Issue 32, item 5: every checkpoint load is torch.load(weights_only=True); a checkpoint
+    carrying code is refused with one line naming the file, and the code never runs."""
+    from sdamp.amp.runner import CheckpointError, load_checkpoint
+
+    marker = tmp_path / "ran"
+    evil = tmp_path / "evil.pt"
+    torch.save({"iter": 1, "payload": _RunsCode(marker)}, evil)
+    with pytest.raises(CheckpointError, match=rf"^{evil}: not a readable checkpoint \(") as err:
+        load_checkpoint(evil)
+    assert "\n" not in str(err.value)
+    assert not marker.exists(), "unpickling ran code"
+    r = _make(tmp_path / "ok")
+    with pytest.raises(CheckpointError):
+        r.load(evil)
+    assert not marker.exists()
+    # A real checkpoint (numpy RNG state included) loads under weights_only.
+    r.learn(1)
+    assert load_checkpoint(latest_checkpoint(tmp_path / "ok"))["iter"] == 1
+    # Every load site of the training and tools code goes through load_checkpoint.
+    import pathlib
+    root = pathlib.Path(__file__).resolve().parents[2]
+    offenders = [str(p.relative_to(root)) for d in ("python/train", "tools") for p in (root / d).rglob("*.py")
+                 if "weights_only=False" in p.read_text()]
+    assert offenders == [], offenders
+
+
+def test_a_corrupt_newest_checkpoint_names_the_newest_intact_one_and_resume_can_use_it(tmp_path):
+    """Issue 32, item 5: --resume with a truncated newest checkpoint exits 2 with one line that
+    names the file and the newest intact checkpoint; --checkpoint resumes from that one."""
+    import argparse
+    import subprocess
+    import sys
+
+    import importlib.util
+
+    from sdamp.amp.runner import CheckpointError, load_checkpoint, newest_intact_checkpoint
+
+    root = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("run_py", root / "python" / "train" / "run.py")
+    run_py = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(run_py)
+
+    run_dir = tmp_path / "run"
+    r = _make(run_dir)
+    r.learn(4)  # model_2.pt, model_4.pt and their slim twins
+    (run_dir / "train_cfg.json").write_text("{}")
+    newest = latest_checkpoint(run_dir)
+    assert newest.name == "model_4.pt"
+    data = newest.read_bytes()
+    newest.write_bytes(data[: len(data) // 2])
+    with pytest.raises(CheckpointError, match=rf"^{newest}: not a readable checkpoint"):
+        load_checkpoint(newest)
+    intact = run_dir / "checkpoints" / "slim_4.pt"  # the newest that reads: model_4.pt's slim twin
+    assert newest_intact_checkpoint(run_dir) == intact
+    intact.unlink()
+    intact = run_dir / "checkpoints" / "model_2.pt"
+    assert newest_intact_checkpoint(run_dir) == intact
+
+    p = subprocess.run([sys.executable, str(root / "python" / "train" / "run.py"), "--resume", str(run_dir),
+                        "--preset", "smoke"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2, p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, p.stderr
+    assert str(newest) in lines[0] and "corrupt" in lines[0]
+    assert f"--checkpoint {intact}" in lines[0]
+    args = argparse.Namespace(resume=run_dir, out=None, checkpoint=intact)
+    assert run_py._resume_source(args) == (run_dir, intact)
+    r2 = _make(tmp_path / "r2", seed=3)
+    r2.load(args.checkpoint)
+    assert r2.current_learning_iteration == 2
+
+
+def test_checkpoint_save_fsyncs_the_file_before_the_rename(tmp_path, monkeypatch):
+    """Issue 32, item 5: atomic_torch_save fsyncs the temp file, renames, then fsyncs the folder."""
+    import os
+
+    from sdamp.amp import runner as runner_mod
+
+    events = []
+    real_fsync, real_replace = os.fsync, os.replace
+    monkeypatch.setattr(runner_mod.os, "fsync", lambda fd: (events.append(("fsync", os.path.realpath(f"/proc/self/fd/{fd}"))),
+                                                             real_fsync(fd))[1])
+    monkeypatch.setattr(runner_mod.os, "replace", lambda a, b: (events.append(("replace", str(b))), real_replace(a, b))[1])
+    target = tmp_path / "c" / "model_1.pt"
+    runner_mod.atomic_torch_save({"iter": 1, "w": torch.ones(3)}, target)
+    kinds = [e[0] for e in events]
+    assert kinds == ["fsync", "replace", "fsync"], events
+    assert ".model_1.pt.tmp." in events[0][1] and events[2][1] == str(target.parent)
+    assert runner_mod.load_checkpoint(target)["iter"] == 1

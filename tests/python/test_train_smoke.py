@@ -37,9 +37,11 @@ def test_smoke_preset_trains_checkpoints_exports_and_resumes(tmp_path):
     print(f"\nsmoke run wall time: {wall:.1f} s")
     assert out.returncode == 0, out.stderr[-3000:]
     lines = [ln for ln in out.stdout.splitlines() if ln.startswith("it ")]
-    assert len(lines) == 20 and lines[-1].startswith("it 20/20 |")
-    for key in ("steps/s", "task", "style", "D_loco e/p", "D_rec e/p", "rec ", "track_err_xy_normal="):
+    assert len(lines) == 20 and lines[-1].startswith("it 20/20 ETA 0:00:00 |")
+    for key in ("ETA ", "steps/s", "task", "style", "D loco ", " rec ", "rec ", "trk "):
         assert key in lines[0], key
+    assert all(len(ln) <= 120 for ln in lines), max(lines, key=len)
+    assert not (run / "run.lock").exists(), "a clean exit leaves no run.lock"
     ckpts = sorted(p.name for p in (run / "checkpoints").iterdir())
     assert ckpts == ["model_10.pt", "model_20.pt", "slim_10.pt", "slim_20.pt"]
     assert list(run.glob("events.out.tfevents.*"))
@@ -54,7 +56,7 @@ def test_smoke_preset_trains_checkpoints_exports_and_resumes(tmp_path):
     out, wall = _run("--resume", str(run), "--max-iterations", "22", "--no-export")
     print(f"resume (2 iterations) wall time: {wall:.1f} s")
     assert out.returncode == 0, out.stderr[-3000:]
-    assert "resumed" in out.stdout and "it 22/22 |" in out.stdout
+    assert "resumed" in out.stdout and "it 22/22 ETA" in out.stdout
     progress = _progress(run)
     assert [r["iteration"] for r in progress][-2:] == [21, 22]
     assert progress[-1]["total_steps"] == 22 * 32 * 24
@@ -96,7 +98,7 @@ def test_torchrun_two_processes_on_the_real_env(tmp_path):
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=SMOKE_LIMIT_S, cwd=ROOT)
     print(f"\ntorchrun 2 x 8 robots, 2 iterations: {time.time() - t0:.1f} s")
     assert out.returncode == 0, out.stderr[-3000:]
-    assert "8 robots x 2 processes" in out.stdout and "it 2/2 |" in out.stdout
+    assert "8 robots x 2 processes" in out.stdout and "it 2/2 ETA" in out.stdout
     assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["model_2.pt", "model_2.rank1.pt", "slim_2.pt"]
 
 
@@ -173,7 +175,7 @@ def test_a_shipped_policy_folder_resumes_into_a_new_run_with_its_recipe_and_hist
                   "--set", "amp.disc.gp_weight=20", "--set", "ppo.schedule=fixed", "--set", "ppo.learning_rate=0.002",
                   "--set", "policy.init_noise_std=0.3")
     assert out.returncode == 0, out.stderr[-3000:]
-    assert "slim checkpoint" in out.stdout and "it 5/5 |" in out.stdout
+    assert "slim checkpoint" in out.stdout and "it 5/5 ETA" in out.stdout
     assert "env overrides in effect (1): terminations.long_down_s=2.5\n" in out.stdout  # kept from the recipe
     assert [r["iteration"] for r in _progress(new)] == [1, 2, 3, 4, 5]
     assert [r["learning_rate"] for r in _progress(new)][3:] == [0.002, 0.002]  # a --set rate wins over the checkpoint's
@@ -213,3 +215,14 @@ def test_a_shipped_policy_folder_resumes_into_a_new_run_with_its_recipe_and_hist
                   "--set", "env.rewards.weights.gait_contact=0.5")
     assert out.returncode == 2 and "needs a fresh run dir" in out.stderr, out.stderr[-2000:]
     assert (new / "train_cfg.json").read_text() == recipe
+
+
+def test_without_a_preset_the_smoke_run_starts_with_a_notice_and_a_clean_exit_removes_run_lock(tmp_path):
+    run = tmp_path / "nopreset"
+    out, _ = _run("--out", str(run), "--max-iterations", "1", "--no-export")
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "no --preset given: training the smoke preset" in out.stdout
+    assert "preset smoke" in out.stdout
+    lines = [ln for ln in out.stdout.splitlines() if ln.startswith("it ")]
+    assert len(lines) == 1 and lines[0].startswith("it 1/1 ETA 0:00:00 |") and len(lines[0]) <= 120, lines
+    assert not (run / "run.lock").exists()

@@ -1,8 +1,11 @@
 #include "bundle.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <random>
 #include <string>
@@ -215,7 +218,7 @@ TEST(Bundle, MissingFilesAreNamed) {
     LoadBundle(empty);
     FAIL() << "loaded an empty directory";
   } catch (const BundleError& e) {
-    EXPECT_EQ(std::string(e.what()), empty + "/bundle.json: cannot read file");
+    EXPECT_EQ(std::string(e.what()).rfind("bundle.json: cannot read file " + empty + "/bundle.json", 0), 0u) << e.what();
   }
   const std::string dir = testing::MakeTempDir();
   testing::WriteBundleDir(dir, testing::ValidBundleJson(), kOnnxBytes);
@@ -340,6 +343,87 @@ TEST(Quat, RotateInverseUndoesRotation) {
   const float broken[4] = {0, 0, 0, 0};
   ProjectedGravity(broken, v_b);
   EXPECT_TRUE(std::isnan(v_b[0]) && std::isnan(v_b[1]) && std::isnan(v_b[2]));
+}
+
+}  // namespace
+}  // namespace g1::common
+
+namespace g1::common {
+namespace {
+
+// Loads dir and returns the error ("" if it loaded).
+std::string LoadError(const std::string& dir) {
+  try {
+    LoadBundle(dir);
+  } catch (const BundleError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string WithText(const std::string& text) {
+  const std::string dir = testing::MakeTempDir();
+  testing::WriteFile(dir + "/bundle.json", text);
+  testing::WriteFile(dir + "/policy.onnx", kOnnxBytes);
+  return LoadError(dir);
+}
+
+TEST(BundleFiles, OnnxFifoIsRefusedWithoutBlocking) {
+  const std::string dir = testing::MakeTempDir();
+  testing::WriteBundleDir(dir, testing::ValidBundleJson(), kOnnxBytes);
+  std::remove((dir + "/policy.onnx").c_str());
+  ASSERT_EQ(mkfifo((dir + "/policy.onnx").c_str(), 0600), 0);
+  EXPECT_EQ(LoadError(dir), "policy.onnx: not a regular file (a FIFO)");
+}
+
+TEST(BundleFiles, SymlinksMustStayInsideTheBundleDirectory) {
+  const std::string dir = testing::MakeTempDir();
+  testing::WriteBundleDir(dir, testing::ValidBundleJson(), kOnnxBytes);
+  std::rename((dir + "/policy.onnx").c_str(), (dir + "/real.onnx").c_str());
+  ASSERT_EQ(symlink("real.onnx", (dir + "/policy.onnx").c_str()), 0);
+  EXPECT_EQ(LoadError(dir), "");  // a link inside the directory is fine
+  std::remove((dir + "/policy.onnx").c_str());
+  ASSERT_EQ(symlink("/dev/zero", (dir + "/policy.onnx").c_str()), 0);
+  EXPECT_EQ(LoadError(dir).rfind("policy.onnx: resolves to /dev/zero, outside the bundle directory ", 0), 0u)
+      << LoadError(dir);
+  const std::string other = testing::MakeTempDir();
+  testing::WriteFile(other + "/policy.onnx", kOnnxBytes);
+  std::remove((dir + "/policy.onnx").c_str());
+  ASSERT_EQ(symlink((other + "/policy.onnx").c_str(), (dir + "/policy.onnx").c_str()), 0);
+  EXPECT_NE(LoadError(dir).find("outside the bundle directory"), std::string::npos) << LoadError(dir);
+}
+
+TEST(BundleFiles, OversizeJsonIsRefusedBeforeParsing) {
+  const std::string dir = testing::MakeTempDir();
+  testing::WriteBundleDir(dir, testing::ValidBundleJson(), kOnnxBytes);
+  ASSERT_EQ(truncate((dir + "/bundle.json").c_str(), kBundleJsonMaxBytes + 1), 0);
+  EXPECT_EQ(LoadError(dir), "bundle.json: " + std::to_string(kBundleJsonMaxBytes + 1) +
+                                " bytes is more than the limit of " + std::to_string(kBundleJsonMaxBytes) +
+                                " bytes");
+}
+
+TEST(BundleFiles, NonFiniteNumbersAreNamedByField) {
+  const std::string text = testing::ValidBundleJson().dump();
+  // joints.kp[3] of the fixture: replace the 4th number of the kp array.
+  auto with_kp3 = [&](const std::string& token) {
+    json j = testing::ValidBundleJson();
+    j["joints"]["kp"][3] = 12345.5;
+    std::string t = j.dump();
+    const size_t at = t.find("12345.5");
+    return t.replace(at, 7, token);
+  };
+  EXPECT_EQ(WithText(with_kp3("NaN")), "bundle.json: joints.kp[3]: not finite (NaN)");
+  EXPECT_EQ(WithText(with_kp3("1e999")), "bundle.json: joints.kp[3]: not finite (1e999)");
+  EXPECT_EQ(WithText(with_kp3("-Infinity")), "bundle.json: joints.kp[3]: not finite (-Infinity)");
+  EXPECT_EQ(WithText(text.substr(0, text.size() / 2)).rfind("bundle.json: not valid JSON: ", 0), 0u);
+}
+
+TEST(BundleFiles, DeepNestingIsRefusedWithoutRecursion) {
+  json j = testing::ValidBundleJson();
+  std::string t = j.dump();
+  t.insert(t.size() - 1, ", \"deep\": " + std::string(100000, '[') + std::string(100000, ']'));
+  EXPECT_EQ(WithText(t), "bundle.json: (top level): arrays and objects nested deeper than " +
+                             std::to_string(kBundleJsonMaxDepth) + " levels");
 }
 
 }  // namespace

@@ -1,8 +1,10 @@
 include(GoogleTest)
 add_executable(fsm_test
   fsm_test.cc
+  fsm_safety_test.cc
   messages_test.cc
   operator_input_test.cc
+  status_line_test.cc
   transition_doc_test.cc
 )
 target_link_libraries(fsm_test PRIVATE g1_fsm_core GTest::gtest_main)

@@ -394,9 +394,12 @@ TEST(Fsm, EstopWorksFromEveryStateEvenWithAFullOperatorQueue) {
     SCOPED_TRACE(StateName(from));
     Harness h;
     h.DriveTo(from);
-    OperatorInput noise;
-    noise.velocity_update = VelocityUpdate::kAdd;
-    for (int i = 0; i < 200; ++i) h.Send(noise);
+    // Distinct requests that do not coalesce: more than the queue holds.
+    for (int i = 0; i < 2 * common::kFsmOperatorQueueSize; ++i) {
+      OperatorInput noise;
+      noise.request = i % 2 ? StateRequest::kStand : StateRequest::kPassive;
+      h.Send(noise);
+    }
     OperatorInput stop;
     stop.estop = true;
     h.Send(stop);

@@ -91,6 +91,10 @@ def atomic_torch_save(obj, path: Path) -> None:
         os.close(fd)
 
 
+# The progress line's width (format_line): fits a 120-column terminal.
+LINE_COLUMNS = 120
+
+
 class CheckpointError(RuntimeError):
     """A checkpoint that cannot be read: the message is one line naming the file."""
 
@@ -370,23 +374,33 @@ class AmpRunner(OnPolicyRunner):
 
     @staticmethod
     def format_line(r: dict, total_it: int) -> str:
-        """One progress line: steps/s, task and style reward, D accuracies, gate, env terms."""
+        """One progress line of at most LINE_COLUMNS characters: iteration and ETA (the run's mean
+        wall time per iteration so far, times the iterations left), env steps/s, task and style
+        reward, the two discriminators' accuracies on expert / policy samples, the recovery
+        branch's share of the gate, the normal-mode tracking error and, when it fits, the fallen
+        share. Every reward term, loss and diagnostic is in progress.jsonl and TensorBoard."""
         def acc(key: str) -> str:
             if r.get(f"loss/{key}/trained", 0.0) == 0.0 or f"loss/{key}/acc_expert" not in r:
                 return "-/-"
-            return f"{r[f'loss/{key}/acc_expert']:.2f}/{r[f'loss/{key}/acc_policy']:.2f}"
-        env_terms = " ".join(
-            f"{k[len('env/Env/'):].removeprefix('rew_')}={v:.3g}" for k, v in r.items()
-            if k.startswith("env/Env/rew_") or k.startswith("env/Env/track_err")
-            or k in ("env/Env/fallen_frac", "env/Env/falls_per_s_upright_starts", "env/Env/fall_curriculum_level",
-                     "env/Env/fallen_starts_stood", "env/Env/assist_level", "env/Env/assist_pulled_frac")
-        ) or " ".join(f"{k[4:]}={v:.3g}" for k, v in r.items() if k.startswith("env/"))
-        return (
-            f"it {r['iteration']}/{total_it} | {r['steps_per_s']:.0f} steps/s | task {r['task_reward']:+.4f}"
-            f" style {r['style_reward']:.3f} (+{r['style_reward_scaled']:.4f}) | D_loco e/p {acc('loco')}"
-            f" D_rec e/p {acc('rec')} | rec {100 * r['gate_rec_fraction']:.1f}% | {env_terms}"
-            f" | {r['wall_s']:.1f}s"
-        )
+            return f"{r[f'loss/{key}/acc_expert']:.2f}/{r[f'loss/{key}/acc_policy']:.2f}".replace("0.", ".")
+
+        def hms(s: float) -> str:
+            s = int(round(max(s, 0.0)))
+            return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+        it = r["iteration"]
+        eta = r["wall_s"] / max(it, 1) * max(total_it - it, 0)
+        parts = [f"it {it}/{total_it} ETA {hms(eta)}", f"{r['steps_per_s']:.0f} steps/s",
+                 f"task {r['task_reward']:+.3f} style {r['style_reward']:.3f}",
+                 f"D loco {acc('loco')} rec {acc('rec')}", f"rec {100 * r['gate_rec_fraction']:.0f}%"]
+        if "env/Env/track_err_xy_normal" in r:
+            parts.append(f"trk {r['env/Env/track_err_xy_normal']:.3f}")
+        line = " | ".join(parts)
+        if "env/Env/fallen_frac" in r:
+            more = f" | fallen {100 * r['env/Env/fallen_frac']:.0f}%"
+            if len(line) + len(more) <= LINE_COLUMNS:
+                line += more
+        return line[:LINE_COLUMNS]
 
     def checkpoint_path(self, iterations: int) -> Path:
         return self.log_dir / CHECKPOINT_DIR / f"model_{iterations}.pt"

@@ -352,7 +352,12 @@ class ResetCfg:
 @dataclass
 class DomainRandCfg:
     """Domain randomization, each with a switch. Model parameters (friction, masses, COM, gains,
-    motor strength) are drawn per robot at construction into that robot's own MjModel copy."""
+    motor strength) are drawn per robot at construction into that robot's own MjModel copy, and
+    again at every reset of that robot when ``redraw_per_episode`` is on."""
+
+    redraw_per_episode: bool = False
+    """Draw each robot's model parameters anew at every episode start (the paper recipe of issue
+    30), instead of once per robot for the whole run (the shipped policy's recipe)."""
 
     friction: bool = True
     friction_range: Range = (0.4, 1.25)

@@ -24,7 +24,7 @@ from sdamp.envs.fall_curriculum import FALLEN_KINDS, UPRIGHT_KINDS, FallCurricul
 from sdamp.envs.kinematics import BatchedFK
 from sdamp.envs.observations import LowState, ObservationBuilder, clock_advance
 from sdamp.envs.rewards import RewardInputs, RewardManager, is_fallen
-from sdamp.envs.sim import BatchedPhysics, load_training_model, make_robot_models, randomize_params
+from sdamp.envs.sim import BatchedPhysics, load_training_model, make_robot_models, randomize_params, set_robot_params
 from sdamp.motions.dataset import RECOVERY_CLIP, RUN_CLIP, WALK_CLIP
 from sdamp.motions.features import GRAVITY_Z_INDEX, KEY_BODIES, amp_features
 from sdamp.motions.quat import projected_gravity, quat_mul, quat_rotate_inverse
@@ -78,6 +78,7 @@ class G1Env(VecEnv):
         self.params, mass_scale = randomize_params(model, dr, n, self.rng)
         model_dr = dr.friction or dr.link_mass or dr.base_com or dr.kp_kd or dr.motor_strength
         models = make_robot_models(model, lay, self.params, mass_scale) if model_dr else model
+        self._robot_models = models if model_dr else None
         self.physics = BatchedPhysics(models, n, sc.num_threads)
         self.scene_digest = R.scene_sha256(sc.scene_path)
 
@@ -322,11 +323,22 @@ class G1Env(VecEnv):
         qpos, qvel = R.rotate_heading(qpos, qvel, rng.uniform(-np.pi, np.pi, size=k))
         return qpos, qvel
 
+    def _redraw_params(self, ids: np.ndarray) -> None:
+        """New friction, masses, COM, gains and motor strength for robots ``ids`` (the construction
+        draw's distribution), written into their model copies and into ``self.params``."""
+        new, mass_scale = randomize_params(self.model, self.cfg.domain_rand, len(ids), self.rng)
+        for j, i in enumerate(ids):
+            for name in ("friction", "kp", "kd", "effort", "base_mass_add_kg", "base_com_offset_m"):
+                getattr(self.params, name)[i] = getattr(new, name)[j]
+            set_robot_params(self._robot_models[i], self.model, self.layout, self.params, int(i), mass_scale[j])
+
     def _reset(self, ids: np.ndarray) -> None:
         """New episode for robots ``ids``: command, initial state, latency, IMU bias, push timer."""
         if not len(ids):
             return
         dr, rng = self.cfg.domain_rand, self.rng
+        if dr.redraw_per_episode and self._robot_models is not None:
+            self._redraw_params(ids)
         self.commands_mgr.resample(ids)
         qpos, qvel = self._initial_states(ids)
         self.state[ids] = 0.0

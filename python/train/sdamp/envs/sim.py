@@ -197,20 +197,27 @@ def make_robot_models(model: mujoco.MjModel, layout: Layout, params: RobotParams
     link masses and inertias (scaled), pelvis mass and COM offset, and PD gains and limits.
 
     This is the only per-robot loop of the env; it runs once, at construction."""
-    aids = layout.actuator_ids
     out = []
     for i in range(params.friction.shape[0]):
         m = copy.copy(model)
-        set_body_params(m, model, params.friction[i], mass_scale[i], params.base_mass_add_kg[i],
-                        params.base_com_offset_m[i])
-        m.actuator_gainprm[aids, 0] = params.kp[i]
-        m.actuator_biasprm[aids, 1] = -params.kp[i]
-        m.actuator_biasprm[aids, 2] = -params.kd[i]
-        m.actuator_forcerange[aids, 0] = -params.effort[i]
-        m.actuator_forcerange[aids, 1] = params.effort[i]
-        mujoco.mj_setConst(m, mujoco.MjData(m))
+        set_robot_params(m, model, layout, params, i, mass_scale[i])
         out.append(m)
     return out
+
+
+def set_robot_params(m: mujoco.MjModel, nominal: mujoco.MjModel, layout: Layout, params: RobotParams, i: int,
+                     mass_scale: np.ndarray) -> None:
+    """Writes robot ``i``'s parameters of ``params`` (body parameters by ``set_body_params``, PD
+    gains and torque limits) into its model copy ``m`` and recomputes its constants (mj_setConst).
+    Used at construction and, with ``domain_rand.redraw_per_episode``, at every reset."""
+    aids = layout.actuator_ids
+    set_body_params(m, nominal, params.friction[i], mass_scale, params.base_mass_add_kg[i], params.base_com_offset_m[i])
+    m.actuator_gainprm[aids, 0] = params.kp[i]
+    m.actuator_biasprm[aids, 1] = -params.kp[i]
+    m.actuator_biasprm[aids, 2] = -params.kd[i]
+    m.actuator_forcerange[aids, 0] = -params.effort[i]
+    m.actuator_forcerange[aids, 1] = params.effort[i]
+    mujoco.mj_setConst(m, mujoco.MjData(m))
 
 
 class BatchedPhysics:

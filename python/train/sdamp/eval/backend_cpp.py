@@ -11,18 +11,21 @@ would race the lockstep loop by a tick).
 Time: one tick = one control period of g1_sim (--control-period, = the bundle's policy dt).
 A trial: bring g1_fsm to PASSIVE (FAST: leave first; DAMP: to PASSIVE), reset the plant, then
 - standing start: STAND is requested before the reset and given the bundle's stand duration to
-  reach the default pose; the plant is reset to the keyframe (which is that pose) and held
-  Scenario.settle_s; then POLICY;
+  reach the bundle's default pose; the plant is reset to that pose (``sdamp.eval.standing_start``:
+  the keyframe for this project's bundles, RESET_STAND; a foreign bundle's default_pos through
+  RESET_POSE) and held Scenario.settle_s; then POLICY;
 - fallen start: reset to the pose (g1_sim's RESET_PRONE / RESET_SUPINE / RESET_SIDE(seed) /
   RESET_FALLEN(seed)),
   Scenario.settle_s limp in PASSIVE with the settle pushes; then POLICY.
 t = 0 is the tick whose low state g1_fsm answered in POLICY for the first time. Ground truth
 comes from G1_SIM_TRUTH; foot positions from MuJoCo forward kinematics of the truth base pose and
 the low state's joint angles on the same model file; the command given to the policy, the mode
-and the FSM state from G1_FSM_STATUS. A trial during which g1_fsm faulted for a stale state (the
-machine stalled this process for longer than g1_fsm's stale-state limit,
-``sdamp.robot.deploy.FSM_STALE_LIMIT_US``) is started over, up to
-MAX_ATTEMPTS times; ``retries`` counts them and the report says how many.
+and the FSM state from G1_FSM_STATUS. g1_fsm --sync measures staleness in the plant's time, so a
+busy machine does not trip it; a trial during which g1_fsm faulted at any point anyway (from the
+start's preparation through the POLICY request to the last tick: g1_fsm's wall-clock bound on a
+dead plant, ``sdamp.robot.deploy.FSM_SYNC_WALL_LIMIT_US``, or any other fault bit) is started
+over, up to MAX_ATTEMPTS times; ``retries`` counts them and ``reruns`` says which trial, which
+attempt, in which phase and with which fault bits; the report lists them.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import numpy as np
 
 from sdamp import ASSETS_DIR, REPO_ROOT, cmake_build
 from sdamp.eval.rollout import MODE_FAST, MODE_NORMAL, Rollout
+from sdamp.eval.standing_start import standing_start_pose
 from sdamp.eval.suites import Scenario
 from sdamp.robot import deploy, g1
 
@@ -132,6 +136,11 @@ class CppBackend:
         self.op_seq = 0
         self.ctl_seq = 0
         self.retries = 0
+        self.reruns: list[dict] = []
+        """One entry per re-run trial: {"trial", "attempt", "phase", "faults", "t_s"}."""
+        self.stand_pose = standing_start_pose(self.fk_model, bundle)
+        """None: standing starts reset to the keyframe (RESET_STAND); else the bundle's pose."""
+        self._fault = None
         self._start_up()
 
     def __enter__(self) -> "CppBackend":
@@ -244,13 +253,27 @@ class CppBackend:
             "latency_s": float(pc.latency_s)})
 
     def _reset_control(self, s: Scenario) -> tuple:
-        """The reset of the trial's start: RESET_POSE for a bank pose, else g1_sim's own reset."""
+        """The reset of the trial's start: RESET_POSE for a bank pose or a foreign bundle's
+        standing pose, else g1_sim's own reset."""
+        pose = None
         if s.pose is not None:
-            p = s.pose
+            pose = (s.pose.base_pos_w, s.pose.base_quat_wxyz, s.pose.joint_pos)
+        elif s.start == "stand" and self.stand_pose is not None:
+            pose = self.stand_pose
+        if pose is not None:
             return (self.T["ctl"].RESET_POSE, (0.0, 0.0, 0.0), 0, {
-                "pose_base_pos_w": list(p.base_pos_w), "pose_base_quat_wxyz": list(p.base_quat_wxyz),
-                "pose_joint_pos": list(p.joint_pos)})
+                "pose_base_pos_w": [float(x) for x in pose[0]], "pose_base_quat_wxyz": [float(x) for x in pose[1]],
+                "pose_joint_pos": [float(x) for x in pose[2]]})
         return (self.reset_action[s.start], (0.0, 0.0, 0.0), s.seed)
+
+    def _faulted(self, phase: str, t_s: float | None = None) -> bool:
+        """True (and the fault recorded for ``reruns``) when the newest status has a fault bit."""
+        bits = int(self.status.fault_bits)
+        if not bits:
+            return False
+        names = [n[len("FAULT_"):] for n in dir(self.S) if n.startswith("FAULT_") and bits & getattr(self.S, n)]
+        self._fault = {"phase": phase, "faults": sorted(names), "t_s": t_s}
+        return True
 
     def _tick(self, op: dict | None = None, controls: list | None = None) -> None:
         """One control period. The plant's current low state goes to g1_fsm after ``op``
@@ -299,7 +322,7 @@ class CppBackend:
         if s.start == "stand":
             self._hold(float(self.bundle["stand"]["duration_s"]) + STAND_EXTRA_S, request=self.S.STAND)
             if self.status.state != self.S.STAND:
-                if self.status.fault_bits & self.S.FAULT_STALE_STATE:
+                if self._faulted("stand"):
                     return False
                 raise CppBackendError(f"cpp backend: g1_fsm refused STAND (state {self.status.state}, "
                                       f"reason {self.status.last_refused_reason})")
@@ -308,18 +331,23 @@ class CppBackend:
         else:
             self._tick({}, [self._plant_control(s), self._reset_control(s)])
             self._hold(s.settle_s - self.policy_dt, pushes=[type(p)(p.t_s - self.policy_dt, p.impulse_w) for p in s.settle_pushes])
-        return not (self.status.fault_bits & self.S.FAULT_STALE_STATE)
+        return not self._faulted("settle")
 
     def run(self, scenario: Scenario, on_step=None) -> Rollout:
-        """One trial, started over (up to MAX_ATTEMPTS in all) if g1_fsm faulted on a stale state."""
+        """One trial, started over (up to MAX_ATTEMPTS in all) if g1_fsm faulted at any point."""
+        faults = []
         for attempt in range(MAX_ATTEMPTS):
+            self._fault = None
             r = self._run_once(scenario, on_step)
             if r is not None:
                 return r
             self.retries += 1
-        raise CppBackendError(f"cpp backend: {scenario.name}: g1_fsm faulted on a stale low state {MAX_ATTEMPTS} times "
-                              f"(this process was stalled > {deploy.FSM_STALE_LIMIT_US / 1000:g} ms each time; "
-                              "is the machine overloaded?)")
+            fault = dict(self._fault or {"phase": "?", "faults": [], "t_s": None})
+            self.reruns.append({"trial": scenario.name, "attempt": attempt + 1, **fault})
+            faults.append(f"{fault['phase']}: {'|'.join(fault['faults'])}")
+        raise CppBackendError(f"cpp backend: {scenario.name}: g1_fsm faulted in all {MAX_ATTEMPTS} attempts "
+                              f"({'; '.join(faults)}); a stale state in --sync means no low state for "
+                              f"{deploy.FSM_SYNC_WALL_LIMIT_US / 1e6:g} s of wall clock: is the machine overloaded?")
 
     def _run_once(self, s: Scenario, on_step=None) -> Rollout | None:
         if not self._prepare(s):
@@ -362,6 +390,9 @@ class CppBackend:
             self.status = st
             if not started:
                 guard += 1
+                if self._faulted("policy request"):
+                    self._forward(cmd, [])
+                    return None
                 if st.state not in (self.S.POLICY, self.S.FAST):
                     if guard > 10:
                         raise CppBackendError(f"cpp backend: g1_fsm refused POLICY (state {st.state}, "
@@ -370,7 +401,7 @@ class CppBackend:
                     continue
                 started = True
                 # The POLICY request of this tick is consumed; nothing more to send now.
-            if st.fault_bits & self.S.FAULT_STALE_STATE:
+            if self._faulted("trial", t):
                 self._forward(cmd, [])
                 return None
             rec["t"].append(t)

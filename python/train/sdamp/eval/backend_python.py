@@ -12,7 +12,9 @@ clamped to the active mode's range of the bundle.
 Before the policy starts, as the cpp backend does through g1_fsm: a standing start holds the
 default pose with the bundle's stand gains for Scenario.settle_s; a fallen start lies limp
 (kp 0, kd of the bundle's damping, like PASSIVE) for Scenario.settle_s with its settle pushes.
-Start poses are g1_sim's (sdamp.envs.startpose), or a pose of the start-pose bank.
+Start poses are g1_sim's (sdamp.envs.startpose), or a pose of the start-pose bank; a standing
+start of a bundle whose default_pos is not the keyframe's starts in that pose
+(sdamp.eval.standing_start), as the cpp backend does.
 
 Plant conditions (``Scenario.plant``, sdamp.eval.conditions): before each trial the model's body
 parameters are reset to the nominal model's and, when randomized, set as training sets them
@@ -39,6 +41,7 @@ from sdamp.eval import fsm_states
 from sdamp.eval.conditions import NOMINAL, PlantConditions
 from sdamp.eval.policy import LowState, ObservationBuilder, OnnxPolicy
 from sdamp.eval.rollout import MODE_FAST, MODE_NORMAL, Rollout
+from sdamp.eval.standing_start import standing_start_pose
 from sdamp.eval.suites import Scenario
 from sdamp.robot import g1
 
@@ -83,6 +86,8 @@ class PythonBackend:
         self.foot_sites = [jid("left_foot", mujoco.mjtObj.mjOBJ_SITE), jid("right_foot", mujoco.mjtObj.mjOBJ_SITE)]
         self.pelvis = jid(g1.BASE_BODY, mujoco.mjtObj.mjOBJ_BODY)
         self.key_stand = jid("stand", mujoco.mjtObj.mjOBJ_KEY)
+        self.stand_pose = standing_start_pose(m, bundle)
+        """None: standing starts from the keyframe; else the bundle's default pose on the floor."""
         j = bundle["joints"]
         self.kp = np.asarray(j["kp"], dtype=np.float64)
         self.kd = np.asarray(j["kd"], dtype=np.float64)
@@ -179,6 +184,8 @@ class PythonBackend:
         if scenario.pose is not None:
             p = scenario.pose
             set_pose(m, d, p.base_pos_w, p.base_quat_wxyz, p.joint_pos)
+        elif scenario.start == "stand" and self.stand_pose is not None:
+            set_pose(m, d, *self.stand_pose)  # a foreign bundle's default_pos (sdamp.eval.standing_start)
         else:
             set_start_pose(m, d, scenario.start, scenario.seed, self.key_stand)
         self._history = deque([self._sample()], maxlen=self.latency_steps + 1)

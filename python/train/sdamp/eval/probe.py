@@ -35,13 +35,12 @@ def checked_run_and_checkpoint(parser, args) -> Path:
 
 def load_actor(run_dir: Path, ckpt: Path):
     """(train config, actor) of checkpoint ``ckpt`` of run ``run_dir`` (its train_cfg.json)."""
-    import torch
-
     from sdamp.amp.glue import actor_from_checkpoint
+    from sdamp.amp.runner import load_checkpoint
     from sdamp.config.train_cfg import from_dict
 
     tc = from_dict(json.loads((run_dir / "train_cfg.json").read_text()))
-    return tc, actor_from_checkpoint(torch.load(ckpt, weights_only=False, map_location="cpu"), tc)
+    return tc, actor_from_checkpoint(load_checkpoint(ckpt), tc)
 
 
 def probe_env_cfg(tc, robots: int, seconds: float):

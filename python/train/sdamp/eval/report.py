@@ -138,16 +138,32 @@ def plot_gait(metrics: dict, rollouts: dict[str, Rollout], out: Path) -> Path:
     plt = _plt()
     fig, ax = plt.subplots(2, 2, figsize=(11, 7))
     g = [x for x in metrics["gait"] if x["stats"] is not None and "double_support_fraction" in x["stats"]]
-    v = [x["cmd_vx"] for x in g]
+
+    def stat(x: dict, key: str) -> float:
+        return x["stats"][key] if x["stats"].get(key) is not None else np.nan
+
+    # One line per mode, its points in speed order (trial order joins normal and fast points
+    # back and forth); several trials at one speed are averaged.
+    modes = sorted({x.get("mode", "normal") for x in g})
+    ax2 = ax[0, 1].twinx() if g else None
+    for k, mode in enumerate(modes):
+        vs = sorted({x["cmd_vx"] for x in g if x.get("mode", "normal") == mode})
+
+        def mean_at(key: str) -> list[float]:
+            out = []
+            for v in vs:
+                vals = [stat(x, key) for x in g if x.get("mode", "normal") == mode and x["cmd_vx"] == v]
+                vals = [y for y in vals if not np.isnan(y)]
+                out.append(float(np.mean(vals)) if vals else np.nan)
+            return out
+        ls = ("-", ":")[k % 2]
+        ax[0, 0].plot(vs, mean_at("double_support_fraction"), "o" + ls, color="tab:blue", label=f"double support, {mode}")
+        ax[0, 0].plot(vs, mean_at("flight_fraction"), "s" + ls, color="tab:orange", label=f"flight, {mode}")
+        ax[0, 1].plot(vs, mean_at("stride_length_m"), "o" + ls, color="tab:blue", label=f"stride length (m), {mode}")
+        ax2.plot(vs, mean_at("cadence_spm"), "s" + ls, color="tab:red", label=f"cadence (steps/min), {mode}")
     if g:
-        ax[0, 0].plot(v, [x["stats"]["double_support_fraction"] for x in g], "o-", label="double support")
-        ax[0, 0].plot(v, [x["stats"]["flight_fraction"] for x in g], "s-", label="flight")
         ax[0, 0].legend(fontsize=8)
-        ax[0, 1].plot(v, [x["stats"]["stride_length_m"] if x["stats"]["stride_length_m"] is not None else np.nan for x in g],
-                      "o-", label="stride length (m)")
-        ax2 = ax[0, 1].twinx()
-        ax2.plot(v, [x["stats"]["cadence_spm"] if x["stats"]["cadence_spm"] is not None else np.nan for x in g],
-                 "s--", color="tab:red", label="cadence (steps/min)")
+        ax[0, 1].legend(fontsize=8, loc="upper left")
         ax2.set_ylabel("cadence (steps/min)", color="tab:red")
     ax[0, 0].set_xlabel("commanded vx (m/s)")
     ax[0, 0].set_ylabel("share of time")

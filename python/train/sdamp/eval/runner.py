@@ -303,7 +303,12 @@ def evaluate_backend(backend, bundle_dir, bundle: dict, suite: str, seed: int, o
     if getattr(backend, "sim_dt_s", None) is not None:
         result["notes"].append(f"g1_sim ran with --dt {backend.sim_dt_s!r} s, not its default")
     if getattr(backend, "retries", 0):
-        result["notes"].append(f"{backend.retries} trial(s) re-run after a stale-state fault of g1_fsm")
+        reruns = getattr(backend, "reruns", [])
+        which = "; ".join(f"{r['trial']} attempt {r['attempt']} ({r['phase']}"
+                          + (f" at t = {r['t_s']:.2f} s" if r.get("t_s") is not None else "")
+                          + f": {'|'.join(r['faults']) or '?'})" for r in reruns)
+        result["notes"].append(f"{backend.retries} trial(s) re-run after a fault of g1_fsm: {which}")
+        result["reruns"] = reruns
     report.write_metrics(out / "metrics.json", result)
     plots = report.make_plots(result, first_rollouts, out)
     report.write_report(out, result, plots, compare)

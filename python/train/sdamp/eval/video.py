@@ -114,22 +114,36 @@ class VideoWriter:
 
 
 def overlay(img: np.ndarray, lines: list[str]) -> np.ndarray:
-    """Text lines in the top-left corner on a dark box. img: (H, W, 3) uint8."""
-    from PIL import Image, ImageDraw
+    """Text lines in the top-left corner on a dark box, the font sized to the frame (a line is
+    1/36 of its height, at least 11 px). img: (H, W, 3) uint8."""
+    from PIL import Image, ImageDraw, ImageFont
     im = Image.fromarray(img)
     dr = ImageDraw.Draw(im)
-    w = max((dr.textlength(s) for s in lines), default=0)
-    dr.rectangle([4, 4, 12 + w, 8 + 14 * len(lines)], fill=(0, 0, 0))
+    size = max(11, img.shape[0] // 36)
+    font = ImageFont.load_default(size=size)
+    step = int(size * 1.3)
+    w = max((dr.textlength(s, font=font) for s in lines), default=0)
+    dr.rectangle([4, 4, 12 + w, 10 + step * len(lines)], fill=(0, 0, 0))
     for i, s in enumerate(lines):
-        dr.text((8, 6 + 14 * i), s, fill=(255, 255, 255))
+        dr.text((8, 6 + step * i), s, fill=(255, 255, 255), font=font)
     return np.asarray(im)
 
 
-def caption(name: str, t_s: float, cmd, fsm_state: int, height_m: float) -> list[str]:
-    """The overlay text of one frame."""
-    return [f"{name}  t = {t_s:5.2f} s",
-            f"state {FSM_NAMES.get(int(fsm_state), str(fsm_state))}   cmd vx {cmd[0]:+.2f} m/s  vy {cmd[1]:+.2f}  wz {cmd[2]:+.2f} rad/s",
-            f"pelvis height {height_m:.2f} m"]
+def heading_vx(base_lin_vel_w, base_quat_wxyz) -> float:
+    """Forward speed of the pelvis in its heading frame (yaw only), m/s."""
+    w, x, y, z = (float(v) for v in base_quat_wxyz)
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return float(np.cos(yaw) * base_lin_vel_w[0] + np.sin(yaw) * base_lin_vel_w[1])
+
+
+def caption(name: str, t_s: float, cmd, fsm_state: int, height_m: float, meas_vx: float | None = None) -> list[str]:
+    """The overlay text of one frame: scenario and time, FSM state and command, the measured
+    forward speed (heading frame) when given, pelvis height."""
+    lines = [f"{name}  t = {t_s:5.2f} s",
+             f"state {FSM_NAMES.get(int(fsm_state), str(fsm_state))}   cmd vx {cmd[0]:+.2f} m/s  vy {cmd[1]:+.2f}  wz {cmd[2]:+.2f} rad/s"]
+    if meas_vx is not None:
+        lines.append(f"measured vx {meas_vx:+.2f} m/s")
+    return lines + [f"pelvis height {height_m:.2f} m"]
 
 
 def record_poses(bundle_dir, bundle: dict, scenario, fps: float, backend: str = "python", build_dir=None):
@@ -150,7 +164,8 @@ def record_poses(bundle_dir, bundle: dict, scenario, fps: float, backend: str = 
         def on_step(d, info):
             if step["k"] % every == 0:
                 poses.append((d.qpos[0:3].copy(), d.qpos[3:7].copy(), d.qpos[be.qadr].copy(),
-                              caption(scenario.name, info["t_s"], info["cmd"], info["fsm_state"], d.qpos[2])))
+                              caption(scenario.name, info["t_s"], info["cmd"], info["fsm_state"], d.qpos[2],
+                                      heading_vx(d.qvel[0:3], d.qpos[3:7]))))
             step["k"] += 1
 
         rollout = be.run(scenario, on_step=on_step)
@@ -164,7 +179,8 @@ def record_poses(bundle_dir, bundle: dict, scenario, fps: float, backend: str = 
             if step["k"] % every == 0:
                 tr, st = info["truth"], info["state"]
                 poses.append((np.array(tr.base_pos_w), np.array(tr.base_quat_wxyz), np.array(st.q),
-                              caption(scenario.name, info["t_s"], info["cmd"], info["fsm_state"], tr.base_pos_w[2])))
+                              caption(scenario.name, info["t_s"], info["cmd"], info["fsm_state"], tr.base_pos_w[2],
+                                      heading_vx(tr.base_lin_vel_w, tr.base_quat_wxyz))))
             step["k"] += 1
 
         with CppBackend(bundle_dir, bundle, build_dir=build_dir) as be:
@@ -187,8 +203,16 @@ def write_video(poses: list, out: Path, fps: float, meshes: str | None, width: i
         model = visual_scene(Path(meshes), tmp, repo_root) if meshes else repo_root / "assets" / "g1" / "scene.xml"
         vw = VideoWriter(model, out, fps=fps, width=width, height=height, shadows=shadows)
         adr = vw.joint_qpos_adr(g1.JOINT_NAMES)
-        for pos, quat, q, lines in tqdm(poses, desc="render", unit="frame", disable=None if progress else True, dynamic_ncols=True):
+        import sys
+        import time
+        tty = sys.stderr.isatty()
+        last = t0 = time.monotonic()
+        for k, (pos, quat, q, lines) in enumerate(tqdm(poses, desc="render", unit="frame",
+                                                        disable=None if progress else True, dynamic_ncols=True)):
             vw.frame(pos, quat, q, adr, lines)
+            if progress and not tty and time.monotonic() - last >= 10.0:  # tqdm draws nothing without a terminal
+                last = time.monotonic()
+                print(f"render: {k + 1}/{len(poses)} frames after {last - t0:.0f} s", file=sys.stderr, flush=True)
         vw.close()
         return vw.frames
     finally:

@@ -22,6 +22,8 @@ import io
 import json
 import math
 import os
+import re
+import stat
 import subprocess
 import warnings
 from dataclasses import dataclass, field
@@ -32,7 +34,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 import sdamp
-from sdamp.robot import g1
+from sdamp.robot import deploy, g1
 
 SCHEMA_VERSION = 1
 ONNX_FILE = "policy.onnx"
@@ -64,6 +66,11 @@ CLOCK_TERM = "gait_phase"
 """The one term with extra keys: ``period_s``, and optionally the pair ``period_fast_s`` and
 ``period_speeds_mps`` (the clock restarts when g1_fsm enters POLICY)."""
 CLOCK_FAST_KEYS = ("period_fast_s", "period_speeds_mps")
+SUPPORTED_OPERATORS = frozenset({
+    "Gemm", "MatMul", "Add", "Sub", "Mul", "Div", "Relu", "Elu", "LeakyRelu", "Tanh", "Sigmoid", "Identity",
+    "Flatten", "Reshape", "Concat", "Clip", "Constant", "Squeeze", "Unsqueeze", "Neg"})
+"""The ONNX operators the C++ evaluator implements (cpp/policy/onnx_ops.cc's table; the tests check
+``sdamp_cpp.supported_operators`` equals this set). ``load_bundle`` refuses any other, as C++ does."""
 
 
 class BundleError(ValueError):
@@ -650,39 +657,199 @@ def validate(doc: dict, onnx_bytes: bytes | None) -> None:
             c.fail("onnx.sha256", f"does not match {f} (the file's sha256 is {digest})")
 
 
-def _refuse_constant(name: str):
-    """json.loads accepts NaN and Infinity; the C++ parser (strict JSON) does not, nor do we."""
-    raise ValueError(f"{name} is not JSON")
+class _NonFinite:
+    """A NaN / Infinity / -Infinity token of the JSON text (json.loads accepts them; strict JSON
+    and the C++ parser do not): kept as a marker so the error names its field."""
+
+    def __init__(self, token: str):
+        self.token = token
+
+
+def _file_kind(mode: int) -> str:
+    for test, kind in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return kind
+    return "not a plain file"
+
+
+def read_bundle_file(bundle_dir: str | os.PathLike, name: str, max_bytes: int) -> bytes:
+    """The bytes of ``bundle_dir/name``, read as cpp/common/bundle.cc's ReadBundleFile reads them:
+    the path with its symlinks resolved must lie inside the resolved bundle directory, be a
+    regular file (a FIFO or a device is refused without blocking) and hold at most ``max_bytes``
+    (``sdamp.robot.deploy.BUNDLE_JSON_MAX_BYTES`` / ``BUNDLE_ONNX_MAX_BYTES``).
+    Raises BundleError ``"<name>: <problem>"``."""
+    d = Path(bundle_dir)
+    path = d / name
+    try:
+        real_dir = Path(os.path.realpath(d, strict=True))
+        real = Path(os.path.realpath(path, strict=True))
+    except OSError as e:
+        raise BundleError(f"{name}: cannot read file {path} ({e.strerror})") from None
+    if real == real_dir or real_dir not in real.parents:
+        raise BundleError(f"{name}: resolves to {real}, outside the bundle directory {real_dir}")
+    try:
+        fd = os.open(real, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW | os.O_CLOEXEC)
+    except OSError as e:
+        raise BundleError(f"{name}: cannot read file {path} ({e.strerror})") from None
+    with os.fdopen(fd, "rb", buffering=0) as f:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise BundleError(f"{name}: not a regular file ({_file_kind(st.st_mode)})")
+        if st.st_size > max_bytes:
+            raise BundleError(f"{name}: {st.st_size} bytes is more than the limit of {max_bytes} bytes")
+        data = f.read(st.st_size)
+        if f.read(1):
+            raise BundleError(f"{name}: changed while it was read ({path})")
+    return data
+
+
+_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.DOTALL)
+
+
+def _max_depth(text: str) -> int:
+    """Deepest nesting of arrays and objects in a JSON text (strings skipped)."""
+    b = np.frombuffer(_STRING.sub('""', text).encode(), dtype=np.uint8)
+    step = np.isin(b, (ord("["), ord("{"))).astype(np.int64) - np.isin(b, (ord("]"), ord("}")))
+    return int(np.cumsum(step).max()) if step.size else 0
+
+
+def _first_nonfinite(node, path: str = ""):
+    """(field, token) of the first non-finite number in document order, or None."""
+    if isinstance(node, _NonFinite):
+        return path or "(top level)", node.token
+    if isinstance(node, float) and not math.isfinite(node):
+        return path or "(top level)", "overflow"
+    if isinstance(node, dict):
+        for k, v in node.items():
+            hit = _first_nonfinite(v, f"{path}.{k}" if path else k)
+            if hit:
+                return hit
+    if isinstance(node, list):
+        for i, v in enumerate(node):
+            hit = _first_nonfinite(v, f"{path}[{i}]")
+            if hit:
+                return hit
+    return None
+
+
+def parse_bundle_json(text: str) -> Any:
+    """bundle.json text -> document, strictly as the C++ parser reads it: nesting deeper than
+    ``deploy.BUNDLE_JSON_MAX_DEPTH`` and any NaN, Infinity or number beyond the double range are
+    refused naming the field ("bundle.json: joints.kp[3]: not finite"). Raises BundleError."""
+    limit = deploy.BUNDLE_JSON_MAX_DEPTH
+    if _max_depth(text) > limit:
+        raise BundleError(f"{JSON_FILE}: (top level): arrays and objects nested deeper than {limit} levels")
+    try:
+        doc = json.loads(text, parse_constant=_NonFinite)
+    except (ValueError, RecursionError) as e:
+        raise BundleError(f"{JSON_FILE}: not valid JSON: {e}") from None
+    hit = _first_nonfinite(doc)
+    if hit:
+        raise BundleError(f"{JSON_FILE}: {hit[0]}: not finite ({hit[1]})")
+    return doc
+
+
+def _dim_str(d) -> str:
+    return str(d.dim_value) if d.HasField("dim_value") else f"'{d.dim_param}'"
+
+
+def check_onnx_graph(data: bytes, doc: dict) -> None:
+    """The graph checks of cpp/policy/onnx_model.cc, with its messages: one float32 input named
+    ``onnx.input_name`` of shape [batch 1 or symbolic, input_dim] (or [input_dim]), one output
+    named ``onnx.output_name``, the ai.onnx domain, and operators only from SUPPORTED_OPERATORS
+    (the output's size: ``load_bundle``). Raises BundleError ``"<onnx file>: <problem>"``."""
+    import onnx
+    from google.protobuf.message import DecodeError
+
+    x = doc["onnx"]
+    label = x["file"]
+
+    def fail(msg: str):
+        raise BundleError(f"{label}: {msg}")
+
+    if not data:
+        fail("empty file")
+    model = onnx.ModelProto()
+    try:
+        model.ParseFromString(data)
+    except (DecodeError, ValueError, RuntimeError):
+        fail("not a valid ONNX protobuf (corrupt or truncated)")
+    if not model.HasField("graph"):
+        fail("model has no graph")
+    if not any(o.domain in ("", "ai.onnx") for o in model.opset_import):
+        fail("model imports no ai.onnx opset")
+    g = model.graph
+    inits = {t.name for t in g.initializer}
+    inputs = [i for i in g.input if i.name not in inits]
+    if len(inputs) != 1:
+        fail(f"expected one graph input, got {len(inputs)}")
+    inp, want = inputs[0], int(x["input_dim"])
+    who = f"input '{inp.name}'"
+    if inp.name != x["input_name"]:
+        fail(f"input name is '{inp.name}', expected '{x['input_name']}'")
+    if not inp.type.HasField("tensor_type") or inp.type.tensor_type.elem_type != onnx.TensorProto.FLOAT:
+        fail(f"{who} is not a float32 tensor")
+    dims = inp.type.tensor_type.shape.dim
+    if not 1 <= len(dims) <= 2:
+        fail(f"{who} must be [batch, {want}], got rank {len(dims)}")
+    if not dims[-1].HasField("dim_value") or dims[-1].dim_value != want:
+        fail(f"{who} has dim {_dim_str(dims[-1])}, expected {want}")
+    if len(dims) == 2 and dims[0].HasField("dim_value") and dims[0].dim_value != 1:
+        fail(f"{who} batch dim is {dims[0].dim_value}, expected 1 or symbolic")
+    if len(g.output) != 1:
+        fail(f"expected one graph output, got {len(g.output)}")
+    out = g.output[0]
+    if out.name != x["output_name"]:
+        fail(f"output name is '{out.name}', expected '{x['output_name']}'")
+    for k, node in enumerate(g.node):
+        where = f"node {k}" + (f" '{node.name}'" if node.name else "") + f" ({node.op_type})"
+        if node.domain not in ("", "ai.onnx"):
+            fail(f"{where}: unsupported operator {node.domain}:{node.op_type}")
+        if node.op_type not in SUPPORTED_OPERATORS:
+            fail(f"{where}: unsupported operator {node.op_type}")
+
+
+def _check_output(data: bytes, doc: dict, computed_shape: Sequence[int] | None) -> None:
+    """The output checks of cpp/policy/onnx_model.cc: the computed output (onnxruntime's, when
+    given) holds 29 values, then its declared last dim (if any) is 29."""
+    import onnx
+
+    name, label = doc["onnx"]["output_name"], doc["onnx"]["file"]
+    if computed_shape is not None and int(np.prod(computed_shape)) != g1.NUM_JOINTS:
+        shape = "[" + ", ".join(str(int(d)) for d in computed_shape) + "]"
+        raise BundleError(f"{label}: output '{name}' has shape {shape}, expected {g1.NUM_JOINTS} values")
+    out = onnx.load_from_string(data).graph.output[0]
+    if out.type.HasField("tensor_type") and out.type.tensor_type.HasField("shape"):
+        od = out.type.tensor_type.shape.dim
+        if len(od) and od[-1].HasField("dim_value") and od[-1].dim_value != g1.NUM_JOINTS:
+            raise BundleError(f"{label}: output '{name}' declares dim {od[-1].dim_value}, expected {g1.NUM_JOINTS}")
 
 
 def load_bundle(bundle_dir: str | os.PathLike, *, check_selftest: bool = True) -> dict:
-    """Reads and validates a bundle (every field, the sha256 and, by default, the selftest pair
-    re-run with onnxruntime within 1e-5). Returns the parsed bundle.json (plain dict).
-    Raises BundleError naming the file and field."""
+    """Reads and validates a bundle as the C++ loader does: the files (``read_bundle_file``), the
+    JSON text (``parse_bundle_json``), every field, the sha256, the ONNX graph
+    (``check_onnx_graph``) and, by default, the selftest pair re-run with onnxruntime within
+    1e-5. Returns the parsed bundle.json (plain dict). Every failure raises BundleError naming
+    the file and field."""
     d = Path(bundle_dir)
-    try:
-        text = (d / JSON_FILE).read_text()
-    except OSError as e:
-        raise BundleError(f"{d / JSON_FILE}: cannot read file ({e.strerror})") from None
-    try:
-        doc = json.loads(text, parse_constant=_refuse_constant)
-    except ValueError as e:
-        raise BundleError(f"{JSON_FILE}: not valid JSON: {e}") from None
+    doc = parse_bundle_json(read_bundle_file(d, JSON_FILE, deploy.BUNDLE_JSON_MAX_BYTES).decode("utf-8", "replace"))
     onnx_file = doc.get("onnx", {}).get("file") if isinstance(doc, dict) and isinstance(doc.get("onnx"), dict) else None
     validate(doc, None)
-    try:
-        data = (d / onnx_file).read_bytes()
-    except OSError:
-        raise BundleError(f"{onnx_file}: cannot read file {d / onnx_file}") from None
+    data = read_bundle_file(d, onnx_file, deploy.BUNDLE_ONNX_MAX_BYTES)
     validate(doc, data)
-    if check_selftest:
+    check_onnx_graph(data, doc)
+    if not check_selftest:
+        _check_output(data, doc, None)
+    else:
         try:
             sess = _ort_session(data)
+            obs = np.asarray(doc["selftest"]["obs"], dtype=np.float32)[None]
+            got = sess.run([doc["onnx"]["output_name"]], {doc["onnx"]["input_name"]: obs})[0]
         except Exception as e:  # onnxruntime raises its own exception types
-            raise BundleError(f"{onnx_file}: onnxruntime cannot load it: {e}") from None
-        obs = np.asarray(doc["selftest"]["obs"], dtype=np.float32)[None]
-        got = sess.run([doc["onnx"]["output_name"]], {doc["onnx"]["input_name"]: obs})[0].ravel()
-        err = float(np.max(np.abs(got - np.asarray(doc["selftest"]["actions"], dtype=np.float32))))
+            raise BundleError(f"{onnx_file}: onnxruntime cannot run it: {e}") from None
+        _check_output(data, doc, got.shape)
+        err = float(np.max(np.abs(got.ravel() - np.asarray(doc["selftest"]["actions"], dtype=np.float32))))
         if not err <= SELFTEST_TOL:
             raise BundleError(f"{JSON_FILE}: selftest.actions: onnxruntime differs by {err} > {SELFTEST_TOL}")
     return doc

@@ -25,3 +25,22 @@ SIM_CONTROL_PERIOD_S = 0.02
 SIM_COMMAND_TIMEOUT_S = 0.05
 """g1_sim's ``--command-timeout`` default: a command older than this (simulated time) makes the
 motors limp, s."""
+
+FSM_SYNC_WALL_LIMIT_US = 1_000_000
+"""g1_fsm ``--sync``: staleness is measured in the plant's time (the low state's ``utime``); this
+wall-clock bound, us, catches a dead or frozen plant: no low state with a new ``seq`` for longer
+-> DAMP (``FsmOptions::sync_wall_limit_us``)."""
+
+FSM_OPERATOR_QUEUE_SIZE = 256
+"""g1_fsm: operator inputs (state requests, fast-mode requests, e-stops) held between two ticks.
+Set points coalesce (the newest wins) and never take a slot of their own after a request; an
+input that finds the queue full damps (``FAULT_OPERATOR_OVERFLOW``)."""
+
+BUNDLE_JSON_MAX_BYTES = 16 * 1024 * 1024
+"""Policy bundle: largest ``bundle.json`` both loaders read, bytes."""
+
+BUNDLE_ONNX_MAX_BYTES = 256 * 1024 * 1024
+"""Policy bundle: largest ONNX file both loaders read, bytes."""
+
+BUNDLE_JSON_MAX_DEPTH = 32
+"""Policy bundle: deepest nesting of arrays and objects in ``bundle.json`` (the schema needs 5)."""
