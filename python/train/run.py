@@ -60,8 +60,9 @@ def train_parser() -> argparse.ArgumentParser:
         description="Train the unified walk/run/recovery G1 policy with state-dependent AMP (rsl-rl-lib 5.5.1 PPO). "
                     "Subcommand: 'run.py export RUN_DIR [--out DIR] [--checkpoint FILE]' writes policy.onnx + bundle.json.",
     )
-    p.add_argument("--preset", choices=("smoke", "full"), default=None,
-                   help="configuration preset: smoke (< 3 min, what CI runs) or full (about 24 h on 2 cores); "
+    p.add_argument("--preset", choices=("smoke", "full", "paper"), default=None,
+                   help="configuration preset: smoke (< 3 min, what CI runs), full (the clock-trained shipped "
+                        "policy's recipe, about 24 h on 2 cores) or paper (the paper's recipe, issue 30); "
                         "without it and without --resume, smoke, with a notice")
     p.add_argument("--envs", type=_positive_int("--envs"), default=None, help="robots per process (default: preset)")
     p.add_argument("--max-iterations", type=_positive_int("--max-iterations"), default=None,

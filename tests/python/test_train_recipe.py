@@ -343,3 +343,31 @@ def test_scale_critic_output_scales_the_values():
     before = critic(x).detach()
     run_py.scale_critic_output(critic, 0.04)
     assert torch.allclose(critic(x).detach(), 0.04 * before, atol=1e-7)
+
+
+def test_paper_preset_is_the_papers_recipe():
+    # Issue 30: 96 x 4 = 384 observation with no clock, the task reward from the paper's five
+    # groups only (sdamp.envs.rewards tags each term), lambda_amp 0.5, the gated discriminators,
+    # domain randomization drawn every episode.
+    from sdamp.amp.glue import apply_env_overrides
+    from sdamp.config.env_cfg import EnvCfg
+    from sdamp.config.train_cfg import PRESETS, paper
+    from sdamp.envs import check_env_cfg
+    from sdamp.envs.g1_env import obs_layout
+    from sdamp.envs.rewards import REWARD_GROUPS
+
+    cfg = paper()
+    assert PRESETS["paper"] is paper and cfg.preset == "paper"
+    env = apply_env_overrides(EnvCfg(), cfg.env)
+    check_env_cfg(env)
+    assert not env.observations.gait_clock and env.observations.history_length == 4
+    assert sum(d for _, d in obs_layout(env)["policy"]) == 384
+    on = {k for k, w in env.rewards.weights.items() if w != 0.0}
+    assert {REWARD_GROUPS[k] for k in on} == {"R_cmd", "R_smooth", "R_posture", "C_energy", "C_fall"}
+    clocked = {"feet_air_time", "gait_contact", "gait_force", "gait_double_support", "feet_swing_height"}
+    assert not on & clocked and not any(k.startswith("recovery_") for k in on)
+    assert env.domain_rand.redraw_per_episode
+    assert cfg.amp.lambda_amp == 0.5 and cfg.amp.discriminators == "gated" and cfg.amp.gate_threshold == 0.6
+    from sdamp.config.train_cfg import to_rsl_rl_dict
+
+    to_rsl_rl_dict(cfg)

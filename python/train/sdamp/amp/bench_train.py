@@ -24,7 +24,7 @@ import time
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sdamp.amp.bench_train", description=__doc__.split("\n\n")[0])
-    p.add_argument("--preset", choices=("smoke", "full"), default="full")
+    p.add_argument("--preset", choices=("smoke", "full", "paper"), default="full")
     p.add_argument("--envs", type=int, default=128)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--seconds", type=float, default=20.0)

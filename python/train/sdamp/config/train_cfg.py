@@ -199,7 +199,83 @@ def smoke() -> TrainCfg:
     return cfg
 
 
-PRESETS = {"smoke": smoke, "full": full}
+PAPER_REWARD_WEIGHTS = {
+    # R_cmd: velocity tracking
+    "track_lin_vel_xy": 4.0, "track_ang_vel_z": 4.0,
+    # R_smooth: action rate, joint acceleration, and the base's vertical and roll/pitch rates
+    "action_rate": -0.01, "joint_acc": -2.5e-7, "lin_vel_z": -2.0, "ang_vel_xy": -0.05,
+    # R_posture: orientation and height
+    "upright": 0.2, "orientation": -1.0, "base_height": 1.0, "default_pose": -0.05,
+    # C_energy: torque and power
+    "energy": -2.0e-4, "torque_sq": -1.0e-5,
+    # C_fall
+    "fallen": -0.5, "fall_event": -5.0,
+}
+"""The ``paper`` preset's task reward: the paper's five groups only (``sdamp.envs.rewards`` tags
+each term with its group). No term keyed to a gait clock, no air time, contact schedule, double
+support or swing height, and none of the recovery shaping terms (recovery_height,
+recovery_torso_up, ...): getting up is left to D_rec's style reward, the fall cost and the get-up
+assist curriculum. The weights of the terms the shipped policy also used are its weights."""
+
+
+def paper_reward_overrides() -> dict[str, float]:
+    """``env`` overrides that make the task reward ``PAPER_REWARD_WEIGHTS``: each of its weights,
+    and 0 for every default term outside it (a weight of 0 switches a term off)."""
+    from sdamp.config.env_cfg import RewardCfg
+
+    out = {f"rewards.weights.{k}": 0.0 for k in RewardCfg().weights if k not in PAPER_REWARD_WEIGHTS}
+    out.update({f"rewards.weights.{k}": v for k, v in PAPER_REWARD_WEIGHTS.items()})
+    return out
+
+
+def paper() -> TrainCfg:
+    """The paper's recipe (issue 30): the 384-d observation (96 per frame x 4, no gait clock), the
+    task reward of ``PAPER_REWARD_WEIGHTS``, lambda_amp = 0.5 on the discriminators of issue 28,
+    the paper's gate and both discriminators, domain randomization drawn anew every episode.
+
+    Kept from the shipped lineage (policies/g1_unified/train_cfg.json), because they are not part of
+    what the paper specifies and each was measured there: the rollout size (256 robots x 64 steps),
+    PPO's settings with the mirror loss and the critic's own rate, the command distribution and the
+    tracking sigmas, the resets, the fall curriculum and the get-up assist (both curricula, allowed
+    by the issue; the evaluation never uses them), the expert self-penetration filter.
+    """
+    cfg = TrainCfg(preset="paper")
+    cfg.runner = RunnerCfg(num_envs=256, num_steps_per_env=64, max_iterations=12000, save_interval=50,
+                           keep_checkpoints=20, seed=4, threads=2, torch_threads=2)
+    cfg.policy = PolicyCfg(actor_hidden_dims=(512, 256, 128), critic_hidden_dims=(512, 256, 128), init_noise_std=0.35)
+    cfg.ppo = PpoCfg(entropy_coef=0.001, mirror_loss_coeff=0.1, critic_learning_rate=5e-4)
+    cfg.amp.disc_update_interval = 2
+    cfg.amp.expert_max_self_penetration_m = 0.005
+    cfg.amp.expert_gate_consistent = True
+    cfg.amp.expert_holdout_fraction = 0.1
+    cfg.amp.task_reward_scale = 0.04
+    cfg.amp.disc.objective = "lsgan"
+    cfg.env = {
+        "observations.gait_clock": False,
+        **paper_reward_overrides(),
+        "domain_rand.redraw_per_episode": True,
+        "terminations.long_down_s": 10.0,
+        "resets.standing_fraction": 0.3,
+        "resets.rsi_locomotion_fraction": 0.3,
+        "resets.rsi_recovery_fraction": 0.1,
+        "resets.fallen_cache_fraction": 0.3,
+        "resets.rsi_recovery_window_s": 2.0,
+        "resets.rsi_max_self_penetration_m": 0.005,
+        "resets.fallen_cache_flat_fraction": 0.5,
+        "fall_curriculum.enabled": True,
+        "assist.enabled": True,
+        "assist.force_body_weight": 0.8,
+        "assist.torso_tilt_max_deg": 180,
+        "rewards.tracking_sigma_lin": 0.35,
+        "rewards.tracking_sigma_lin_rel": 0.3,
+        "rewards.tracking_sigma_ang": 1.0,
+        "commands.fast_top_fraction": 0.4,
+        "commands.fast_back_fraction": 0.15,
+    }
+    return cfg
+
+
+PRESETS = {"smoke": smoke, "full": full, "paper": paper}
 
 
 def to_dict(cfg) -> dict:
