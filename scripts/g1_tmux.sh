@@ -7,7 +7,7 @@
 # usage: scripts/g1_tmux.sh [--policy DIR] [--scenario NAME] [--viewer] [--detach] [--socket NAME]
 #   --policy DIR     policy bundle (default policies/g1_unified)
 #   --scenario NAME  g1_sim's start (default supine; see g1_sim --help)
-#   --viewer         open g1_sim's viewer window (needs a display; slow with software OpenGL)
+#   --viewer         open g1_sim's viewer window (needs a display: DISPLAY set)
 #   --detach         start the session but do not attach (attach: tmux -L SOCKET attach -t g1)
 #   --socket NAME    tmux server socket name (default sdamp-g1; a server of its own, so the
 #                    panes are started inside the namespace, not by an existing tmux server)

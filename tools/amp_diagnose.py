@@ -24,6 +24,18 @@ import time
 from pathlib import Path
 
 
+SCREEN_VARIANTS: tuple[tuple[str, dict], ...] = (
+    ("the run's discriminator settings", {}),
+    ("+ lsgan", {"objective": "lsgan"}),
+    ("+ lsgan, lr 1e-5, gp 40", {"objective": "lsgan", "learning_rate": 1e-5, "gp_weight": 40.0}),
+    ("+ lsgan, instance noise 1.0", {"objective": "lsgan", "instance_noise_std": 1.0}),
+    ("+ lsgan, instance noise 2.0", {"objective": "lsgan", "instance_noise_std": 2.0}),
+    ("+ lsgan, instance noise 3.0", {"objective": "lsgan", "instance_noise_std": 3.0}),
+    ("+ lsgan, weight decay 1e-3", {"objective": "lsgan", "weight_decay": 1e-3}),
+)
+"""Discriminator settings ``--screen`` compares, each a change of the run's own ``amp.disc``."""
+
+
 def feature_groups(names) -> dict[str, slice]:
     """Contiguous column groups: the base terms, and joints split into legs, waist and arms."""
     from sdamp.motions.features import FEATURE_LAYOUT
@@ -59,6 +71,12 @@ def markdown(out: dict, top: int) -> str:
                   f"{r['expert_std']:.3f} | {r['smd']:+.2f} | {r['acc_1d']:.3f} | {r['acc_1d_rate']:.3f} |"
                   for r in d["columns"][:top]]
         lines.append("")
+    for key, rows in out.get("screen", {}).items():
+        lines += [f"**Fresh D_{key}, {out['screen_updates']} updates on these transitions** (held-out):", "",
+                  "| discriminator | expert acc | policy acc | style reward policy / expert |", "|---|---|---|---|"]
+        lines += [f"| {r['variant']} | {r['acc_expert']:.3f} | {r['acc_policy']:.3f} | {r['reward_policy']:.3f} / "
+                  f"{r['reward_expert']:.3f} |" for r in rows]
+        lines.append("")
     return "\n".join(lines)
 
 
@@ -72,6 +90,12 @@ def main(argv=None) -> int:
     p.add_argument("--top", type=int, default=20, help="columns printed per discriminator (default 20)")
     p.add_argument("--seed", type=int, default=0, help="env and sampling seed (default 0)")
     p.add_argument("--json", type=Path, default=None, help="write every column's numbers here")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="change the run's train config before building (e.g. amp.expert_gate_consistent=true); "
+                        "VALUE is JSON; repeatable")
+    p.add_argument("--screen", type=int, default=0, metavar="UPDATES",
+                   help="also train fresh discriminators of each SCREEN_VARIANTS setting for UPDATES steps on "
+                        "these policy transitions and print their held-out accuracy (0: skip)")
     p.add_argument("--markdown", type=Path, default=None,
                    help="write the printed tables as markdown here (the tables of docs/training.md)")
     args = p.parse_args(argv)
@@ -107,6 +131,14 @@ def main(argv=None) -> int:
 
     torch.set_num_threads(1)
     cfg = from_dict(json.loads((args.source / "train_cfg.json").read_text()))
+    from sdamp.config.train_cfg import set_value
+
+    for item in args.overrides:
+        key, sep, text = item.partition("=")
+        try:
+            set_value(cfg, key, json.loads(text))
+        except (ValueError, json.JSONDecodeError) as e:
+            p.error(f"--set {item}: {e}")
     cfg.runner.num_envs, cfg.runner.threads, cfg.runner.seed = args.robots, args.threads, args.seed
     seed_everything(args.seed)
     env, amp_interface, _ = build_env(cfg)
@@ -150,6 +182,24 @@ def main(argv=None) -> int:
         for r in rows[: args.top]:
             print(f"  {r['feature']:42s} {r['policy_mean']:+8.3f}±{r['policy_std']:<8.3f} {r['expert_mean']:+8.3f}±"
                   f"{r['expert_std']:<8.3f} {r['smd']:+7.2f} {r['acc_1d']:6.3f} {r['acc_1d_rate']:6.3f}")
+    if args.screen > 0:
+        from sdamp.amp.diagnose import screen_discriminator
+
+        base = dict(cfg.amp.disc.__dict__)
+        out["screen"], out["screen_updates"] = {}, args.screen
+        for key in ("loco", "rec"):
+            if len(data[key]) < 50:
+                continue
+            print(f"\nD_{key}: fresh discriminators, {args.screen} updates of {cfg.amp.disc_batch_size} on these "
+                  "policy transitions (held-out accuracy; mean style reward of held-out policy / expert rows)")
+            rows = []
+            for name, change in SCREEN_VARIANTS:
+                kwargs = {**base, "hidden_dims": tuple(base["hidden_dims"]), **change}
+                r = screen_discriminator(runner.alg, key, data[key], kwargs, args.screen, cfg.amp.disc_batch_size, args.seed)
+                rows.append({"variant": name, **r})
+                print(f"  {name:36s} expert {r['acc_expert']:.3f} policy {r['acc_policy']:.3f} "
+                      f"reward {r['reward_policy']:.3f} / {r['reward_expert']:.3f}", flush=True)
+            out["screen"][key] = rows
     if args.markdown is not None:
         args.markdown.parent.mkdir(parents=True, exist_ok=True)
         args.markdown.write_text(markdown(out, args.top))

@@ -155,7 +155,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"demo: drawing {len(poses)} frames at {a.width}x{a.height} into {video} "
               f"({'meshes' if meshes else 'collision shapes'}) ...", flush=True)
         write_video(poses, video, fps_of(bundle, fps), meshes, a.width, a.height, False, ROOT)
-    lines = [f"# make demo: `{bundle['name']}` through g1_sim + g1_fsm", "", notice, "",
+    context = (f"One trial, {scenario.name} of seed {a.seed}: the evaluation's own start (the first "
+               f"{scenario.pose.family} pose of its held-out bank, its settle pushes), not one picked for how it goes. "
+               "How the policy does at its best and at its worst over every trial: the release evaluation "
+               "(policies/g1_unified/eval/report.md, and the README's \"Where the shipped policy stands\").")
+    lines = [f"# make demo: `{bundle['name']}` through g1_sim + g1_fsm", "", notice, "", context, "",
              "| metric | value |", "|---|---|",
              f"| stood up ({report.stand_rule(cfg, short=True)}) | {report._fmt(t['time_to_stand_s'] is not None)} |",
              f"| time to stand (s) | {report._fmt(t['time_to_stand_s'])} |",
@@ -171,6 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         lines += [f"Video: [{video.name}]({video.name})", ""]
     (out / "report.md").write_text("\n".join(lines))
     print()
+    print(f"demo: {context}")
     print("\n".join(x for x in lines if x.startswith("|")))
     print()
     print(f"demo: report {out / 'report.md'}")

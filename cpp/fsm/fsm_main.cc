@@ -222,8 +222,6 @@ class Node {
         if (!hint.empty()) PrintAboveStatus(hint);
       }
     }
-    // A key's effect shows on the next tick's line; draw it then, not after 100 ms.
-    redraw_now_ = true;
   }
 
   // G1_SIM_TRUTH: kept raw, decoded only when the status line is drawn (display only).
@@ -250,18 +248,15 @@ class Node {
     return m;
   }
 
-  // On a terminal: redrawn in place, at most every kRedrawUs (sooner after a key or an event);
-  // otherwise one plain line every kPlainEveryUs of wall time.
+  // On a terminal: redrawn in place, at most once every kRedrawUs of wall time (10 Hz);
+  // otherwise one plain line every kPlainEveryUs.
   void DrawStatus(int64_t wall_us, bool force = false) {
     static constexpr int64_t kRedrawUs = 100000;
     static constexpr int64_t kPlainEveryUs = 5000000;
     const int64_t every = status_tty_ ? kRedrawUs : kPlainEveryUs;
     const bool due = last_draw_us_ < 0 || wall_us - last_draw_us_ >= every;
-    // A key or event redraws at the next tick, but never more often than 10 Hz on average.
-    const bool early = status_tty_ && redraw_now_ && wall_us - last_draw_us_ >= kRedrawUs / 2;
-    if (!force && !due && !early) return;
+    if (!force && !due) return;
     last_draw_us_ = wall_us;
-    redraw_now_ = false;
     StatusLineInput in;
     in.status = fsm_->status();
     in.set_point = fsm_->shaper().target();
@@ -286,7 +281,6 @@ class Node {
   void PrintAboveStatus(const std::string& text) {
     if (status_tty_) std::fputs("\r\x1b[K", stderr);
     std::fprintf(stderr, "g1_fsm: %s\n", text.c_str());
-    redraw_now_ = true;
   }
 
   // The FSM's transition and refusal lines; a refusal gets what would work.
@@ -407,7 +401,6 @@ class Node {
   int64_t last_watchdog_tick_us_ = 0;
 
   bool status_tty_;
-  bool redraw_now_ = false;
   int64_t last_draw_us_ = -1;
   std::vector<uint8_t> truth_raw_ = std::vector<uint8_t>(4096);
   int truth_raw_size_ = 0;

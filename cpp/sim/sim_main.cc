@@ -569,7 +569,8 @@ class SimNode {
       static constexpr struct { int32_t bit; const char* name; } kFaults[] = {
           {S::FAULT_STALE_STATE, "STALE_STATE"}, {S::FAULT_NAN_STATE, "NAN_STATE"},
           {S::FAULT_NAN_ACTION, "NAN_ACTION"}, {S::FAULT_POLICY_ERROR, "POLICY_ERROR"},
-          {S::FAULT_ESTOP, "ESTOP"}, {S::FAULT_NOT_UPRIGHT, "NOT_UPRIGHT"}};
+          {S::FAULT_ESTOP, "ESTOP"}, {S::FAULT_NOT_UPRIGHT, "NOT_UPRIGHT"},
+          {S::FAULT_FROZEN_STATE, "FROZEN_STATE"}, {S::FAULT_OPERATOR_OVERFLOW, "OPERATOR_OVERFLOW"}};
       for (const auto& ft : kFaults) {
         if (f.fault_bits & ft.bit) o.faults += (o.faults.empty() ? "" : "|") + std::string(ft.name);
       }
@@ -592,16 +593,6 @@ class SimNode {
   void ViewerTick() {
     if (!viewer_) return;
     viewer_->Frame(plant_->model(), plant_->data(), Overlay(), false);
-    // No low state goes out while a frame is drawn: say so once if that nears g1_fsm's watchdog.
-    if (!slow_frame_warned_ && ++viewer_frames_seen_ > 1 &&  // the first frame uploads the model
-        viewer_->last_draw_s() * 1e6 > 0.5 * common::kFsmStaleLimitUs) {
-      slow_frame_warned_ = true;
-      std::fprintf(stderr,
-                   "g1_sim: viewer: a frame took %.0f ms to draw (software OpenGL?) and no low state goes out "
-                   "meanwhile; g1_fsm damps after %.0f ms without one: use a smaller window (--width 480 "
-                   "--height 270) or --headless\n",
-                   1e3 * viewer_->last_draw_s(), common::kFsmStaleLimitUs / 1e3);
-    }
     for (int key : viewer_->TakeKeys()) HandleKey(key);
     if (viewer_->ShouldClose()) quit_ = true;
   }
@@ -634,8 +625,6 @@ class SimNode {
   bool step_requested_ = false;
   int64_t paused_ticks_ = 0;
   bool screenshot_failed_ = false;
-  bool slow_frame_warned_ = false;
-  int64_t viewer_frames_seen_ = 0;
 };
 
 std::string DefaultModel() {

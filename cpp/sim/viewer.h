@@ -1,5 +1,8 @@
 // The g1_sim viewer: a GLFW window with MuJoCo's renderer (Debian's libglfw3-dev and MuJoCo
-// 2.2), drawn from g1_sim's one thread between physics steps; it never writes the physics.
+// 2.2). g1_sim's loop owns the window and its events and hands over a snapshot of the state
+// (qpos, qvel, act, applied forces: a few kB, under a mutex) at most max_fps times a second; a
+// drawing thread of the viewer's own draws it on a copy of the model, so a slow frame (software
+// OpenGL) never holds up the physics or the low states. It never writes the plant's data.
 // Follow camera, contact point and contact force toggles, an overlay with the FSM's state and
 // the speeds (commanded from G1_FSM_STATUS, measured from the plant), pause and single step
 // (g1_sim acts on those). Keys typed into the window are handed back as characters and go
@@ -44,9 +47,10 @@ class Viewer {
   static std::unique_ptr<Viewer> Open(const mjModel* m, const ViewerOptions& options, std::string* why);
   virtual ~Viewer() = default;
 
-  // Draws when at least 1 / max_fps wall seconds passed since the last frame, and 4x the last
-  // frame's drawing time (so a software renderer leaves the physics 3/4 of the time), or `force`;
-  // polls the window's events either way. d is only read.
+  // Hands d's state and the overlay to the drawing thread when 1 / max_fps wall seconds passed
+  // since the last hand-over and the previous one is drawn (skipped otherwise); `force` always
+  // hands over and waits until that frame is drawn (the screenshot at exit). Polls the window's
+  // events either way. d is only read, in this call.
   virtual void Frame(const mjModel* m, const mjData* d, const ViewerOverlay& overlay, bool force) = 0;
   // Characters typed into the window since the last call.
   virtual std::vector<int> TakeKeys() = 0;
@@ -57,7 +61,7 @@ class Viewer {
   virtual void ToggleContactPoints() = 0;
   virtual void ToggleContactForces() = 0;
   virtual bool follow() const = 0;
-  // Wall seconds the last frame took to draw (the physics waits that long).
+  // Wall seconds the last frame took to draw (in the drawing thread).
   virtual double last_draw_s() const = 0;
 
   // "viewer: N frames, drawing X ms mean, Y ms max" (for g1_sim's last line).

@@ -222,9 +222,7 @@ def _resume_source(args):
     if (src / CHECKPOINT_DIR).is_dir():
         if args.out is not None and args.out.resolve() != src.resolve():
             raise UsageError(f"--out: a resumed run stays in {src}; --out is only for resuming a policy folder")
-        ckpt = args.checkpoint if args.checkpoint is not None else latest_checkpoint(src)
-        _check_resumable(src, ckpt, chosen=args.checkpoint is not None)
-        return src, ckpt
+        return src, args.checkpoint if args.checkpoint is not None else latest_checkpoint(src)
     if args.checkpoint is not None:
         raise UsageError("--checkpoint: only with --resume RUN_DIR (a policy folder has one checkpoint.pt)")
     if not (src / "checkpoint.pt").is_file():
@@ -357,6 +355,8 @@ def train(args) -> int:
         policy_folder = not (args.resume / "checkpoints").is_dir()
         run_dir, ckpt = _resume_source(args)
         lock = _lock_run_dir(run_dir) if rank == 0 else None  # noqa: F841 (held until the process exits)
+        if not policy_folder:  # read only under the lock: no training is writing it now
+            _check_resumable(run_dir, ckpt, chosen=args.checkpoint is not None)
         old_env_overrides = json.loads((run_dir / "train_cfg.json").read_text()).get("env", {})
         old_layout, new_layout = _layouts(old_env_overrides, cfg.env)
         if not policy_folder and old_layout != new_layout:

@@ -129,16 +129,16 @@ def test_status_line_follows_the_keys_in_a_terminal(fixture_bundle_dir):
         fsm.wait(lambda m: "'S' is a g1_sim key" in fsm.out, "the wrong-terminal hint for S")
         fsm.press("1")
         fsm.wait(lambda m: m["state"] == "PASSIVE" and m["faults"] == "none", "PASSIVE after 1, faults cleared")
-        wall_s = time.monotonic() - fsm.t0
     finally:
         out = fsm.close()
+        wall_s = time.monotonic() - fsm.t0
         plant.send_signal(signal.SIGTERM)
         plant.wait(timeout=10)
     # Redrawn in place (carriage return + erase to end of line), never more than 10 times a second.
     assert "\x1b[K" in out
     redraws = len(re.findall(r"\r[^\r\n]*\| tick \d+", out))
     assert redraws >= 5
-    assert redraws <= 10 * wall_s + 10, (redraws, wall_s)
+    assert redraws <= 10 * wall_s + 2, (redraws, wall_s)  # + the first draw and the one at exit
     # Every status line fits one line: no newline inside a redraw.
     for seg in out.split("\r"):
         if "| tick " in seg:

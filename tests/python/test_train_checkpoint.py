@@ -206,3 +206,14 @@ def test_checkpoint_save_fsyncs_the_file_before_the_rename(tmp_path, monkeypatch
     assert kinds == ["fsync", "replace", "fsync"], events
     assert ".model_1.pt.tmp." in events[0][1] and events[2][1] == str(target.parent)
     assert runner_mod.load_checkpoint(target)["iter"] == 1
+
+
+def test_progress_line_eta_is_this_segments_rate_times_the_iterations_left():
+    # A resumed run's record carries eta_s from its own iterations (runner.learn); the line shows it
+    # as h:mm:ss. Oracle: 3725 s = 1 h 2 min 5 s.
+    from sdamp.amp.runner import AmpRunner
+
+    r = {"iteration": 17503, "steps_per_s": 300.0, "task_reward": 9.0, "style_reward": 0.7,
+         "gate_rec_fraction": 0.01, "wall_s": 88000.0, "eta_s": 3725.0}
+    line = AmpRunner.format_line(r, 18110)
+    assert line.startswith("it 17503/18110 ETA 1:02:05 |"), line

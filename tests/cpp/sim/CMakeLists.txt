@@ -3,6 +3,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_executable(g1_sim_tests
   cli_test.cc
+  sim_keys_test.cc
   motor_pd_test.cc
   plant_params_test.cc
   plant_test.cc

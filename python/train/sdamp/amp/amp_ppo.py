@@ -257,7 +257,7 @@ class AmpPPO(PPO):
             disc.optimizer.zero_grad()
             if has_data:
                 expert, policy = self._sample_batches(key)
-                loss, step_info = disc.compute_loss(expert, policy)
+                loss, step_info = disc.compute_loss(expert, policy, self.generator)
                 if not torch.isfinite(loss):
                     raise RuntimeError(f"D_{key}: discriminator loss is {loss.item()} at AMP update {self.num_amp_updates} "
                                        f"({', '.join(f'{n} {v:.4g}' for n, v in step_info.items())}); it can no longer be "

@@ -170,3 +170,49 @@ def group_accuracy(policy: Transitions, expert: Transitions, groups: dict[str, s
         xe = np.concatenate([expert.s[:, sl], expert.s_next[:, sl]], axis=1)
         out[name] = logistic_accuracy(xp, xe, seed, steps)
     return out
+
+
+def screen_discriminator(alg, key: str, policy: Transitions, disc_kwargs: dict, updates: int, batch: int,
+                         seed: int = 0) -> dict[str, float]:
+    """Train a fresh discriminator of ``disc_kwargs`` (``sdamp.amp.discriminator.Discriminator``
+    arguments) on a fixed set of policy transitions for ``updates`` steps, as ``AmpPPO`` trains one
+    (normalizer fed the policy rows and an expert batch, expert rows drawn like the policy's by
+    ``expert_like``, gradient norm clipped at 1), and score it on held-out policy rows and fresh
+    expert rows: a discriminator-side measurement of how far each setting lets D separate this
+    policy (the policy does not move). Returns accuracies, mean rewards and the last loss terms."""
+    from sdamp.amp.discriminator import Discriminator
+
+    g = torch.Generator().manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(len(policy))
+    cut = len(policy) * 4 // 5
+    train = Transitions(policy.s[order[:cut]], policy.s_next[order[:cut]], policy.v_hat[order[:cut]])
+    test = Transitions(policy.s[order[cut:]], policy.s_next[order[cut:]], policy.v_hat[order[cut:]])
+    cond_dim = 1 if key == "loco" else 0
+    disc = Discriminator(train.s.shape[1], cond_dim, **disc_kwargs)
+
+    def as_batch(t: Transitions):
+        cond = torch.as_tensor(t.v_hat, dtype=torch.float32).unsqueeze(-1) if cond_dim else None
+        return torch.as_tensor(t.s, dtype=torch.float32), torch.as_tensor(t.s_next, dtype=torch.float32), cond
+
+    exp_all = expert_like(alg, key, train, g)
+    disc.update_normalization(torch.cat([torch.as_tensor(train.s, dtype=torch.float32),
+                                         torch.as_tensor(exp_all.s, dtype=torch.float32)]))
+    info = {}
+    for _ in range(int(updates)):
+        rows = rng.integers(0, len(train), size=batch)
+        pol = Transitions(train.s[rows], train.s_next[rows], train.v_hat[rows])
+        exp = expert_like(alg, key, pol, g)
+        disc.optimizer.zero_grad()
+        loss, info = disc.compute_loss(as_batch(exp), as_batch(pol), g)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(list(disc.trunk.parameters()), 1.0)
+        disc.optimizer.step()
+    disc.eval()
+    exp_test = expert_like(alg, key, test, g)
+    acc = disc_accuracy(disc, test, exp_test, with_cond=bool(cond_dim))
+    with torch.no_grad():
+        acc["reward_policy"] = float(disc.style_reward(*as_batch(test)).mean())
+        acc["reward_expert"] = float(disc.style_reward(*as_batch(exp_test)).mean())
+    acc.update({f"last_{k}": v for k, v in info.items() if k in ("bce", "gp")})
+    return acc

@@ -42,7 +42,8 @@ class Discriminator(nn.Module):
     them; it is fed raw features only (``update_normalization``). The condition c (v_hat in [0, 1]
     for D_loco, nothing for D_rec) is passed through unnormalized.
 
-    Loss: BCE (``objective`` logistic; lsgan: the least-squares loss, reported under the same key)
+    Loss (on inputs blurred by ``instance_noise_std`` of Gaussian noise in normalized units, 0: none):
+    BCE (``objective`` logistic; lsgan: the least-squares loss, reported under the same key)
     + 0.5 * gp_weight * E_expert ||d logit / d x||^2 (x = the normalized input the BCE
     sees) + logit_reg_weight * ||W_last||^2.
     """
@@ -58,12 +59,16 @@ class Discriminator(nn.Module):
         logit_reg_weight: float = 0.0,
         weight_decay: float = 0.0,
         objective: str = "logistic",
+        instance_noise_std: float = 0.0,
         device: str = "cpu",
     ) -> None:
         super().__init__()
         if objective not in OBJECTIVES:
             raise ValueError(f"amp.disc.objective must be one of {OBJECTIVES}, got {objective!r}")
         self.objective = objective
+        if not instance_noise_std >= 0.0:
+            raise ValueError(f"amp.disc.instance_noise_std must be >= 0, got {instance_noise_std}")
+        self.instance_noise_std = float(instance_noise_std)
         self.feature_dim = int(feature_dim)
         self.cond_dim = int(cond_dim)
         self.gp_weight = float(gp_weight)
@@ -99,14 +104,22 @@ class Discriminator(nn.Module):
         self,
         expert: tuple[torch.Tensor, torch.Tensor, torch.Tensor | None],
         policy: tuple[torch.Tensor, torch.Tensor, torch.Tensor | None],
+        generator: torch.Generator | None = None,
     ) -> tuple[torch.Tensor, dict[str, float]]:
         """Discriminator loss on an expert batch and a policy batch of raw (s, s', c).
 
         Returns the scalar loss and diagnostics (bce, gp, logit_reg, expert/policy accuracy, mean
         logits). Accuracy: expert correct when logit > 0, policy correct when logit < 0.
         """
-        x_e = self.normalized_input(*expert).detach().requires_grad_(True)
+        x_e = self.normalized_input(*expert).detach()
         x_p = self.normalized_input(*policy).detach()
+        if self.instance_noise_std > 0.0:
+            # Instance noise (Sonderby et al. 2017): both batches blurred alike, so D cannot be more
+            # certain than the overlap of the blurred distributions allows. The style reward is
+            # computed on clean inputs.
+            x_e = x_e + self.instance_noise_std * torch.randn(x_e.shape, generator=generator, device=x_e.device)
+            x_p = x_p + self.instance_noise_std * torch.randn(x_p.shape, generator=generator, device=x_p.device)
+        x_e.requires_grad_(True)
         logit_e = self.logits_of_input(x_e)
         logit_p = self.logits_of_input(x_p)
         if self.objective == "lsgan":

@@ -299,6 +299,7 @@ class AmpRunner(OnPolicyRunner):
             bar = tqdm(total=num_learning_iterations, unit="it", dynamic_ncols=True, leave=False)
         world = self.gpu_world_size
         n_steps = self.cfg["num_steps_per_env"]
+        segment_s = 0.0  # wall time of this call's iterations: the ETA's rate (a resume may run at another speed)
         for it in range(start_it, total_it):
             t0 = time.time()
             task_sum = torch.zeros((), device=self.device)
@@ -328,6 +329,7 @@ class AmpRunner(OnPolicyRunner):
             steps = n_steps * self.env.num_envs * world
             self.total_steps += steps
             self.total_time_s += collect_s + learn_s
+            segment_s += collect_s + learn_s
             record = {
                 "iteration": it + 1,
                 "total_steps": self.total_steps,
@@ -339,6 +341,7 @@ class AmpRunner(OnPolicyRunner):
                 **stats,
                 **{f"loss/{k}": v for k, v in loss.items()},
                 **{f"env/{k}": log_sums[k] / log_counts[k] for k in log_sums},
+                "eta_s": segment_s / (it + 1 - start_it) * (total_it - it - 1),
                 "learning_rate": self.alg.learning_rate,
                 "action_std": self.alg.get_policy().output_std.mean().item(),
             }
@@ -374,8 +377,8 @@ class AmpRunner(OnPolicyRunner):
 
     @staticmethod
     def format_line(r: dict, total_it: int) -> str:
-        """One progress line of at most LINE_COLUMNS characters: iteration and ETA (the run's mean
-        wall time per iteration so far, times the iterations left), env steps/s, task and style
+        """One progress line of at most LINE_COLUMNS characters: iteration and ETA (``eta_s``: the
+        mean wall time of this call's iterations so far, times the iterations left), env steps/s, task and style
         reward, the two discriminators' accuracies on expert / policy samples, the recovery
         branch's share of the gate, the normal-mode tracking error and, when it fits, the fallen
         share. Every reward term, loss and diagnostic is in progress.jsonl and TensorBoard."""
@@ -389,7 +392,7 @@ class AmpRunner(OnPolicyRunner):
             return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
         it = r["iteration"]
-        eta = r["wall_s"] / max(it, 1) * max(total_it - it, 0)
+        eta = r["eta_s"] if "eta_s" in r else r["wall_s"] / max(it, 1) * max(total_it - it, 0)
         parts = [f"it {it}/{total_it} ETA {hms(eta)}", f"{r['steps_per_s']:.0f} steps/s",
                  f"task {r['task_reward']:+.3f} style {r['style_reward']:.3f}",
                  f"D loco {acc('loco')} rec {acc('rec')}", f"rec {100 * r['gate_rec_fraction']:.0f}%"]

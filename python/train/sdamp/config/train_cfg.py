@@ -77,6 +77,8 @@ class DiscriminatorCfg:
     weight_decay: float = 0.0
     objective: str = "logistic"
     """``logistic`` (the paper's -log(1 - D)) or ``lsgan`` (``sdamp.amp.discriminator.OBJECTIVES``)."""
+    instance_noise_std: float = 0.0
+    """Std of the Gaussian noise added to both batches' normalized inputs in D's loss (0: none)."""
 
 
 @dataclass

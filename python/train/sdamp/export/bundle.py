@@ -833,7 +833,12 @@ def load_bundle(bundle_dir: str | os.PathLike, *, check_selftest: bool = True) -
     1e-5. Returns the parsed bundle.json (plain dict). Every failure raises BundleError naming
     the file and field."""
     d = Path(bundle_dir)
-    doc = parse_bundle_json(read_bundle_file(d, JSON_FILE, deploy.BUNDLE_JSON_MAX_BYTES).decode("utf-8", "replace"))
+    raw = read_bundle_file(d, JSON_FILE, deploy.BUNDLE_JSON_MAX_BYTES)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise BundleError(f"{JSON_FILE}: not valid JSON: not UTF-8 at byte {e.start}") from None
+    doc = parse_bundle_json(text)
     onnx_file = doc.get("onnx", {}).get("file") if isinstance(doc, dict) and isinstance(doc.get("onnx"), dict) else None
     validate(doc, None)
     data = read_bundle_file(d, onnx_file, deploy.BUNDLE_ONNX_MAX_BYTES)
