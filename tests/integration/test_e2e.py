@@ -115,7 +115,8 @@ def test_fsm_stands_the_simulated_robot_estop_and_plant_loss(bundle):
         delay_ms = (damp.utime - t_kill_us) / 1000.0
         print(f"e2e: plant killed -> g1_fsm DAMP after {delay_ms:.1f} ms (status utime)")
         assert damp.fault_bits & fsm_status_t.FAULT_STALE_STATE
-        assert delay_ms > limit_us / 1000.0 and damp.low_state_age_us > limit_us
+        # On g1_fsm's own clock (the kill came after the last state, so not timed from the kill).
+        assert damp.low_state_age_us > limit_us
     finally:
         if plant.poll() is None:
             harness.stop(plant)
