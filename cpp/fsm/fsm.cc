@@ -53,19 +53,6 @@ void MergeVelocity(OperatorInput& into, const OperatorInput& in) {
   }
 }
 
-std::string FaultNames(int32_t bits) {
-  static const std::pair<int32_t, const char*> kNames[] = {
-      {kFaultStaleState, "STALE_STATE"},   {kFaultNanState, "NAN_STATE"},
-      {kFaultNanAction, "NAN_ACTION"},     {kFaultPolicyError, "POLICY_ERROR"},
-      {kFaultEstop, "ESTOP"},              {kFaultNotUpright, "NOT_UPRIGHT"},
-      {kFaultFrozenState, "FROZEN_STATE"}, {kFaultOperatorOverflow, "OPERATOR_OVERFLOW"}};
-  std::string out;
-  for (const auto& [bit, name] : kNames) {
-    if (bits & bit) out += (out.empty() ? "" : "|") + std::string(name);
-  }
-  return out;
-}
-
 }  // namespace
 
 bool AllFinite(const float* v, int n) {

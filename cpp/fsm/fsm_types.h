@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 
 #include "bundle.h"
 
@@ -34,6 +35,9 @@ enum FaultBit : int32_t {
   kFaultFrozenState = 64,        // low states keep arriving, but none with a new seq
   kFaultOperatorOverflow = 128,  // an operator input found the queue full
 };
+
+// The names of the set fault bits, "A|B"; "none" for 0, "BITn" for a bit without a name.
+std::string FaultNames(int32_t bits);
 
 // Why a request was refused (fsm_status_t REFUSED_*).
 enum class RefuseReason : int8_t { kNone = 0, kNotAllowed = 1, kNoState = 2 };

@@ -30,8 +30,6 @@ struct StatusLineInput {
   MeasuredSpeed measured;
 };
 
-// Fault bits by name, "|" between them ("none" for 0; an unknown bit as BIT<n>).
-std::string FaultNames(int32_t bits);
 
 // The status line, without a newline. Fields, in order: state and its flags (fast, ramp), the
 // set point and the command given to the policy (vx vy wz), the measured speed, faults, tick

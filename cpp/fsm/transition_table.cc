@@ -1,8 +1,39 @@
 #include "transition_table.h"
 
+#include <string>
+
 #include <stdexcept>
 
 namespace g1::fsm {
+
+std::string FaultNames(int32_t bits) {
+  if (bits == 0) return "none";
+  static constexpr struct {
+    int32_t bit;
+    const char* name;
+  } kNames[] = {
+      {kFaultStaleState, "STALE_STATE"}, {kFaultNanState, "NAN_STATE"},
+      {kFaultNanAction, "NAN_ACTION"},   {kFaultPolicyError, "POLICY_ERROR"},
+      {kFaultEstop, "ESTOP"},            {kFaultNotUpright, "NOT_UPRIGHT"},
+      {kFaultFrozenState, "FROZEN_STATE"}, {kFaultOperatorOverflow, "OPERATOR_OVERFLOW"},
+  };
+  std::string out;
+  int32_t left = bits;
+  for (const auto& n : kNames) {
+    if (bits & n.bit) {
+      out += out.empty() ? "" : "|";
+      out += n.name;
+      left &= ~n.bit;
+    }
+  }
+  for (int b = 0; b < 31; ++b) {
+    if (left & (int32_t{1} << b)) {
+      out += out.empty() ? "" : "|";
+      out += "BIT" + std::to_string(b);
+    }
+  }
+  return out;
+}
 
 const char* StateName(FsmState s) {
   switch (s) {
