@@ -1,5 +1,6 @@
 """Training results are unchanged by throughput work where the algorithm is unchanged (issue 29):
-a fixed-seed smoke run (16 robots, one physics and one torch thread, seed 0, three iterations) gives
+a fixed-seed smoke run (16 robots, one physics and one torch thread, seed 0, three iterations, no
+starts from the machine-generated fallen cache) gives
 the losses recorded from the code before that work (commit 12bd132, torch 2.13.0 CPU, rsl-rl-lib
 5.5.1), within floating-point tolerance.
 
@@ -12,40 +13,40 @@ import torch
 
 GOLDEN = [
  {
-  "task_reward": 0.021451376378536224,
-  "style_reward": 0.7230939865112305,
-  "loss/value": 29.518993377685547,
-  "loss/surrogate": -0.06557138450443745,
-  "loss/entropy": 21.05152988433838,
-  "loss/loco/bce": 0.6948684453964233,
-  "loss/rec/bce": 0.7075839042663574,
-  "loss/loco/gp": 0.009581324644386768,
-  "loss/rec/gp": 0.008942687883973122,
-  "action_std": 0.5002555251121521
+  "task_reward": 0.08886461456616719,
+  "style_reward": 0.6982517838478088,
+  "loss/value": 73.49810981750488,
+  "loss/surrogate": -0.050037589855492115,
+  "loss/entropy": 21.063141345977783,
+  "loss/loco/bce": 0.6976633667945862,
+  "loss/rec/bce": 0.7076928019523621,
+  "loss/loco/gp": 0.009444942697882652,
+  "loss/rec/gp": 0.009084317367523909,
+  "action_std": 0.5004883408546448
  },
  {
-  "task_reward": -0.46056238810221356,
-  "style_reward": 0.7192001342773438,
-  "loss/value": 32.307443141937256,
-  "loss/surrogate": -0.04777738044504076,
-  "loss/entropy": 21.07046604156494,
-  "loss/loco/bce": 0.6916303038597107,
-  "loss/rec/bce": 0.704306960105896,
-  "loss/loco/gp": 0.009452584199607372,
-  "loss/rec/gp": 0.008794568944722414,
-  "action_std": 0.50046306848526
+  "task_reward": -0.2161567211151123,
+  "style_reward": 0.6907655596733093,
+  "loss/value": 71.38586235046387,
+  "loss/surrogate": -0.05215893406420946,
+  "loss/entropy": 21.08309268951416,
+  "loss/loco/bce": 0.6937764585018158,
+  "loss/rec/bce": 0.7044085562229156,
+  "loss/loco/gp": 0.009471328929066658,
+  "loss/rec/gp": 0.008953994140028954,
+  "action_std": 0.5007147789001465
  },
  {
-  "task_reward": -0.8001159032185873,
-  "style_reward": 0.7753613591194153,
-  "loss/value": 51.95232391357422,
-  "loss/surrogate": -0.03883007890544832,
-  "loss/entropy": 21.078638553619385,
-  "loss/loco/bce": 0.6890405416488647,
-  "loss/rec/bce": 0.7005927264690399,
-  "loss/loco/gp": 0.009563556406646967,
-  "loss/rec/gp": 0.00847385823726654,
-  "action_std": 0.5006062984466553
+  "task_reward": -0.6924481391906738,
+  "style_reward": 0.7459983229637146,
+  "loss/value": 60.417914390563965,
+  "loss/surrogate": -0.040977681695949286,
+  "loss/entropy": 21.095934867858887,
+  "loss/loco/bce": 0.6910584270954132,
+  "loss/rec/bce": 0.7025526165962219,
+  "loss/loco/gp": 0.00943930959329009,
+  "loss/rec/gp": 0.008678087498992682,
+  "action_std": 0.5008898973464966
  }
 ]
 
@@ -62,6 +63,9 @@ def golden_history() -> list[dict]:
     try:
         cfg = smoke()
         cfg.runner.num_envs, cfg.runner.threads, cfg.runner.seed = 16, 1, 0
+        # No fallen-cache starts: that cache is generated on each machine (motions/data), so its
+        # poses are not part of what a fixed seed fixes.
+        cfg.env = {**cfg.env, "resets.fallen_cache_fraction": 0.0, "resets.standing_fraction": 0.55}
         seed_everything(0)
         env, iface, _ = build_env(cfg)
         runner = AmpRunner(env, to_rsl_rl_dict(cfg), iface, printer=lambda s: None)
