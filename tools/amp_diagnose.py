@@ -99,24 +99,12 @@ def main(argv=None) -> int:
     p.add_argument("--markdown", type=Path, default=None,
                    help="write the printed tables as markdown here (the tables of docs/training.md)")
     args = p.parse_args(argv)
-    if not (args.source / "train_cfg.json").is_file():
-        p.error(f"RUN_OR_POLICY_DIR: {args.source / 'train_cfg.json'} not found")
     for name in ("robots", "rollouts", "threads", "top"):
         if getattr(args, name) < 1:
             p.error(f"--{name}: {getattr(args, name)} must be >= 1")
-    ckpt = args.checkpoint
-    if ckpt is None:
-        if (args.source / "checkpoint.pt").is_file():
-            ckpt = args.source / "checkpoint.pt"
-        else:
-            from sdamp.amp.runner import latest_checkpoint
+    from sdamp.eval.probe import run_or_policy_checkpoint
 
-            try:
-                ckpt = latest_checkpoint(args.source)
-            except FileNotFoundError as e:
-                p.error(f"RUN_OR_POLICY_DIR: {e}")
-    if not ckpt.is_file():
-        p.error(f"--checkpoint: {ckpt} not found")
+    ckpt = run_or_policy_checkpoint(p, args.source, args.checkpoint)
 
     import numpy as np
     import torch

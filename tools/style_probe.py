@@ -28,25 +28,13 @@ def main(argv=None) -> int:
     p.add_argument("--json", type=Path, default=None, help="write the scores here")
     p.add_argument("--check", action="store_true", help="exit 1 unless every regime ranks clip > policy > arms_frozen > random")
     args = p.parse_args(argv)
-    if not (args.source / "train_cfg.json").is_file():
-        p.error(f"RUN_OR_POLICY_DIR: {args.source / 'train_cfg.json'} not found")
     if args.robots < 1:
         p.error(f"--robots: {args.robots} must be >= 1")
     if not args.seconds > 0:
         p.error(f"--seconds: {args.seconds} must be > 0")
-    ckpt = args.checkpoint
-    if ckpt is None:
-        if (args.source / "checkpoint.pt").is_file():
-            ckpt = args.source / "checkpoint.pt"
-        else:
-            from sdamp.amp.runner import latest_checkpoint
+    from sdamp.eval.probe import run_or_policy_checkpoint
 
-            try:
-                ckpt = latest_checkpoint(args.source)
-            except FileNotFoundError as e:
-                p.error(f"RUN_OR_POLICY_DIR: {e}")
-    if not ckpt.is_file():
-        p.error(f"--checkpoint: {ckpt} not found")
+    ckpt = run_or_policy_checkpoint(p, args.source, args.checkpoint)
     import torch
 
     from sdamp.eval.style_probe import REGIMES, SOURCES, probe, ranked

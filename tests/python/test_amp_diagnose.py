@@ -48,3 +48,18 @@ def test_feature_table_and_logistic_accuracy_find_the_one_column_that_differs():
     assert all(r["acc_1d"] < 0.6 for r in rows[1:])
     assert logistic_accuracy(np.c_[pol.s[:, 3], pol.s_next[:, 3]], np.c_[exp.s[:, 3], exp.s_next[:, 3]]) > 0.99
     assert logistic_accuracy(pol.s[:, :3], exp.s[:, :3]) < 0.56
+
+
+@pytest.mark.parametrize("tool", ["amp_diagnose.py", "style_probe.py"])
+def test_tools_exit_2_naming_a_missing_run_or_checkpoint(tool, tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "tools" / tool
+    out = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "RUN_OR_POLICY_DIR" in out.stderr and "train_cfg.json" in out.stderr
+    (tmp_path / "train_cfg.json").write_text("{}")
+    out = subprocess.run([sys.executable, str(script), str(tmp_path), "--checkpoint", str(tmp_path / "no.pt")],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "--checkpoint" in out.stderr and "no.pt" in out.stderr

@@ -33,6 +33,26 @@ def checked_run_and_checkpoint(parser, args) -> Path:
     return ckpt
 
 
+def run_or_policy_checkpoint(parser, source: Path, checkpoint: Path | None) -> Path:
+    """The checkpoint a tool reads from RUN_OR_POLICY_DIR ``source``: ``checkpoint`` if given,
+    else a policy folder's checkpoint.pt, else the run's newest. Each failure (no train_cfg.json, no
+    checkpoint, a missing file) is ``parser.error`` (exit 2) naming the argument."""
+    if not (source / "train_cfg.json").is_file():
+        parser.error(f"RUN_OR_POLICY_DIR: {source / 'train_cfg.json'} not found")
+    if checkpoint is None:
+        if (source / "checkpoint.pt").is_file():
+            return source / "checkpoint.pt"
+        from sdamp.amp.runner import latest_checkpoint
+
+        try:
+            return latest_checkpoint(source)
+        except FileNotFoundError as e:
+            parser.error(f"RUN_OR_POLICY_DIR: {e}")
+    if not checkpoint.is_file():
+        parser.error(f"--checkpoint: {checkpoint} not found")
+    return checkpoint
+
+
 def load_actor(run_dir: Path, ckpt: Path):
     """(train config, actor) of checkpoint ``ckpt`` of run ``run_dir`` (its train_cfg.json)."""
     from sdamp.amp.glue import actor_from_checkpoint
