@@ -161,7 +161,7 @@ def test_lsgan_reward_and_loss_at_known_outputs():
     loss, info = disc.compute_loss(e, e)
     # 0.5 * ((0.5 - 1)^2 + (0.5 + 1)^2) = 0.5 * (0.25 + 2.25) = 1.25
     assert info["bce"] == pytest.approx(1.25)
-    assert float(loss) == pytest.approx(1.25)
+    assert loss.item() == pytest.approx(1.25)
     assert torch.allclose(disc.style_reward(*e), torch.full((16,), 1 - 0.25 * 0.25))
     with pytest.raises(ValueError, match="amp.disc.objective"):
         Discriminator(3, 0, objective="wgan")
