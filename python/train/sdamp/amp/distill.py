@@ -47,7 +47,8 @@ from typing import Callable
 import torch
 from tensordict import TensorDict
 
-CLOCK_TERM = "gait_phase"
+from sdamp.export.bundle import CLOCK_TERM  # the clock term's name, one source
+
 SCHEMA_VERSION = 1
 DISTILL_FILE = "distill.json"
 
