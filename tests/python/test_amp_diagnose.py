@@ -63,3 +63,57 @@ def test_tools_exit_2_naming_a_missing_run_or_checkpoint(tool, tmp_path):
     out = subprocess.run([sys.executable, str(script), str(tmp_path), "--checkpoint", str(tmp_path / "no.pt")],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "--checkpoint" in out.stderr and "no.pt" in out.stderr
+
+
+def _band_records(n_parent=5, n=10):
+    """Hand-made progress: a parent history (saturated D, no style), then a fine-tune whose even
+    iterations train the discriminators (loco 0.6/0.8 alternating -> mean 0.7; rec 0.9) and
+    whose style share is 0.4 throughout."""
+    out = [{"iteration": i, "loss/loco/acc_policy": 1.0, "loss/rec/acc_policy": 1.0, "style_share": 0.01}
+           for i in range(1, n_parent + 1)]
+    for j in range(n):
+        r = {"iteration": n_parent + 1 + j, "style_share": 0.4}
+        if j % 2 == 0:
+            r["loss/loco/acc_policy"] = 0.6 if j % 4 == 0 else 0.8
+            r["loss/rec/acc_policy"] = 0.9
+        else:
+            r["loss/loco/acc_policy"] = float("nan")
+        out.append(r)
+    return out
+
+
+def test_prior_band_means_over_the_trained_iterations_of_the_window():
+    from sdamp.amp.diagnose import prior_band
+
+    out = prior_band(_band_records(), last=10, after=5)
+    assert (out["first"], out["last"], out["iterations"]) == (6, 15, 10)
+    assert out["loco_updates"] == 5 and out["loco_acc_policy"] == pytest.approx((0.6 * 3 + 0.8 * 2) / 5)
+    assert out["rec_acc_policy"] == pytest.approx(0.9) and out["style_share"] == pytest.approx(0.4)
+    assert not out["passes"]  # D_rec at 0.9 is above the band
+    whole = prior_band(_band_records(), last=15)  # the parent's saturated history mixed in
+    assert whole["loco_acc_policy"] > out["loco_acc_policy"]
+    with pytest.raises(ValueError, match="no progress record after iteration 99"):
+        prior_band(_band_records(), after=99)
+
+
+def test_prior_band_tool_exit_status_follows_the_verdict(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from sdamp.amp.runner import write_shipped_progress
+
+    recs = _band_records()
+    for r in recs[5:]:
+        if "loss/rec/acc_policy" in r:
+            r["loss/rec/acc_policy"] = 0.7
+    write_shipped_progress(tmp_path / "progress.jsonl.xz", "".join(json.dumps(r) + "\n" for r in recs))
+    script = Path(__file__).resolve().parents[2] / "tools" / "prior_band.py"
+    run = lambda *a: subprocess.run([sys.executable, str(script), *a], capture_output=True, text=True, timeout=60)
+    ok = run(str(tmp_path / "progress.jsonl.xz"), "--last", "10", "--after", "5")
+    assert ok.returncode == 0 and "passes" in ok.stdout
+    short = run(str(tmp_path), "--last", "500", "--after", "5")  # fewer iterations than the window
+    assert short.returncode == 1 and "fewer than --last 500" in short.stdout
+    missing = run(str(tmp_path / "nothing"))
+    assert missing.returncode == 2 and "no progress history" in missing.stderr

@@ -282,3 +282,30 @@ def test_reset_discriminators_gives_fresh_weights_and_empty_replay():
     assert len(r.alg.replay["loco"]) == 0 and len(r.alg.replay["rec"]) == 0
     assert int(r.alg.disc["loco"].normalizer.count) == 0
     assert not all(torch.equal(a, b) for a, b in zip(old, r.alg.disc["loco"].parameters()))
+
+
+def _trunk_after_one_update(cap, confident: bool):
+    r = _runner(disc_max_policy_accuracy=cap)
+    r.alg.train_mode()
+    if confident:  # every logit far below 0: each batch's policy accuracy is exactly 1
+        with torch.no_grad():
+            [m for m in r.alg.disc["loco"].trunk.modules() if isinstance(m, torch.nn.Linear)][-1].bias.fill_(-100.0)
+    _rollout(r)
+    before = [p.clone() for p in r.alg.disc["loco"].trunk.parameters()]
+    info = r.alg.update()
+    changed = any(not torch.equal(a, b) for a, b in zip(before, r.alg.disc["loco"].trunk.parameters()))
+    return info, changed
+
+
+def test_accuracy_cap_skips_the_step_of_a_discriminator_that_already_tells_the_policy_apart():
+    info, changed = _trunk_after_one_update(0.9, confident=True)
+    assert info["loco/acc_policy"] == 1.0 and info["loco/skipped_steps"] == 1.0 and not changed
+    info, changed = _trunk_after_one_update(1.0, confident=True)  # accuracy 1 is not above a cap of 1
+    assert info["loco/skipped_steps"] == 0.0 and changed
+    info, changed = _trunk_after_one_update(None, confident=True)
+    assert info["loco/skipped_steps"] == 0.0 and changed
+
+
+def test_accuracy_cap_out_of_range_is_refused_naming_the_field():
+    with pytest.raises(ValueError, match="amp.disc_max_policy_accuracy must be in"):
+        _runner(disc_max_policy_accuracy=0.4)

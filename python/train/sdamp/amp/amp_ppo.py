@@ -81,6 +81,10 @@ class AmpPPO(PPO):
         self.disc_updates_per_iter = int(amp_cfg["disc_updates_per_iter"])
         self.disc_max_grad_norm = amp_cfg.get("disc_max_grad_norm")
         self.disc_update_interval = int(amp_cfg.get("disc_update_interval", 1))
+        cap = amp_cfg.get("disc_max_policy_accuracy")
+        self.disc_max_policy_accuracy = None if cap is None else float(cap)
+        if self.disc_max_policy_accuracy is not None and not 0.5 < self.disc_max_policy_accuracy <= 1.0:
+            raise ValueError(f"amp.disc_max_policy_accuracy must be in (0.5, 1] or None, got {cap!r}")
         self.discriminators = str(amp_cfg.get("discriminators", "gated"))
         if self.discriminators not in DISC_MODES:
             raise ValueError(f"amp.discriminators must be one of {DISC_MODES}, got {self.discriminators!r}")
@@ -253,19 +257,27 @@ class AmpPPO(PPO):
             return {"trained": 0.0}
         self.untrained_rounds[key] = 0
         params = list(disc.trunk.parameters())
+        skipped = 0
         for _ in range(self.disc_updates_per_iter):
             disc.optimizer.zero_grad()
             if has_data:
                 expert, policy = self._sample_batches(key)
                 loss, step_info = disc.compute_loss(expert, policy, self.generator)
+                for name, v in step_info.items():
+                    sums[name] = sums.get(name, 0.0) + v
                 if not torch.isfinite(loss):
                     raise RuntimeError(f"D_{key}: discriminator loss is {loss.item()} at AMP update {self.num_amp_updates} "
                                        f"({', '.join(f'{n} {v:.4g}' for n, v in step_info.items())}); it can no longer be "
                                        "trained. Resume from an earlier checkpoint with a smaller amp.disc.learning_rate "
                                        "or a larger amp.disc.gp_weight")
+            if self.disc_max_policy_accuracy is not None:
+                # Every rank decides alike, on the mean policy accuracy of the ranks with data.
+                acc = self._global_sum(step_info["acc_policy"] if has_data else 0.0) / ranks_with_data
+                if acc > self.disc_max_policy_accuracy:
+                    skipped += 1
+                    continue
+            if has_data:
                 loss.backward()
-                for name, v in step_info.items():
-                    sums[name] = sums.get(name, 0.0) + v
             if self.is_multi_gpu:
                 # Mean gradient over the ranks that had data; ranks without data send zeros.
                 flat = torch.cat([
@@ -285,6 +297,7 @@ class AmpPPO(PPO):
             disc.optimizer.step()
         out = {name: v / self.disc_updates_per_iter for name, v in sums.items()}
         out["trained"] = 1.0
+        out["skipped_steps"] = skipped / self.disc_updates_per_iter
         out["replay_size"] = float(len(self.replay[key]))
         return out
 

@@ -216,3 +216,38 @@ def screen_discriminator(alg, key: str, policy: Transitions, disc_kwargs: dict, 
         acc["reward_expert"] = float(disc.style_reward(*as_batch(exp_test)).mean())
     acc.update({f"last_{k}": v for k, v in info.items() if k in ("bce", "gp")})
     return acc
+
+
+ACC_POLICY_BAND = (0.55, 0.85)
+"""Issue 28's done-when: each discriminator's mean policy accuracy over the last trained
+iterations lies in this band (not saturated, not at chance)."""
+MIN_STYLE_SHARE = 0.30
+"""... and the scaled style reward is at least this share of the per-step reward."""
+
+
+def prior_band(records: list[dict], last: int = 500, after: int | None = None) -> dict:
+    """Whether the motion prior carries the style over a run's last ``last`` iterations.
+
+    ``records``: progress.jsonl records; ``after``: only iterations above it count (e.g. the
+    start checkpoint's iteration of a fine-tune, so its parent's history is not mixed in). Means
+    over the window: ``loss/<key>/acc_policy`` over the iterations that trained that
+    discriminator (the others carry no accuracy), and ``style_share``
+    (style_reward_scaled / (task_reward_scaled + style_reward_scaled)) over every iteration.
+    """
+    rows = [r for r in records if after is None or r["iteration"] > after]
+    window = rows[-last:] if last > 0 else rows
+    if not window:
+        raise ValueError(f"no progress record after iteration {after}")
+    out = {"iterations": len(window), "first": window[0]["iteration"], "last": window[-1]["iteration"]}
+    ok = len(window) >= last
+    for key in ("loco", "rec"):
+        acc = [r[f"loss/{key}/acc_policy"] for r in window
+               if np.isfinite(r.get(f"loss/{key}/acc_policy", float("nan")))]
+        mean = float(np.mean(acc)) if acc else float("nan")
+        out[f"{key}_acc_policy"] = mean
+        out[f"{key}_updates"] = len(acc)
+        ok = ok and bool(ACC_POLICY_BAND[0] <= mean <= ACC_POLICY_BAND[1])
+    share = [r["style_share"] for r in window if np.isfinite(r.get("style_share", float("nan")))]
+    out["style_share"] = float(np.mean(share)) if share else float("nan")
+    out["passes"] = ok and bool(out["style_share"] >= MIN_STYLE_SHARE)
+    return out

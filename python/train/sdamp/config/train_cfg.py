@@ -94,6 +94,12 @@ class AmpCfg:
     disc_update_interval: int = 1
     """Train the discriminators every k-th iteration (the saturation remedy of updating D less often)."""
     disc_max_grad_norm: float | None = 1.0
+    disc_max_policy_accuracy: float | None = None
+    """Skip a discriminator's optimizer step when its accuracy on the policy half of that step's
+    batch is above this (the batch is still scored and logged; the normalizer still updates): a
+    discriminator that already tells the policy apart this well waits for the policy to move,
+    so the style reward keeps a slope instead of saturating at the bounded reward's floor
+    (README, Decisions: the discriminator's accuracy cap). None: every step taken, as the paper."""
     discriminators: str = "gated"
     """``gated`` (the paper) or ``global``: one discriminator on all three clips, the ablation
     baseline (``sdamp.amp.amp_ppo.DISC_MODES``)."""
@@ -383,6 +389,7 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
         "disc_updates_per_iter": a.disc_updates_per_iter,
         "disc_update_interval": a.disc_update_interval,
         "disc_max_grad_norm": a.disc_max_grad_norm,
+        "disc_max_policy_accuracy": a.disc_max_policy_accuracy,
         "discriminators": a.discriminators,
         "task_reward_scale": a.task_reward_scale,
         "max_untrained_updates": a.max_untrained_updates,
