@@ -1,6 +1,7 @@
 """End-to-end training throughput against the env alone, measured side by side in one process.
 
     python -m sdamp.amp.bench_train [--preset full] [--envs 128] [--threads 2] [--seconds 20] [--iterations 3]
+                                    [--profile] [--set KEY=VALUE ...]
 
 Prints, as its last line,
 ``train_steps_per_s=<x> collect_steps_per_s=<c> env_steps_per_s=<y> ratio=<x/y>``: env steps (policy
@@ -13,11 +14,15 @@ the env step (physics, observations, rewards), the policy's act (actor and criti
 sampling), the AMP step bookkeeping with the style reward (``process_env_step``), the returns,
 the PPO update (epochs x mini-batches, mirror loss included) and the discriminator updates, each
 as seconds per iteration and share of the iteration.
+
+``--set`` changes a train config field by dotted path as run.py's does (values parsed as JSON),
+e.g. ``--set ppo.num_learning_epochs=2``: to measure a change before training with it.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 
@@ -30,6 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--iterations", type=int, default=3)
     p.add_argument("--profile", action="store_true", help="print the time per phase of the iterations")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="change a train config field, e.g. ppo.num_learning_epochs=2 (repeatable)")
     args = p.parse_args(argv)
     if args.envs < 1 or args.threads < 1 or args.seconds <= 0 or args.iterations < 1:
         print("bench_train: --envs, --threads, --iterations must be >= 1 and --seconds > 0", file=sys.stderr)
@@ -38,10 +45,23 @@ def main(argv: list[str] | None = None) -> int:
 
     from sdamp.amp.glue import build_env, seed_everything
     from sdamp.amp.runner import AmpRunner
-    from sdamp.config.train_cfg import PRESETS, to_rsl_rl_dict
+    from sdamp.config.train_cfg import PRESETS, set_value, to_rsl_rl_dict
 
     cfg = PRESETS[args.preset]()
     cfg.runner.num_envs, cfg.runner.threads = args.envs, args.threads
+    for item in args.overrides:
+        key, sep, text = item.partition("=")
+        try:
+            if not sep or not key:
+                raise ValueError(f"{item!r} is not KEY=VALUE")
+            try:
+                value = json.loads(text)
+            except json.JSONDecodeError:
+                value = text
+            set_value(cfg, key, value)
+        except ValueError as e:
+            print(f"bench_train: --set: {e}", file=sys.stderr)
+            return 2
     torch.set_num_threads(cfg.runner.torch_threads)
     seed_everything(0)
     env, iface, _ = build_env(cfg)
