@@ -90,19 +90,6 @@ def train_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _parse_overrides(items: list[str]) -> dict:
-    out = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        if not sep or not key:
-            raise UsageError(f"--set: {item!r} is not KEY=VALUE")
-        try:
-            out[key] = json.loads(text)
-        except json.JSONDecodeError:
-            out[key] = text
-    return out
-
-
 def export_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="run.py export", description="Export a run's newest checkpoint as a policy bundle.")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="training run directory")
@@ -113,7 +100,7 @@ def export_parser() -> argparse.ArgumentParser:
 
 
 def _build_cfg(args):
-    from sdamp.config.train_cfg import PRESETS, from_dict, set_value
+    from sdamp.config.train_cfg import PRESETS, from_dict, parse_overrides, set_value
 
     if args.resume is not None:
         cfg_path = args.resume / "train_cfg.json"
@@ -147,7 +134,10 @@ def _build_cfg(args):
         cfg.runner.device = args.device
     if args.save_interval is not None:
         cfg.runner.save_interval = args.save_interval
-    args.parsed_overrides = _parse_overrides(args.overrides)
+    try:
+        args.parsed_overrides = parse_overrides(args.overrides)
+    except ValueError as e:
+        raise UsageError(f"--set: {e}") from None
     for key, value in args.parsed_overrides.items():
         try:
             set_value(cfg, key, value)

@@ -22,7 +22,6 @@ e.g. ``--set ppo.num_learning_epochs=2``: to measure a change before training wi
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 
@@ -45,23 +44,16 @@ def main(argv: list[str] | None = None) -> int:
 
     from sdamp.amp.glue import build_env, seed_everything
     from sdamp.amp.runner import AmpRunner
-    from sdamp.config.train_cfg import PRESETS, set_value, to_rsl_rl_dict
+    from sdamp.config.train_cfg import PRESETS, parse_overrides, set_value, to_rsl_rl_dict
 
     cfg = PRESETS[args.preset]()
     cfg.runner.num_envs, cfg.runner.threads = args.envs, args.threads
-    for item in args.overrides:
-        key, sep, text = item.partition("=")
-        try:
-            if not sep or not key:
-                raise ValueError(f"{item!r} is not KEY=VALUE")
-            try:
-                value = json.loads(text)
-            except json.JSONDecodeError:
-                value = text
+    try:
+        for key, value in parse_overrides(args.overrides).items():
             set_value(cfg, key, value)
-        except ValueError as e:
-            print(f"bench_train: --set: {e}", file=sys.stderr)
-            return 2
+    except ValueError as e:
+        print(f"bench_train: --set: {e}", file=sys.stderr)
+        return 2
     torch.set_num_threads(cfg.runner.torch_threads)
     seed_everything(0)
     env, iface, _ = build_env(cfg)

@@ -7,6 +7,7 @@ rsl-rl-lib 5.5.1's runner/algorithm expect (``class_name`` entries resolved by r
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from dataclasses import dataclass, field
 
@@ -310,6 +311,21 @@ def set_dotted(obj, dotted: str, value, what: str) -> None:
             setattr(obj, name, tuple(value) if isinstance(value, list) else value)
         else:
             obj = getattr(obj, name)
+
+
+def parse_overrides(items: list[str]) -> dict:
+    """``--set KEY=VALUE`` items (run.py, bench_train) as {key: value}, each value parsed as JSON
+    (``0.5``, ``true``, ``[1, 2]``) or else kept as text. ValueError names an item without ``=``."""
+    out = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"{item!r} is not KEY=VALUE")
+        try:
+            out[key] = json.loads(text)
+        except json.JSONDecodeError:
+            out[key] = text
+    return out
 
 
 def set_value(cfg: TrainCfg, dotted: str, value) -> None:
