@@ -37,9 +37,14 @@ def windows(records: list[dict], every: int, after: int | None) -> list[list[dic
     rows = [r for r in records if after is None or r["iteration"] > after]
     if not rows:
         return []
-    prev = [r for r in records if after is not None and r["iteration"] == after]
-    base = prev[0]["total_steps"] if prev else rows[0]["total_steps"] - (rows[1]["total_steps"] - rows[0]["total_steps"]
-                                                                            if len(rows) > 1 else rows[0]["total_steps"])
+    prev = [r for r in records if r["iteration"] == rows[0]["iteration"] - 1]
+    # Steps at the start: the record before the first, else the first less one iteration's steps.
+    if prev:
+        base = prev[0]["total_steps"]
+    elif len(rows) > 1:
+        base = 2 * rows[0]["total_steps"] - rows[1]["total_steps"]
+    else:
+        base = 0
     out: list[list[dict]] = []
     for r in rows:
         k = max(0, (r["total_steps"] - base - 1) // every)
