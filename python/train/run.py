@@ -31,9 +31,9 @@ import signal
 import sys
 from pathlib import Path
 
-# Before torch is imported: idle OpenMP threads sleep instead of spinning, so the learner's
-# intra-op threads do not steal the cores of the physics pool during rollouts (measured 1.1x).
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# OpenMP's wait policy is left at its default: OMP_WAIT_POLICY=PASSIVE, set here until session 22,
+# made the PPO update with 2 learner threads about 1.8x slower and whole iterations slower
+# (docs/training.md, "Throughput", change 3).
 
 EXIT_USAGE = 2
 
@@ -327,7 +327,7 @@ def train(args) -> int:
     import torch
 
     from sdamp.amp.glue import build_env, export_run, seed_everything, set_action_std
-    from sdamp.amp.runner import CONFIG_CHANGES, AmpRunner, latest_checkpoint
+    from sdamp.amp.runner import CONFIG_CHANGES, AmpRunner
     from sdamp.config.train_cfg import to_dict, to_rsl_rl_dict
 
     device = cfg.runner.device

@@ -22,6 +22,7 @@ e.g. ``--set ppo.num_learning_epochs=2``: to measure a change before training wi
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
@@ -72,7 +73,9 @@ def main(argv: list[str] | None = None) -> int:
     collect = sum(cfg.runner.num_steps_per_env * n / r["collect_steps_per_s"] for r in runner.history)
     train_sps = total / wall
     collect_sps = total / collect
-    print(f"preset {args.preset}: {n} robots, {args.threads} physics threads, {cfg.runner.torch_threads} torch thread(s)")
+    wait = os.environ.get("OMP_WAIT_POLICY") or "unset (spin, then sleep)"
+    print(f"preset {args.preset}: {n} robots, {args.threads} physics threads, {cfg.runner.torch_threads} torch thread(s), "
+          f"OMP_WAIT_POLICY {wait}")
     print(f"train_steps_per_s={train_sps:.1f} collect_steps_per_s={collect_sps:.1f} env_steps_per_s={env_sps:.1f} "
           f"ratio={train_sps / env_sps:.3f}")
     if phases is not None:

@@ -180,7 +180,8 @@ def full() -> TrainCfg:
       5.6 M steps the policy learns to sit, not to stand); with 1.5 s, 60-67 %.
     - ``disc_update_interval`` 2: both discriminators saturated (accuracy 1.00) within 50
       iterations at 1; training them every other iteration is also 1.2x faster end to end.
-    - ``torch_threads`` 2 with OMP_WAIT_POLICY=PASSIVE (set by run.py): 1.1x faster end to end.
+    - ``torch_threads`` 2: the PPO update on both cores between rollouts (OpenMP's default wait
+      policy; PASSIVE, which run.py set until session 22, made the update 1.8x slower).
     - Forward and yaw tracking weights 2.0 and 1.0 (defaults 1.0 and 0.5) and the stepping term
       ``feet_air_time`` at 5.0 (default off): without them the policy stands but does not step
       at any command after 8.8 M steps; standing still is a local optimum.
