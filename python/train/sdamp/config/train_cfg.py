@@ -169,6 +169,11 @@ class TrainCfg:
     run's train_cfg.json is the whole recipe and ``--resume`` rebuilds the same env."""
 
 
+CUT_EPOCHS, CUT_MINI_BATCHES, CUT_DISC_UPDATES = 2, 2, 2
+"""PPO epochs, mini-batches and discriminator steps per update of the ``full`` and ``paper``
+presets (issue 29's cut; the dataclass defaults are rsl-rl's 5 x 4 and AMP's 4)."""
+
+
 def full() -> TrainCfg:
     """The recipe of the shipped policy: 128 robots per rank, 24 steps per iteration.
 
@@ -185,8 +190,14 @@ def full() -> TrainCfg:
     - Forward and yaw tracking weights 2.0 and 1.0 (defaults 1.0 and 0.5) and the stepping term
       ``feet_air_time`` at 5.0 (default off): without them the policy stands but does not step
       at any command after 8.8 M steps; standing still is a local optimum.
+    - PPO at 2 epochs x 2 mini-batches and 2 discriminator steps per update (session 22; the
+      shipped policy trained with 5 x 4 and 4, its train_cfg.json keeps them): 1.5x the
+      iterations per hour, and from one checkpoint on a fixed 72-minute budget the learning
+      curves of the two settings lay on each other (docs/training.md, "Throughput", change 2).
     """
     cfg = TrainCfg(preset="full")
+    cfg.ppo.num_learning_epochs, cfg.ppo.num_mini_batches = CUT_EPOCHS, CUT_MINI_BATCHES
+    cfg.amp.disc_updates_per_iter = CUT_DISC_UPDATES
     cfg.env = {
         "fall_curriculum.enabled": True,
         "rewards.weights.track_lin_vel_xy": 2.0,
@@ -245,7 +256,8 @@ def paper() -> TrainCfg:
 
     Kept from the shipped lineage (policies/g1_unified/train_cfg.json), because they are not part of
     what the paper specifies and each was measured there: the rollout size (256 robots x 64 steps),
-    PPO's settings with the mirror loss and the critic's own rate, the command distribution and the
+    PPO's settings with the mirror loss and the critic's own rate (at issue 29's cut of the epochs,
+    mini-batches and discriminator steps, ``CUT_EPOCHS``), the command distribution and the
     tracking sigmas, the resets, the fall curriculum and the get-up assist (both curricula, allowed
     by the issue; the evaluation never uses them), the expert self-penetration filter.
     """
@@ -253,7 +265,9 @@ def paper() -> TrainCfg:
     cfg.runner = RunnerCfg(num_envs=256, num_steps_per_env=64, max_iterations=12000, save_interval=50,
                            keep_checkpoints=20, seed=4, threads=2, torch_threads=2)
     cfg.policy = PolicyCfg(actor_hidden_dims=(512, 256, 128), critic_hidden_dims=(512, 256, 128), init_noise_std=0.35)
-    cfg.ppo = PpoCfg(entropy_coef=0.001, mirror_loss_coeff=0.1, critic_learning_rate=5e-4)
+    cfg.ppo = PpoCfg(num_learning_epochs=CUT_EPOCHS, num_mini_batches=CUT_MINI_BATCHES,
+                     entropy_coef=0.001, mirror_loss_coeff=0.1, critic_learning_rate=5e-4)
+    cfg.amp.disc_updates_per_iter = CUT_DISC_UPDATES
     cfg.amp.disc_update_interval = 2
     cfg.amp.expert_max_self_penetration_m = 0.005
     cfg.amp.expert_gate_consistent = True
