@@ -18,7 +18,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from sdamp.export import BundleError, ObsTermSpec, g1_bundle_spec, write_bundle

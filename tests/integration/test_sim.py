@@ -427,7 +427,6 @@ def test_reset_pose_and_randomize_over_g1_sim_control(msgs):
     a = 0.3
     quat = [2 * math.cos(a), 2 * math.sin(a), 0.0, 0.0]  # norm 2
     z0 = 3.0
-    sc = msgs.sim_control_t
     ls = Lockstep(msgs)
     try:
         s, _ = ls.next_state()

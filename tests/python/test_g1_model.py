@@ -9,7 +9,6 @@ the robot's weight while it stands); the committed files equal the generator's o
 from __future__ import annotations
 
 import math
-import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 

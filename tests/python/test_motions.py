@@ -130,7 +130,7 @@ def run_tool(*args):
 
 
 def test_synthetic_clip_round_trips_csv_to_hand_derived_features(tmp_path, model, info):
-    path = write_csv(tmp_path / "synthetic.csv", Synthetic.rows())
+    write_csv(tmp_path / "synthetic.csv", Synthetic.rows())
     lib = MotionLibrary(tmp_path, clips=("synthetic",))
     c = lib["synthetic"]
     t = np.arange(c.num_frames) / 50.0
