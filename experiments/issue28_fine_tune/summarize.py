@@ -21,7 +21,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1] / "python" / "train"))
 
 START_ITERATION = 17500
-ARMS = ("start", "current", "capped")
+ARMS = ("start", "current", "capped", "lr5e5_t04", "lr5e5_t06")
 
 
 def _json_xz(path: Path):

@@ -14,4 +14,5 @@ def test_issue28_summary_is_the_readme_s():
     readme = (here / "README.md").read_text()
     tables = [ln for ln in out.stdout.splitlines() if ln.startswith("|")]
     assert len(tables) > 20 and all(ln in readme for ln in tables)
-    assert "| capped | 17611-18110 |" in out.stdout and "| True |" in out.stdout
+    band = {ln.split("|")[1].strip(): ln.split("|")[6].strip() for ln in tables if "| 17611-18110 |" in ln}
+    assert band == {"current": "False", "capped": "True", "lr5e5_t04": "True", "lr5e5_t06": "True"}
