@@ -1,18 +1,37 @@
-"""experiments/: each experiment's summarize.py still recomputes its README's tables from its files."""
+"""experiments/: tools/arm_summary.py still recomputes each arm comparison's README tables from its files."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+TOOL = ROOT / "tools" / "arm_summary.py"
+
+
+def summary_tables(name: str) -> tuple[list[str], str]:
+    here = ROOT / "experiments" / name
+    out = subprocess.run([sys.executable, str(TOOL), str(here)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return [ln for ln in out.stdout.splitlines() if ln.startswith("|")], (here / "README.md").read_text()
 
 
 def test_issue28_summary_is_the_readme_s():
-    here = ROOT / "experiments" / "issue28_fine_tune"
-    out = subprocess.run([sys.executable, str(here / "summarize.py")], capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    readme = (here / "README.md").read_text()
-    tables = [ln for ln in out.stdout.splitlines() if ln.startswith("|")]
+    tables, readme = summary_tables("issue28_fine_tune")
     assert len(tables) > 20 and all(ln in readme for ln in tables)
     band = {ln.split("|")[1].strip(): ln.split("|")[6].strip() for ln in tables if "| 17611-18110 |" in ln}
     assert band == {"current": "False", "capped": "True", "lr5e5_t04": "True", "lr5e5_t06": "True"}
+
+
+def test_arm_summary_names_a_bad_arms_file(tmp_path):
+    def run():
+        return subprocess.run([sys.executable, str(TOOL), str(tmp_path)], capture_output=True, text=True, timeout=60)
+
+    out = run()
+    assert out.returncode == 2 and "arms.json: no such file" in out.stderr
+    (tmp_path / "arms.json").write_text(json.dumps({"arms": ["start", "a"], "start_iteration": -1}))
+    out = run()
+    assert out.returncode == 2 and "'start_iteration' must be an integer >= 0" in out.stderr
+    (tmp_path / "arms.json").write_text(json.dumps({"arms": ["start", "a"], "start_iteration": 0}))
+    out = run()
+    assert out.returncode == 2 and "no folder for arm(s) start, a" in out.stderr
