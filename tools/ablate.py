@@ -1,8 +1,14 @@
-"""The issue-8 ablations: the same training recipe, seed and budget, one change per arm.
+"""The ablations of issues 8 and 30: the same training recipe, seed and budget, one change per arm.
 
-    python tools/ablate.py --out runs/ablation [--iterations 300] [--seed 1] [--preset full]
-                           [--arms gated66,global,gated37] [--threads 2] [--eval-suite quick]
+    python tools/ablate.py --out runs/ablation [--iterations 300] [--seed 1] [--preset full|paper|smoke]
+                           [--start RUN_OR_POLICY_DIR] [--set KEY=VALUE ...]
+                           [--arms gated66,global,gated37,loco_no_vhat] [--threads 2] [--eval-suite quick]
                            [--report FILE.md]
+
+Without ``--start`` every arm trains from scratch with ``--preset``; with it, every arm starts
+from that one checkpoint (issue 30: "same start checkpoint"), with fresh discriminators
+(``run.py --resume START --out OUT/<arm> --reset-discriminators``), its recipe, and
+``--iterations`` more iterations. ``--set`` goes to every arm, before the arm's own change.
 
 Arms (each a ``run.py --preset P --seed S --max-iterations K`` with ``--set`` changes):
 - ``gated66``: the paper's two gated discriminators, gate |g_z + 1| > 0.6 (66.4 deg), the
@@ -12,6 +18,8 @@ Arms (each a ``run.py --preset P --seed S --max-iterations K`` with ``--set`` ch
   text says "about 37 deg"; its equation says 0.6). Only the AMP gate moves: the env's
   fallen criterion (``rewards.fallen_gate_threshold``) stays at 0.6, so the task reward is the
   same in every arm.
+- ``loco_no_vhat``: D_loco without the condition v_hat, its expert rows from the walk and the run
+  clip half the time each (``amp.loco_condition=false``): the walk and run clips mixed.
 
 Each arm is trained into OUT/<arm>, exported, and evaluated with ``tools/evaluate.py --backend
 python --suite <eval-suite> --kinds tracking,recovery`` into OUT/<arm>/eval. A finished arm
@@ -39,6 +47,7 @@ ARMS = {
     "gated66": {},
     "global": {"amp.discriminators": "global"},
     "gated37": {"amp.gate_threshold": GATE_37},
+    "loco_no_vhat": {"amp.loco_condition": False},
 }
 TRAIN_KEYS = {
     "fallen share": "env/Env/fallen_frac",
@@ -48,6 +57,7 @@ TRAIN_KEYS = {
     "transitions routed to the rec slot": "gate_rec_fraction",
     "D_rec accuracy, policy samples": "loss/rec/acc_policy",
     "D_loco accuracy, policy samples": "loss/loco/acc_policy",
+    "style share of the per-step reward": "style_share",
     "episode length (s)": "env/Env/episode_length_s",
 }
 
@@ -57,7 +67,11 @@ def parse_args(argv):
     p.add_argument("--out", type=Path, required=True, help="folder of the arms' run directories")
     p.add_argument("--iterations", type=int, default=300, help="PPO iterations per arm (default 300)")
     p.add_argument("--seed", type=int, default=1, help="training seed of every arm (default 1)")
-    p.add_argument("--preset", choices=("smoke", "full"), default="full")
+    p.add_argument("--preset", choices=("smoke", "full", "paper"), default="full")
+    p.add_argument("--start", type=Path, default=None, metavar="RUN_OR_POLICY_DIR",
+                   help="start every arm from this run's newest checkpoint or this policy folder, fresh discriminators")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="a train config change for every arm, as run.py's --set (repeatable)")
     p.add_argument("--arms", default=",".join(ARMS), help="comma-separated subset of " + ",".join(ARMS))
     p.add_argument("--threads", type=int, default=2, help="physics threads per run")
     p.add_argument("--eval-suite", choices=("quick", "full"), default="quick")
@@ -72,22 +86,56 @@ def parse_args(argv):
         p.error(f"--iterations: {args.iterations} must be >= 1")
     if args.threads < 1:
         p.error(f"--threads: {args.threads} must be >= 1")
+    bad = [o for o in args.overrides if "=" not in o]
+    if bad:
+        p.error(f"--set: {bad[0]!r} is not KEY=VALUE")
     args.arm_list = arms
+    args.start_iteration = 0
+    if args.start is not None:
+        try:
+            args.start_iteration = start_iteration(args.start)
+        except (FileNotFoundError, RuntimeError) as e:  # sdamp.amp.runner.CheckpointError is a RuntimeError
+            p.error(f"--start: {e}")
     return args
+
+
+def start_iteration(start: Path) -> int:
+    """The iteration of the checkpoint ``run.py --resume START`` would load: a policy folder's
+    checkpoint.pt, else the run's newest checkpoint."""
+    from sdamp.amp.runner import latest_checkpoint, load_checkpoint
+
+    if not start.is_dir():
+        raise FileNotFoundError(f"{start} is not a run directory or policy folder")
+    folder = start / "checkpoint.pt"
+    path = folder if folder.is_file() else latest_checkpoint(start)
+    if path is None:
+        raise FileNotFoundError(f"{start} holds no checkpoint.pt and no checkpoints/model_<N>.pt")
+    return int(load_checkpoint(path)["iter"])
+
+
+def train_command(arm: str, args) -> list[str]:
+    """The run.py command line that trains (or resumes) arm ``arm`` into OUT/<arm>."""
+    run_dir = args.out / arm
+    cmd = [sys.executable, str(ROOT / "python/train/run.py"), "--seed", str(args.seed),
+           "--max-iterations", str(args.start_iteration + args.iterations), "--threads", str(args.threads)]
+    if (run_dir / "checkpoints").is_dir():
+        return cmd + ["--resume", str(run_dir)]  # its own recipe, changes included
+    if args.start is not None:
+        cmd += ["--resume", str(args.start), "--out", str(run_dir), "--reset-discriminators"]
+    else:
+        cmd += ["--preset", args.preset, "--out", str(run_dir)]
+    for override in args.overrides:
+        cmd += ["--set", override]
+    for key, value in ARMS[arm].items():
+        cmd += ["--set", f"{key}={json.dumps(value)}"]
+    return cmd
 
 
 def run_arm(arm: str, args) -> Path:
     run_dir = args.out / arm
     bundle = run_dir / "bundle"
     if not (bundle / "bundle.json").is_file():
-        cmd = [sys.executable, str(ROOT / "python/train/run.py"), "--preset", args.preset, "--seed", str(args.seed),
-               "--max-iterations", str(args.iterations), "--threads", str(args.threads)]
-        if (run_dir / "checkpoints").is_dir():
-            cmd += ["--resume", str(run_dir)]
-        else:
-            cmd += ["--out", str(run_dir)]
-        for key, value in ARMS[arm].items():
-            cmd += ["--set", f"{key}={json.dumps(value)}"]
+        cmd = train_command(arm, args)
         print(f"[{arm}] train: {' '.join(cmd)}", flush=True)
         subprocess.run(cmd, check=True, cwd=ROOT)
     eval_dir = run_dir / "eval"
@@ -112,6 +160,7 @@ def summarize(run_dir: Path) -> dict:
         "forward trials survived (normal)": f"{sum(t['survived'] for t in normal)}/{len(normal)}",
         "forward tracking error, normal (m/s)": sum(errs) / len(errs) if errs else None,
         **{f"get-up success, {pose}": v["success_rate"] for pose, v in m["recovery"].items()},
+        **{f"clip distance, {regime}": st.get("clip_distance") for regime, st in m.get("style", {}).items()},
     }
     last = records[-1]
     return {"iterations": last["iteration"], "env_steps": last["total_steps"], "wall_s": last["wall_s"],
@@ -131,13 +180,16 @@ def write_report(summaries: dict, args, path: Path) -> None:
     lines = [
         "# Ablations",
         "",
-        f"Same recipe (`--preset {args.preset}`), seed {args.seed} and budget ({args.iterations} iterations) per arm; "
-        f"`python tools/ablate.py --out {args.out} --iterations {args.iterations} --seed {args.seed}`. "
+        (f"Same start ({args.start}, iteration {args.start_iteration}, its recipe, fresh discriminators)"
+         if args.start is not None else f"Same recipe (`--preset {args.preset}`)")
+        + f", seed {args.seed} and budget ({args.iterations} iterations) per arm; `python tools/ablate.py "
+        + " ".join(args.argv) + "`. "
         f"Training statistics: mean over the last 10 % of iterations. Evaluation: `tools/evaluate.py --backend python "
         f"--suite {args.eval_suite} --seed {args.eval_seed} --kinds tracking,recovery`.",
         "",
         f"Arms: `gated66` = two gated discriminators, gate {GATE_THRESHOLD} (66.4 deg); `global` = one discriminator "
-        f"on all three clips; `gated37` = gate {GATE_37!r} (37 deg). In `global` every transition goes to the rec slot.",
+        f"on all three clips; `gated37` = gate {GATE_37!r} (37 deg); `loco_no_vhat` = D_loco without v_hat, walk and "
+        f"run clips mixed. In `global` every transition goes to the rec slot.",
         "",
         "| | " + " | ".join(f"`{a}`" for a in arms) + " |",
         "|---|" + "---:|" * len(arms),
@@ -153,7 +205,9 @@ def write_report(summaries: dict, args, path: Path) -> None:
 
 
 def main(argv=None) -> int:
-    args = parse_args(sys.argv[1:] if argv is None else argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = parse_args(argv)
+    args.argv = list(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     summaries = {}
     try:

@@ -170,11 +170,16 @@ DISC_LAYOUT_KEYS = ("objective", "hidden_dims", "activation")
 
 
 def _check_discriminator_change(old_amp: dict, new_amp: dict, reset: bool) -> None:
-    """A resume whose --set changes what the checkpoint's discriminators are (their objective or
-    layers) must reset them: a least-squares D's outputs read as logits, or the reverse, would give
-    a wrong style reward, silently. UsageError naming the field otherwise."""
+    """A resume whose --set changes what the checkpoint's discriminators are (their objective,
+    layers, or whether D_loco takes v_hat) must reset them: a least-squares D's outputs read as
+    logits, or the reverse, would give a wrong style reward, silently; a D_loco of another input
+    width would not load. UsageError naming the field otherwise."""
     if reset:
         return
+    before, after = old_amp.get("loco_condition", True), new_amp.get("loco_condition", True)
+    if before != after:
+        raise UsageError(f"--set amp.loco_condition: {json.dumps(before)} -> {json.dumps(after)} changes D_loco's input; "
+                         "add --reset-discriminators to start it afresh")
     old_disc, new_disc = old_amp.get("disc", {}), new_amp.get("disc", {})
     for key in DISC_LAYOUT_KEYS:
         before = old_disc.get(key, "logistic" if key == "objective" else None)

@@ -1,6 +1,7 @@
 """The training recipe's knobs: ``--set`` / env overrides, slim checkpoints, the global-discriminator
 ablation mode, and the shipped policy's checkpoint."""
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -334,6 +335,42 @@ def test_reset_discriminators_needs_resume_and_a_changed_discriminator_needs_a_r
     with pytest.raises(run_py.UsageError, match="amp.disc.hidden_dims"):
         run_py._check_discriminator_change(to_dict(smoke())["amp"], new, reset=False)
 
+    new = json.loads(json.dumps(to_dict(smoke())["amp"]))
+    new["loco_condition"] = False
+    with pytest.raises(run_py.UsageError, match="amp.loco_condition: true -> false"):
+        run_py._check_discriminator_change(to_dict(smoke())["amp"], new, reset=False)
+    run_py._check_discriminator_change(to_dict(smoke())["amp"], new, reset=True)
+
+
+def test_d_loco_without_v_hat_takes_no_condition_and_pays_the_same_for_any_command():
+    # Issue 30's ablation: an unconditioned D_loco. Its input is the two frames only, so the style
+    # reward of a transition does not depend on the v_hat it was taken under.
+    r = _make(None, loco_condition=False)
+    r.learn(1)
+    d = r.alg.disc["loco"]
+    assert d.cond_dim == 0 and r.history[-1]["loss/loco/trained"] == 1.0
+    assert r.alg.disc["rec"].cond_dim == 0 and _make(None).alg.disc["loco"].cond_dim == 1
+    s, s_next = torch.randn(50, d.feature_dim), torch.randn(50, d.feature_dim)
+    rec = torch.zeros(50, dtype=torch.bool)
+    with torch.inference_mode():
+        low = r.alg.compute_style_reward(s, s_next, torch.zeros(50), rec)
+        high = r.alg.compute_style_reward(s, s_next, torch.ones(50), rec)
+    assert torch.equal(low, high)
+    with pytest.raises(ValueError, match="amp.loco_condition must be true or false"):
+        _make(None, loco_condition="no")
+
+
+def test_unconditioned_loco_draws_walk_and_run_half_the_time_each():
+    def tagged(clip, n, generator):
+        s, s_next = toy_clip_sampler(clip, n, generator)
+        tag = {"rec": 0.0, "walk": 1.0, "run": 2.0}[clip]
+        return torch.full_like(s, tag), torch.full_like(s_next, tag)
+
+    s, s_next, cond = ExpertSampler(tagged, "rec", "walk", "run").loco_unconditioned(3000, torch.Generator().manual_seed(0))
+    assert cond is None and s.shape[0] == 3000 and torch.equal(s, s_next)
+    share_run = float((s[:, 0] == 2.0).float().mean())
+    assert abs(share_run - 0.5) < 0.037 and not (s[:, 0] == 0.0).any()  # 4 sigma of a binomial share at n = 3000
+
 
 def test_scale_critic_output_scales_the_values():
     run_py = _run_module()
@@ -368,6 +405,12 @@ def test_paper_preset_is_the_papers_recipe():
     assert not on & clocked and not any(k.startswith("recovery_") for k in on)
     assert env.domain_rand.redraw_per_episode
     assert cfg.amp.lambda_amp == 0.5 and cfg.amp.discriminators == "gated" and cfg.amp.gate_threshold == 0.6
+    assert cfg.amp.loco_condition  # D_loco takes v_hat
+    # "The discriminators of issue 28": the committed capped arm's discriminator settings.
+    capped = json.loads((ROOT / "experiments" / "issue28_fine_tune" / "capped" / "train_cfg.json").read_text())["amp"]
+    assert dataclasses.asdict(cfg.amp.disc) == {**capped["disc"], "hidden_dims": tuple(capped["disc"]["hidden_dims"])}
+    assert (cfg.amp.disc_max_policy_accuracy, cfg.amp.expert_gate_consistent) == (
+        capped["disc_max_policy_accuracy"], capped["expert_gate_consistent"])
     from sdamp.config.train_cfg import to_rsl_rl_dict
 
     to_rsl_rl_dict(cfg)

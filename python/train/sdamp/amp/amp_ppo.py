@@ -52,7 +52,8 @@ class AmpPPO(PPO):
 
     ``amp_cfg`` keys: lambda_amp, gate_threshold, v_max, replay_capacity, disc_batch_size,
     disc_updates_per_iter, disc_update_interval (train the discriminators every k-th iteration;
-    the replay still takes every rollout), disc_max_grad_norm, disc (Discriminator kwargs: hidden_dims,
+    the replay still takes every rollout), disc_max_grad_norm, loco_condition (D_loco takes v_hat;
+    False: the no-v_hat ablation), disc (Discriminator kwargs: hidden_dims,
     activation, learning_rate, gp_weight, logit_reg_weight, weight_decay), seed.
     """
 
@@ -88,6 +89,7 @@ class AmpPPO(PPO):
         self.discriminators = str(amp_cfg.get("discriminators", "gated"))
         if self.discriminators not in DISC_MODES:
             raise ValueError(f"amp.discriminators must be one of {DISC_MODES}, got {self.discriminators!r}")
+        self.loco_condition = bool(amp_cfg.get("loco_condition", True))
         if self.disc_update_interval < 1:
             raise ValueError(f"amp.disc_update_interval must be >= 1, got {self.disc_update_interval}")
         self.num_amp_updates = 0
@@ -119,7 +121,7 @@ class AmpPPO(PPO):
         disc_kwargs = dict(self.amp_cfg["disc"])
         self.disc = torch.nn.ModuleDict({
             "rec": Discriminator(f, 0, device=self.device, **disc_kwargs),
-            "loco": Discriminator(f, 1, device=self.device, **disc_kwargs),
+            "loco": Discriminator(f, 1 if self.loco_condition else 0, device=self.device, **disc_kwargs),
         })
         cap = int(self.amp_cfg["replay_capacity"])
         self.replay = {
@@ -167,7 +169,8 @@ class AmpPPO(PPO):
             style[rec] = self.disc["rec"].style_reward(s[rec], s_next[rec])
         loco = ~rec
         if bool(loco.any()):
-            style[loco] = self.disc["loco"].style_reward(s[loco], s_next[loco], v_hat[loco].unsqueeze(-1))
+            cond = v_hat[loco].unsqueeze(-1) if self.loco_condition else None
+            style[loco] = self.disc["loco"].style_reward(s[loco], s_next[loco], cond)
         return style
 
     def compute_returns(self, obs: TensorDict) -> None:
@@ -231,6 +234,8 @@ class AmpPPO(PPO):
             draw = self.amp.expert.all_clips if self.discriminators == "global" else self.amp.expert.rec
             expert = draw(self.disc_batch_size, self.generator)
             return expert, (pol_s, pol_n, None)
+        if not self.loco_condition:
+            return self.amp.expert.loco_unconditioned(self.disc_batch_size, self.generator), (pol_s, pol_n, None)
         expert = self.amp.expert.loco(pol_c.squeeze(-1), self.generator)
         return expert, (pol_s, pol_n, pol_c)
 

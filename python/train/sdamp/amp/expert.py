@@ -85,3 +85,9 @@ class ExpertSampler:
         s[order] = s_cat
         s_next[order] = n_cat
         return s, s_next, v_hat.unsqueeze(-1)
+
+    def loco_unconditioned(self, n: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor, None]:
+        """n transitions for D_loco without v_hat (the ablation ``amp.loco_condition = false``): each
+        row from the walk or the run clip with probability 1/2, no condition. Shapes: (n, F) x2."""
+        s, s_next, _ = self.loco(torch.full((int(n),), 0.5, device=self.device), generator)
+        return s, s_next, None

@@ -104,6 +104,11 @@ class AmpCfg:
     discriminators: str = "gated"
     """``gated`` (the paper) or ``global``: one discriminator on all three clips, the ablation
     baseline (``sdamp.amp.amp_ppo.DISC_MODES``)."""
+    loco_condition: bool = True
+    """D_loco takes the condition v_hat, and each expert row is drawn from the run clip with
+    probability v_hat of the policy row it pairs with (the paper). False: issue 30's ablation,
+    D_loco without v_hat: an unconditioned D_loco whose expert rows come from the walk or the run
+    clip with probability 1/2 each (``ExpertSampler.loco_unconditioned``)."""
     expert_max_self_penetration_m: float | None = None
     """Show the discriminators only expert transitions whose two frames overlap the robot's own
     collision geoms by at most this many metres (``sdamp.amp.glue.expert_transition_frames``:
@@ -251,7 +256,8 @@ def paper_reward_overrides() -> dict[str, float]:
 
 def paper() -> TrainCfg:
     """The paper's recipe (issue 30): the 384-d observation (96 per frame x 4, no gait clock), the
-    task reward of ``PAPER_REWARD_WEIGHTS``, lambda_amp = 0.5 on the discriminators of issue 28,
+    task reward of ``PAPER_REWARD_WEIGHTS``, lambda_amp = 0.5 on the discriminators of issue 28
+    (least squares, learning rate 1e-5, gradient penalty 40, the accuracy cap at 0.7),
     the paper's gate and both discriminators, domain randomization drawn anew every episode.
 
     Kept from the shipped lineage (policies/g1_unified/train_cfg.json), because they are not part of
@@ -274,6 +280,11 @@ def paper() -> TrainCfg:
     cfg.amp.expert_holdout_fraction = 0.1
     cfg.amp.task_reward_scale = 0.04
     cfg.amp.disc.objective = "lsgan"
+    # Issue 28's capped discriminators (experiments/issue28_fine_tune/capped), as runs/paper29_e2
+    # trained with them: a slower D, a stronger gradient penalty, no step while D is ahead.
+    cfg.amp.disc.learning_rate = 1e-5
+    cfg.amp.disc.gp_weight = 40.0
+    cfg.amp.disc_max_policy_accuracy = 0.7
     cfg.env = {
         "observations.gait_clock": False,
         **paper_reward_overrides(),
@@ -411,6 +422,8 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
     symmetry = None if mirror == 0 else {
         "data_augmentation_func": "sdamp.envs.mirror:mirror_batch", "use_data_augmentation": False,
         "use_mirror_loss": True, "mirror_loss_coeff": float(mirror)}
+    if not isinstance(a.loco_condition, bool):
+        raise ValueError(f"amp.loco_condition must be true or false, got {a.loco_condition!r}")
     amp_cfg = {
         "lambda_amp": a.lambda_amp,
         "gate_threshold": a.gate_threshold,
@@ -422,6 +435,7 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
         "disc_max_grad_norm": a.disc_max_grad_norm,
         "disc_max_policy_accuracy": a.disc_max_policy_accuracy,
         "discriminators": a.discriminators,
+        "loco_condition": a.loco_condition,
         "task_reward_scale": a.task_reward_scale,
         "max_untrained_updates": a.max_untrained_updates,
         "seed": cfg.runner.seed,
