@@ -35,3 +35,10 @@ def test_arm_summary_names_a_bad_arms_file(tmp_path):
     (tmp_path / "arms.json").write_text(json.dumps({"arms": ["start", "a"], "start_iteration": 0}))
     out = run()
     assert out.returncode == 2 and "no folder for arm(s) start, a" in out.stderr
+
+
+def test_issue28_paper_recipe_summary_is_the_readme_s():
+    tables, readme = summary_tables("issue28_paper_recipe")
+    assert len(tables) > 12 and all(ln in readme for ln in tables)
+    acc = {ln.split("|")[1].strip(): float(ln.split("|")[3].split()[0]) for ln in tables if "| 1-350 |" in ln}
+    assert acc["current"] > 0.85 and 0.55 <= acc["fixed"] <= 0.85  # the shipped D detects the policy; the capped one holds the band
