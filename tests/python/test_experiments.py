@@ -42,3 +42,4 @@ def test_issue28_paper_recipe_summary_is_the_readme_s():
     assert len(tables) > 12 and all(ln in readme for ln in tables)
     acc = {ln.split("|")[1].strip(): float(ln.split("|")[3].split()[0]) for ln in tables if "| 1-350 |" in ln}
     assert acc["current"] > 0.85 and 0.55 <= acc["fixed"] <= 0.85  # the shipped D detects the policy; the capped one holds the band
+    assert 0.55 <= acc["cap85"] <= 0.85
