@@ -92,6 +92,19 @@ def toy_clip_sampler(clip_name: str, n: int, generator: torch.Generator):
     return features(theta, x), features(theta, x2)
 
 
+CLIP_TAGS = {"rec": 0.0, "walk": 1.0, "run": 2.0}
+
+
+def tagged_clip_sampler(clip_name: str, n: int, generator: torch.Generator, calls: list | None = None):
+    """``toy_clip_sampler``'s shapes with every value set to the clip's tag (CLIP_TAGS), so a test
+    can tell which clip each row came from; appends the clip name to ``calls`` when given."""
+    if calls is not None:
+        calls.append(clip_name)
+    s, s_next = toy_clip_sampler(clip_name, n, generator)
+    tag = CLIP_TAGS[clip_name]
+    return torch.full_like(s, tag), torch.full_like(s_next, tag)
+
+
 def toy_interface(env: ToyEnv, sample_fn=toy_clip_sampler, task_reward_dt_scaled: bool = False) -> AmpInterface:
     return AmpInterface(
         obs_group="amp",

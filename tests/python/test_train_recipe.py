@@ -2,6 +2,7 @@
 ablation mode, and the shipped policy's checkpoint."""
 
 import dataclasses
+import functools
 import json
 import subprocess
 import sys
@@ -10,7 +11,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from amp_toy_env import ToyEnv, toy_clip_sampler, toy_interface, toy_train_cfg
+from amp_toy_env import ToyEnv, tagged_clip_sampler, toy_interface, toy_train_cfg
 from sdamp.amp.expert import ExpertSampler
 from sdamp.amp.glue import apply_env_overrides
 from sdamp.amp.runner import AmpRunner, latest_checkpoint
@@ -139,14 +140,7 @@ def test_unknown_discriminator_mode_is_rejected():
 
 def test_all_clips_draws_each_clip_a_third_of_the_time():
     calls = []
-
-    def tagged(clip, n, generator):
-        calls.append(clip)
-        s, s_next = toy_clip_sampler(clip, n, generator)
-        tag = {"rec": 0.0, "walk": 1.0, "run": 2.0}[clip]
-        return torch.full_like(s, tag), torch.full_like(s_next, tag)
-
-    sampler = ExpertSampler(tagged, "rec", "walk", "run")
+    sampler = ExpertSampler(functools.partial(tagged_clip_sampler, calls=calls), "rec", "walk", "run")
     g = torch.Generator().manual_seed(0)
     s, s_next, cond = sampler.all_clips(3000, g)
     assert cond is None and s.shape == s_next.shape and s.shape[0] == 3000
@@ -361,12 +355,7 @@ def test_d_loco_without_v_hat_takes_no_condition_and_pays_the_same_for_any_comma
 
 
 def test_unconditioned_loco_draws_walk_and_run_half_the_time_each():
-    def tagged(clip, n, generator):
-        s, s_next = toy_clip_sampler(clip, n, generator)
-        tag = {"rec": 0.0, "walk": 1.0, "run": 2.0}[clip]
-        return torch.full_like(s, tag), torch.full_like(s_next, tag)
-
-    s, s_next, cond = ExpertSampler(tagged, "rec", "walk", "run").loco_unconditioned(3000, torch.Generator().manual_seed(0))
+    s, s_next, cond = ExpertSampler(tagged_clip_sampler, "rec", "walk", "run").loco_unconditioned(3000, torch.Generator().manual_seed(0))
     assert cond is None and s.shape[0] == 3000 and torch.equal(s, s_next)
     share_run = float((s[:, 0] == 2.0).float().mean())
     assert abs(share_run - 0.5) < 0.037 and not (s[:, 0] == 0.0).any()  # 4 sigma of a binomial share at n = 3000
