@@ -39,13 +39,20 @@ def band_rows(here: Path, arms: list[str], start_iteration: int) -> list[str]:
 
 
 def probe_rows(here: Path, arms: list[str]) -> list[str]:
-    out = ["| arm | regime | clip | policy | arms held in | random | ranked |", "|---|---|---|---|---|---|---|"]
-    for arm in arms[1:]:
-        p = json.loads((here / arm / "style_probe.json").read_text())
+    """The probe's ranked sources per arm and regime; the unranked ``still`` column only when some
+    arm's probe scored it (probes written before it existed did not)."""
+    probes = {arm: json.loads((here / arm / "style_probe.json").read_text()) for arm in arms[1:]}
+    still = any(r["source"] == "still" for p in probes.values() for r in p["scores"])
+    head = "| arm | regime | clip | policy | arms held in | random | ranked |" + (" still (not ranked) |" if still else "")
+    out = [head, "|---|---|---|---|---|---|---|" + ("---|" if still else "")]
+    for arm, p in probes.items():
         for regime in ("walk", "run", "recovery"):
             s = {r["source"]: r["score"] for r in p["scores"] if r["regime"] == regime}
-            out.append(f"| {arm} | {regime} | {s['clip']:.4f} | {s['policy']:.4f} | {s['arms_frozen']:.4f} | "
-                       f"{s['random']:.4f} | {p['ranked'][regime]} |")
+            row = (f"| {arm} | {regime} | {s['clip']:.4f} | {s['policy']:.4f} | {s['arms_frozen']:.4f} | "
+                   f"{s['random']:.4f} | {p['ranked'][regime]} |")
+            if still:
+                row += f" {s['still']:.4f} |" if "still" in s else " - |"
+            out.append(row)
     return out
 
 

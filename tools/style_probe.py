@@ -7,6 +7,8 @@ style signal, not a constant? (``sdamp.eval.style_probe``)
 Per regime (walk, run, recovery) it prints the mean style reward of the clip's held-back segment,
 the policy, the policy with its arms held against the torso, and random actions. A style
 signal ranks them clip > policy > arms_frozen > random; ``--check`` exits 1 when a regime does not.
+The last column, ``still`` (zero actions: the default pose held, no stepping), is a diagnosis and
+is not ranked.
 Exit status 2 on a bad argument.
 """
 
@@ -37,7 +39,7 @@ def main(argv=None) -> int:
     ckpt = run_or_policy_checkpoint(p, args.source, args.checkpoint)
     import torch
 
-    from sdamp.eval.style_probe import REGIMES, SOURCES, probe, ranked
+    from sdamp.eval.style_probe import DIAGNOSTIC_SOURCES, REGIMES, SOURCES, probe, ranked
 
     torch.set_num_threads(1)
     results, held_back = probe(args.source, ckpt, args.robots, args.seconds, args.seed)
@@ -45,11 +47,13 @@ def main(argv=None) -> int:
     print(f"{ckpt}: mean style reward of each source, by the discriminator of its regime")
     if not held_back:
         print("  note: amp.expert_holdout_fraction is 0, so 'clip' is scored on transitions the discriminators trained on")
-    print(f"  {'regime':9s} " + " ".join(f"{s:>14s}" for s in SOURCES) + "  ranked")
+    shown = SOURCES + DIAGNOSTIC_SOURCES
+    print(f"  {'regime':9s} " + " ".join(f"{s:>14s}" for s in SOURCES) + "  ranked" + "".join(f" {s:>14s}" for s in DIAGNOSTIC_SOURCES))
     for regime in REGIMES:
         row = {r.source: r for r in results if r.regime == regime}
-        print(f"  {regime:9s} " + " ".join(f"{row[s].score:8.4f} ({row[s].transitions:>4d})" for s in SOURCES)
-              + f"  {'yes' if order[regime] else 'NO'}")
+        cell = {s: f"{row[s].score:8.4f} ({row[s].transitions:>4d})" for s in shown}
+        print(f"  {regime:9s} " + " ".join(cell[s] for s in SOURCES) + f"  {'yes' if order[regime] else 'NO ':>6s}"
+              + "".join(f" {cell[s]}" for s in DIAGNOSTIC_SOURCES))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"checkpoint": str(ckpt), "held_back": held_back, "ranked": order,

@@ -16,9 +16,16 @@ discriminator the gate routes it to (only transitions routed there count):
   docs/training.md, against the walk clip's +0.43 / -0.44);
 - ``random``: uniform random actions in [-1, 1] (same starts).
 
-A style signal ranks them clip > policy > arms_frozen > random. The ranking is only as
-informative as the discriminator: the score of a policy the discriminators never saw (another
-checkpoint's) says nothing about that policy.
+A style signal ranks them clip > policy > arms_frozen > random. One more source is scored and
+reported but not ranked, as a diagnosis of what the discriminator pays for:
+
+- ``still``: zero actions, i.e. every joint's PD target held at the default pose (same starts): the
+  robot stands, does not step, and topples after a second or two. A discriminator that pays it
+  more than the policy at a walking v_hat pays for posture, not for the gait.
+
+The ranking The ranking is only as
+is only as informative as the discriminator: the score of a policy the discriminators never saw
+(another checkpoint's) says nothing about that policy.
 """
 
 from __future__ import annotations
@@ -31,6 +38,9 @@ import numpy as np
 import torch
 
 SOURCES = ("clip", "policy", "arms_frozen", "random")
+"""The ranked sources, best first."""
+DIAGNOSTIC_SOURCES = ("still",)
+"""Scored and reported, not ranked."""
 REGIMES = {
     # name: (discriminator, clip attribute of AmpCfg, forward command m/s, fast mode)
     "walk": ("loco", "walk_clip", 1.0, False),
@@ -93,6 +103,8 @@ def _rollout(runner_cfg, actor, regime: str, source: str, robots: int, seconds: 
         s = obs["amp"].numpy().copy()
         if source == "random":
             actions = torch.as_tensor(rng.uniform(-1.0, 1.0, size=(robots, env.num_actions)), dtype=torch.float32)
+        elif source == "still":
+            actions = torch.zeros(robots, env.num_actions)
         else:
             with torch.no_grad():
                 actions = actor(TensorDict({"policy": obs["policy"]}, batch_size=[robots]))
@@ -141,7 +153,7 @@ def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, see
         t = t[rec] if key == "rec" else t[~rec]
         sc = _scores(alg, key, f[t], f[t + 1], v_hat) if t.size else np.zeros(0)
         results.append(ProbeResult(regime, "clip", float(sc.mean()) if sc.size else float("nan"), int(sc.size)))
-        for source in SOURCES[1:]:
+        for source in SOURCES[1:] + DIAGNOSTIC_SOURCES:
             s, s_next = _rollout(tc, actor, regime, source, robots, seconds, seed)
             rec = np.asarray(route_rec(torch.as_tensor(s[:, GRAVITY_Z_INDEX]), tc.amp.gate_threshold))
             mask = rec if key == "rec" else ~rec
