@@ -309,3 +309,28 @@ def test_accuracy_cap_skips_the_step_of_a_discriminator_that_already_tells_the_p
 def test_accuracy_cap_out_of_range_is_refused_naming_the_field():
     with pytest.raises(ValueError, match="amp.disc_max_policy_accuracy must be in"):
         _runner(disc_max_policy_accuracy=0.4)
+
+
+def test_a_discriminator_frozen_by_the_cap_is_counted_and_named_in_a_notice(monkeypatch):
+    import sdamp.amp.runner as runner_mod
+
+    monkeypatch.setattr(runner_mod, "CAPPED_NOTICE_ROUNDS", 2)
+    lines = []
+    torch.manual_seed(0)
+    env = ToyEnv(16, max_episode_length=5, seed=0)
+    r = AmpRunner(env, toy_train_cfg(disc_max_policy_accuracy=0.6), toy_interface(env), printer=lines.append)
+    with torch.no_grad():  # every logit far below 0: each batch's policy accuracy is 1, above the cap
+        [m for m in r.alg.disc["loco"].trunk.modules() if isinstance(m, torch.nn.Linear)][-1].bias.fill_(-100.0)
+    r.learn(4)
+    assert [h["loss/loco/capped_rounds"] for h in r.history] == [1.0, 2.0, 3.0, 4.0]
+    notices = [ln for ln in lines if ln.startswith("notice: D_loco")]
+    assert len(notices) == 2 and "skipped every step of the last 2 discriminator updates" in notices[0]
+    assert "the accuracy cap (0.6)" in notices[0] and "last 4" in notices[1]
+
+
+def test_a_discriminator_step_taken_resets_the_capped_count():
+    r = _runner(disc_max_policy_accuracy=1.0)  # accuracy is never above a cap of 1: every step is taken
+    r.alg.train_mode()
+    _rollout(r)
+    info = r.alg.update()
+    assert info["loco/capped_rounds"] == 0.0 and info["loco/skipped_steps"] == 0.0

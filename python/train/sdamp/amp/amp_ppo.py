@@ -129,6 +129,9 @@ class AmpPPO(PPO):
             "loco": TransitionReplay(cap, f, 1, self.device),
         }
         self.untrained_rounds = {k: 0 for k in DISC_KEYS}
+        # Update rounds in a row in which the accuracy cap skipped every discriminator step (the
+        # discriminator did not change); logged as loss/<key>/capped_rounds, not checkpointed.
+        self.capped_rounds = {k: 0 for k in DISC_KEYS}
 
     def act(self, obs: TensorDict) -> torch.Tensor:
         """PPO's act, plus a record of s_t (noise-free features) and the forward command."""
@@ -303,6 +306,9 @@ class AmpPPO(PPO):
         out = {name: v / self.disc_updates_per_iter for name, v in sums.items()}
         out["trained"] = 1.0
         out["skipped_steps"] = skipped / self.disc_updates_per_iter
+        if self.disc_max_policy_accuracy is not None:
+            self.capped_rounds[key] = self.capped_rounds[key] + 1 if skipped == self.disc_updates_per_iter else 0
+            out["capped_rounds"] = float(self.capped_rounds[key])
         out["replay_size"] = float(len(self.replay[key]))
         return out
 

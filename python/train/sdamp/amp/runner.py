@@ -93,6 +93,9 @@ def atomic_torch_save(obj, path: Path) -> None:
 
 # The progress line's width (format_line): fits a 120-column terminal.
 LINE_COLUMNS = 120
+CAPPED_NOTICE_ROUNDS = 50
+"""Every this many update rounds in a row in which the accuracy cap skipped every step of a
+discriminator, the runner prints a notice naming it (``capped_notice``)."""
 
 
 class CheckpointError(RuntimeError):
@@ -356,6 +359,8 @@ class AmpRunner(OnPolicyRunner):
                     bar.write(line)
                 else:
                     self.printer(line)
+                for notice in self.capped_notices(record):
+                    (bar.write if bar is not None else self.printer)(notice)
                 if self.log_dir is not None:
                     with open(self.log_dir / "progress.jsonl", "a") as f:
                         f.write(json.dumps(record) + "\n")
@@ -404,6 +409,19 @@ class AmpRunner(OnPolicyRunner):
             if len(line) + len(more) <= LINE_COLUMNS:
                 line += more
         return line[:LINE_COLUMNS]
+
+    def capped_notices(self, r: dict) -> list[str]:
+        """A notice per discriminator whose every step the accuracy cap has skipped for a multiple
+        of CAPPED_NOTICE_ROUNDS update rounds in a row: it is not learning, so its style reward is a
+        fixed function of the transition, and its accuracy is whatever the policy's motion gives."""
+        out = []
+        for key in ("rec", "loco"):
+            n = int(r.get(f"loss/{key}/capped_rounds", 0))
+            if n > 0 and n % CAPPED_NOTICE_ROUNDS == 0:
+                out.append(f"notice: D_{key}: the accuracy cap ({self.alg.disc_max_policy_accuracy}) skipped every step of "
+                           f"the last {n} discriminator updates (policy accuracy {r[f'loss/{key}/acc_policy']:.3f}): "
+                           "it is not learning; its reward is a fixed function of the transition")
+        return out
 
     def checkpoint_path(self, iterations: int) -> Path:
         return self.log_dir / CHECKPOINT_DIR / f"model_{iterations}.pt"
