@@ -33,7 +33,8 @@ from pathlib import Path
 
 # OpenMP's wait policy is left at its default: OMP_WAIT_POLICY=PASSIVE, set here until session 22,
 # made the PPO update with 2 learner threads about 1.8x slower and whole iterations slower
-# (docs/training.md, "Throughput", change 3).
+# (docs/training.md, "Throughput", change 3). Its spin count is shortened before torch loads
+# (sdamp.config.openmp, change 5).
 
 EXIT_USAGE = 2
 
@@ -491,4 +492,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    from sdamp.config.openmp import set_openmp_env
+
+    set_openmp_env()
     sys.exit(main())

@@ -1,5 +1,6 @@
 """sdamp.amp.bench_train: its one-line result and its argument errors (no timing is asserted)."""
 
+import os
 import re
 import subprocess
 import sys
@@ -29,3 +30,19 @@ def test_smoke_bench_prints_its_ratio_line_with_a_set_change():
     train, _, env, ratio = map(float, m.groups())
     assert ratio == pytest.approx(train / env, abs=1e-3)
     assert "PPO update" in out.stdout
+    # the training processes' spin count (sdamp.config.openmp), unless the caller's environment set one
+    assert f"GOMP_SPINCOUNT {os.environ.get('GOMP_SPINCOUNT', '10000')}" in out.stdout
+
+
+@pytest.mark.parametrize("code, env, says", [
+    ("from sdamp.config.openmp import set_openmp_env as s; print(s()); import os; print(os.environ['GOMP_SPINCOUNT'])",
+     {}, "10000\n10000\n"),
+    ("from sdamp.config.openmp import set_openmp_env as s; print(s())", {"GOMP_SPINCOUNT": "500"}, "500\n"),
+    ("import torch, os; from sdamp.config.openmp import set_openmp_env as s; print(s()); print('GOMP_SPINCOUNT' in os.environ)",
+     {}, "libgomp's default (torch was loaded first)\nFalse\n"),
+])
+def test_openmp_spin_count_is_set_before_torch_unless_the_caller_chose_one(code, env, says):
+    base = {k: v for k, v in os.environ.items() if k != "GOMP_SPINCOUNT"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**base, **env}, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == says

@@ -395,8 +395,8 @@ def test_paper_preset_is_the_papers_recipe():
     assert env.domain_rand.redraw_per_episode
     assert cfg.amp.lambda_amp == 0.5 and cfg.amp.discriminators == "gated" and cfg.amp.gate_threshold == 0.6
     assert cfg.amp.loco_condition  # D_loco takes v_hat
-    # "The discriminators of issue 28": the committed capped arm's discriminator settings.
-    capped = json.loads((ROOT / "experiments" / "issue28_fine_tune" / "capped" / "train_cfg.json").read_text())["amp"]
+    # "The discriminators of issue 28": the committed cap80 arm's discriminator settings.
+    capped = json.loads((ROOT / "experiments" / "issue28_cap80" / "cap80" / "train_cfg.json").read_text())["amp"]
     assert dataclasses.asdict(cfg.amp.disc) == {**capped["disc"], "hidden_dims": tuple(capped["disc"]["hidden_dims"])}
     assert (cfg.amp.disc_max_policy_accuracy, cfg.amp.expert_gate_consistent) == (
         capped["disc_max_policy_accuracy"], capped["expert_gate_consistent"])

@@ -41,6 +41,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.envs < 1 or args.threads < 1 or args.seconds <= 0 or args.iterations < 1:
         print("bench_train: --envs, --threads, --iterations must be >= 1 and --seconds > 0", file=sys.stderr)
         return 2
+    from sdamp.config.openmp import set_openmp_env
+
+    spin = set_openmp_env()
     import torch
 
     from sdamp.amp.glue import build_env, seed_everything
@@ -75,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     collect_sps = total / collect
     wait = os.environ.get("OMP_WAIT_POLICY") or "unset (spin, then sleep)"
     print(f"preset {args.preset}: {n} robots, {args.threads} physics threads, {cfg.runner.torch_threads} torch thread(s), "
-          f"OMP_WAIT_POLICY {wait}")
+          f"OMP_WAIT_POLICY {wait}, GOMP_SPINCOUNT {spin}")
     print(f"train_steps_per_s={train_sps:.1f} collect_steps_per_s={collect_sps:.1f} env_steps_per_s={env_sps:.1f} "
           f"ratio={train_sps / env_sps:.3f}")
     if phases is not None:

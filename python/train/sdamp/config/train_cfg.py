@@ -257,7 +257,7 @@ def paper_reward_overrides() -> dict[str, float]:
 def paper() -> TrainCfg:
     """The paper's recipe (issue 30): the 384-d observation (96 per frame x 4, no gait clock), the
     task reward of ``PAPER_REWARD_WEIGHTS``, lambda_amp = 0.5 on the discriminators of issue 28
-    (least squares, learning rate 1e-5, gradient penalty 40, the accuracy cap at 0.7),
+    (least squares, learning rate 1e-5, gradient penalty 40, the accuracy cap at 0.8),
     the paper's gate and both discriminators, domain randomization drawn anew every episode.
 
     Kept from the shipped lineage (policies/g1_unified/train_cfg.json), because they are not part of
@@ -280,11 +280,14 @@ def paper() -> TrainCfg:
     cfg.amp.expert_holdout_fraction = 0.1
     cfg.amp.task_reward_scale = 0.04
     cfg.amp.disc.objective = "lsgan"
-    # Issue 28's capped discriminators (experiments/issue28_fine_tune/capped), as runs/paper29_e2
-    # trained with them: a slower D, a stronger gradient penalty, no step while D is ahead.
+    # Issue 28's capped discriminators: a slower D, a stronger gradient penalty, no step while D
+    # is ahead (experiments/issue28_fine_tune/capped). The cap is 0.8 since session 24: at 0.8 the
+    # paper recipe held the band and moved the style further than the shipped set-up from the same
+    # start (experiments/issue28_cap80); 0.7 broke fast tracking, 0.85 left D_rec above the band
+    # (experiments/issue28_paper_recipe).
     cfg.amp.disc.learning_rate = 1e-5
     cfg.amp.disc.gp_weight = 40.0
-    cfg.amp.disc_max_policy_accuracy = 0.7
+    cfg.amp.disc_max_policy_accuracy = 0.8
     cfg.env = {
         "observations.gait_clock": False,
         **paper_reward_overrides(),
