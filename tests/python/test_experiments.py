@@ -43,3 +43,11 @@ def test_issue28_paper_recipe_summary_is_the_readme_s():
     acc = {ln.split("|")[1].strip(): float(ln.split("|")[3].split()[0]) for ln in tables if "| 1-350 |" in ln}
     assert acc["current"] > 0.85 and 0.55 <= acc["fixed"] <= 0.85  # the shipped D detects the policy; the capped one holds the band
     assert 0.55 <= acc["cap85"] <= 0.85
+
+
+def test_issue28_cap80_summary_is_the_readme_s():
+    tables, readme = summary_tables("issue28_cap80")
+    assert len(tables) > 15 and all(ln in readme for ln in tables)
+    band = {ln.split("|")[1].strip(): (ln.split("|")[2].strip(), ln.split("|")[6].strip()) for ln in tables
+            if ln.count("|") == 7 and "updates)" in ln}
+    assert band == {"current": ("1-350", "False"), "cap80": ("1-500", "True")}
