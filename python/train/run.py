@@ -149,8 +149,11 @@ def _build_cfg(args):
     from sdamp.config.env_cfg import EnvCfg
     from sdamp.envs import check_env_cfg
 
+    from sdamp.config.train_cfg import to_rsl_rl_dict
+
     try:
         check_env_cfg(apply_env_overrides(EnvCfg(), cfg.env))
+        to_rsl_rl_dict(cfg)  # every train field the learner checks, before the run dir is written
     except ValueError as e:  # ConfigError names the field
         raise UsageError(f"{'--set' if args.parsed_overrides else 'train_cfg.json'}: {e}") from None
     return cfg

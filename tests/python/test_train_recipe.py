@@ -223,14 +223,23 @@ def test_env_overrides_set_dict_entries_such_as_reward_weights():
         apply_env_overrides(EnvCfg(), {"rewards.weights": 1.0})
 
 
-def test_a_bad_env_override_is_refused_before_the_run_dir_is_touched(tmp_path):
+@pytest.mark.parametrize("item, named", [
+    ("env.rewards.weights.no_such_term=1.0", "no_such_term"),
+    # train fields the learner checks (sdamp.config.train_cfg.check_amp_cfg): refused before the
+    # run dir is written, not by a traceback after it (session 24 found this one that way)
+    ("amp.task_reward_scale=0.0", "amp.task_reward_scale must be a number > 0, got 0.0"),
+    ("amp.disc_max_policy_accuracy=0.3", "amp.disc_max_policy_accuracy must be in (0.5, 1] or None, got 0.3"),
+    ('amp.discriminators="three"', "amp.discriminators must be one of"),
+    ("amp.disc_update_interval=0", "amp.disc_update_interval must be an integer >= 1, got 0"),
+])
+def test_a_bad_override_is_refused_before_the_run_dir_is_touched(tmp_path, item, named):
     run = tmp_path / "r"
     (run / "checkpoints").mkdir(parents=True)
     recipe = json.dumps(to_dict(smoke()))
     (run / "train_cfg.json").write_text(recipe)
     (run / "checkpoints" / "model_1.pt").write_bytes(b"")
-    out = _run_py("--resume", str(run), "--set", "env.rewards.weights.no_such_term=1.0")
-    assert out.returncode == 2 and "no_such_term" in out.stderr, out.stderr
+    out = _run_py("--resume", str(run), "--set", item)
+    assert out.returncode == 2 and named in out.stderr and "Traceback" not in out.stderr, out.stderr
     assert (run / "train_cfg.json").read_text() == recipe and not (run / "config_changes.jsonl").exists()
 
 

@@ -34,9 +34,9 @@ from sdamp.amp.discriminator import Discriminator
 from sdamp.robot.gate import route_rec, v_hat as compute_v_hat
 from sdamp.amp.interface import AmpInterface
 from sdamp.amp.replay import TransitionReplay
+from sdamp.config.train_cfg import check_amp_cfg
 
 DISC_KEYS = ("rec", "loco")
-DISC_MODES = ("gated", "global")
 """``gated``: the paper's D_rec and D_loco behind the gate. ``global`` (the ablation baseline):
 every transition goes to one unconditioned discriminator, the ``rec`` slot, whose expert batch
 mixes all three clips in equal shares (``ExpertSampler.all_clips``); D_loco stays untrained."""
@@ -81,23 +81,16 @@ class AmpPPO(PPO):
         self.disc_batch_size = int(amp_cfg["disc_batch_size"])
         self.disc_updates_per_iter = int(amp_cfg["disc_updates_per_iter"])
         self.disc_max_grad_norm = amp_cfg.get("disc_max_grad_norm")
+        check_amp_cfg(amp_cfg)
         self.disc_update_interval = int(amp_cfg.get("disc_update_interval", 1))
         cap = amp_cfg.get("disc_max_policy_accuracy")
         self.disc_max_policy_accuracy = None if cap is None else float(cap)
-        if self.disc_max_policy_accuracy is not None and not 0.5 < self.disc_max_policy_accuracy <= 1.0:
-            raise ValueError(f"amp.disc_max_policy_accuracy must be in (0.5, 1] or None, got {cap!r}")
         self.discriminators = str(amp_cfg.get("discriminators", "gated"))
-        if self.discriminators not in DISC_MODES:
-            raise ValueError(f"amp.discriminators must be one of {DISC_MODES}, got {self.discriminators!r}")
         self.loco_condition = bool(amp_cfg.get("loco_condition", True))
-        if self.disc_update_interval < 1:
-            raise ValueError(f"amp.disc_update_interval must be >= 1, got {self.disc_update_interval}")
         self.num_amp_updates = 0
         # Style reward on the task reward's dt footing.
         self.style_scale = self.lambda_amp * (self.amp.step_dt if self.amp.task_reward_dt_scaled else 1.0)
         self.task_scale = float(amp_cfg.get("task_reward_scale", 1.0))
-        if not self.task_scale > 0.0:
-            raise ValueError(f"amp.task_reward_scale must be > 0, got {self.task_scale}")
         self.max_untrained_updates = int(amp_cfg.get("max_untrained_updates", 200))
         self.reset_discriminators()
         # Rollout buffers of this iteration's AMP transitions, allocated here, not under inference_mode.

@@ -103,7 +103,7 @@ class AmpCfg:
     (README, Decisions: the discriminator's accuracy cap). None: every step taken, as the paper."""
     discriminators: str = "gated"
     """``gated`` (the paper) or ``global``: one discriminator on all three clips, the ablation
-    baseline (``sdamp.amp.amp_ppo.DISC_MODES``)."""
+    baseline (``DISC_MODES``)."""
     loco_condition: bool = True
     """D_loco takes the condition v_hat, and each expert row is drawn from the run clip with
     probability v_hat of the policy row it pairs with (the paper). False: issue 30's ablation,
@@ -398,6 +398,33 @@ def from_dict(d: dict) -> TrainCfg:
     return build(TrainCfg, d, "train_cfg")
 
 
+DISC_MODES = ("gated", "global")
+"""``amp.discriminators``: the paper's two gated discriminators, or one on all three clips."""
+
+
+def check_amp_cfg(amp: dict) -> None:
+    """ValueError naming the field of the first ``amp_cfg`` value (the rsl-rl dict's, as
+    ``to_rsl_rl_dict`` writes it) that ``sdamp.amp.amp_ppo.AmpPPO`` cannot train with. run.py
+    calls it, through ``to_rsl_rl_dict``, before it writes anything into a run directory."""
+    def number(key):
+        v = amp.get(key)
+        return v if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) else None
+
+    cap = amp.get("disc_max_policy_accuracy")
+    if cap is not None and not (number("disc_max_policy_accuracy") is not None and 0.5 < cap <= 1.0):
+        raise ValueError(f"amp.disc_max_policy_accuracy must be in (0.5, 1] or None, got {cap!r}")
+    if amp.get("discriminators", "gated") not in DISC_MODES:
+        raise ValueError(f"amp.discriminators must be one of {DISC_MODES}, got {amp.get('discriminators')!r}")
+    if not isinstance(amp.get("loco_condition", True), bool):
+        raise ValueError(f"amp.loco_condition must be true or false, got {amp.get('loco_condition')!r}")
+    scale = number("task_reward_scale") if "task_reward_scale" in amp else 1.0
+    if scale is None or not scale > 0.0:
+        raise ValueError(f"amp.task_reward_scale must be a number > 0, got {amp.get('task_reward_scale')!r}")
+    interval = amp.get("disc_update_interval", 1)
+    if not (isinstance(interval, int) and not isinstance(interval, bool) and interval >= 1):
+        raise ValueError(f"amp.disc_update_interval must be an integer >= 1, got {interval!r}")
+
+
 def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
     """The train_cfg dict for rsl-rl-lib 5.5.1 (runner + ``sdamp.amp.amp_ppo:AmpPPO``).
 
@@ -425,8 +452,6 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
     symmetry = None if mirror == 0 else {
         "data_augmentation_func": "sdamp.envs.mirror:mirror_batch", "use_data_augmentation": False,
         "use_mirror_loss": True, "mirror_loss_coeff": float(mirror)}
-    if not isinstance(a.loco_condition, bool):
-        raise ValueError(f"amp.loco_condition must be true or false, got {a.loco_condition!r}")
     amp_cfg = {
         "lambda_amp": a.lambda_amp,
         "gate_threshold": a.gate_threshold,
@@ -444,6 +469,7 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
         "seed": cfg.runner.seed,
         "disc": {**dataclasses.asdict(a.disc), "hidden_dims": list(a.disc.hidden_dims)},
     }
+    check_amp_cfg(amp_cfg)
     return {
         "num_steps_per_env": cfg.runner.num_steps_per_env,
         "save_interval": cfg.runner.save_interval,
