@@ -147,9 +147,8 @@ def _build_cfg(args):
     # Check the env overrides now, before anything is written into the run directory.
     from sdamp.amp.glue import apply_env_overrides
     from sdamp.config.env_cfg import EnvCfg
-    from sdamp.envs import check_env_cfg
-
     from sdamp.config.train_cfg import to_rsl_rl_dict
+    from sdamp.envs import check_env_cfg
 
     try:
         check_env_cfg(apply_env_overrides(EnvCfg(), cfg.env))

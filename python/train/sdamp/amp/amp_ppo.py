@@ -37,9 +37,10 @@ from sdamp.amp.replay import TransitionReplay
 from sdamp.config.train_cfg import check_amp_cfg
 
 DISC_KEYS = ("rec", "loco")
-"""``gated``: the paper's D_rec and D_loco behind the gate. ``global`` (the ablation baseline):
-every transition goes to one unconditioned discriminator, the ``rec`` slot, whose expert batch
-mixes all three clips in equal shares (``ExpertSampler.all_clips``); D_loco stays untrained."""
+"""The two discriminator slots. With ``amp.discriminators`` ``gated`` (the paper) D_rec and D_loco
+sit behind the gate; with ``global`` (the ablation baseline) every transition goes to one
+unconditioned discriminator, the ``rec`` slot, whose expert batch mixes all three clips in equal
+shares (``ExpertSampler.all_clips``), and D_loco stays untrained."""
 RSL_RL_VERSION = "5.5.1"
 """The rsl-rl-lib release this subclass is written against (process_env_step/update/save/load)."""
 

@@ -95,7 +95,7 @@ def atomic_torch_save(obj, path: Path) -> None:
 LINE_COLUMNS = 120
 CAPPED_NOTICE_ROUNDS = 50
 """Every this many update rounds in a row in which the accuracy cap skipped every step of a
-discriminator, the runner prints a notice naming it (``capped_notice``)."""
+discriminator, the runner prints a notice naming it (``AmpRunner.capped_notices``)."""
 
 
 class CheckpointError(RuntimeError):

@@ -23,9 +23,8 @@ reported but not ranked, as a diagnosis of what the discriminator pays for:
   robot stands, does not step, and topples after a second or two. A discriminator that pays it
   more than the policy at a walking v_hat pays for posture, not for the gait.
 
-The ranking The ranking is only as
-is only as informative as the discriminator: the score of a policy the discriminators never saw
-(another checkpoint's) says nothing about that policy.
+The ranking is only as informative as the discriminator: the score of a policy the
+discriminators never saw (another checkpoint's) says nothing about that policy.
 """
 
 from __future__ import annotations
