@@ -33,6 +33,7 @@ from sdamp.amp.critic_optim import ActorCriticOptimizer
 from sdamp.amp.discriminator import Discriminator
 from sdamp.robot.gate import route_rec, v_hat as compute_v_hat
 from sdamp.amp.interface import AmpInterface
+from sdamp.amp.mirror_loss import MirrorLoss
 from sdamp.amp.replay import TransitionReplay
 from sdamp.config.train_cfg import check_amp_cfg
 
@@ -70,6 +71,9 @@ class AmpPPO(PPO):
         **ppo_kwargs,
     ) -> None:
         super().__init__(actor, critic, storage, **ppo_kwargs)
+        if self.symmetry is not None:
+            # The same mirror loss without the actor pass it does not need (sdamp.amp.mirror_loss).
+            self.symmetry = MirrorLoss(**ppo_kwargs["symmetry_cfg"])
         if critic_learning_rate is not None:
             # The critic on its own fixed rate (sdamp.amp.critic_optim explains why).
             self.optimizer = ActorCriticOptimizer(self.actor.parameters(), self.critic.parameters(),
