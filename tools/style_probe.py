@@ -8,7 +8,10 @@ Per regime (walk, run, recovery) it prints the mean style reward of the clip's h
 the policy, the policy with its arms held against the torso, and random actions. A style
 signal ranks them clip > policy > arms_frozen > random; ``--check`` exits 1 when a regime does not.
 The last column, ``still`` (zero actions: the default pose held, no stepping), is a diagnosis and
-is not ranked.
+is not ranked. Then, per regime, what its discriminator separates the policy from the clip by:
+the clip-minus-policy gap of the mean output, the part of it each feature block accounts for, and
+the R^2 of a linear fit of the output on the input (1: a linear discriminator, which pays for
+feature means only).
 Exit status 2 on a bad argument.
 """
 
@@ -42,7 +45,8 @@ def main(argv=None) -> int:
     from sdamp.eval.style_probe import DIAGNOSTIC_SOURCES, REGIMES, SOURCES, probe, ranked
 
     torch.set_num_threads(1)
-    results, held_back = probe(args.source, ckpt, args.robots, args.seconds, args.seed)
+    separations = []
+    results, held_back = probe(args.source, ckpt, args.robots, args.seconds, args.seed, separations)
     order = ranked(results)
     print(f"{ckpt}: mean style reward of each source, by the discriminator of its regime")
     if not held_back:
@@ -54,10 +58,17 @@ def main(argv=None) -> int:
         cell = {s: f"{row[s].score:8.4f} ({row[s].transitions:>4d})" for s in shown}
         print(f"  {regime:9s} " + " ".join(cell[s] for s in SOURCES) + f"  {'yes' if order[regime] else 'NO ':>6s}"
               + "".join(f" {cell[s]}" for s in DIAGNOSTIC_SOURCES))
+    print("  what separates the policy from the clip: output gap clip - policy; each block's part of it "
+          "(the policy with that block set to the clip's); linear fit R^2")
+    for sep in separations:
+        parts = sorted(sep.block_shift.items(), key=lambda kv: -abs(kv[1]))
+        print(f"  {sep.regime:9s} gap {sep.gap:+.4f}  R^2 {sep.linear_r2:.3f}  "
+              + "  ".join(f"{block} {v:+.4f}" for block, v in parts))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"checkpoint": str(ckpt), "held_back": held_back, "ranked": order,
-                                         "scores": [r.__dict__ for r in results]}, indent=1))
+                                         "scores": [r.__dict__ for r in results],
+                                         "separation": [sep.__dict__ for sep in separations]}, indent=1))
     return 1 if args.check and not all(order.values()) else 0
 
 

@@ -50,7 +50,7 @@ def test_feature_table_and_logistic_accuracy_find_the_one_column_that_differs():
     assert logistic_accuracy(pol.s[:, :3], exp.s[:, :3]) < 0.56
 
 
-@pytest.mark.parametrize("tool", ["amp_diagnose.py", "style_probe.py"])
+@pytest.mark.parametrize("tool", ["amp_diagnose.py", "style_probe.py", "disc_offline.py"])
 def test_tools_exit_2_naming_a_missing_run_or_checkpoint(tool, tmp_path):
     import subprocess
     import sys

@@ -25,6 +25,14 @@ reported but not ranked, as a diagnosis of what the discriminator pays for:
 
 The ranking is only as informative as the discriminator: the score of a policy the
 discriminators never saw (another checkpoint's) says nothing about that policy.
+
+``separation`` says what the discriminator of a regime separates the policy from the clip by:
+the gap between the clip's and the policy's mean output, how much of it each feature block
+(``sdamp.motions.features.FEATURE_LAYOUT``) accounts for (the policy's mean output with that block,
+in both frames, replaced by the clip's), and how linear the discriminator is on the probe's inputs
+(R^2 of a least-squares linear fit of its output on the normalized input, over every source). A
+linear discriminator on [s, s', c] can only pay the policy for the mean of a feature, never for
+its spread: zero-mean jitter, an amplitude (stride, arm swing) or a cadence cannot move it.
 """
 
 from __future__ import annotations
@@ -59,6 +67,55 @@ def pressed_arms_action() -> np.ndarray:
     for side in ("left", "right"):
         target[g1.JOINT_NAMES.index(f"{side}_shoulder_roll_joint")] = 0.0
     return ((target - g1.DEFAULT_JOINT_POS) / g1.ACTION_SCALE)[ARM_JOINTS]
+
+
+@dataclass
+class Separation:
+    """What a regime's discriminator separates the policy from the clip by (``separation``)."""
+
+    regime: str
+    gap: float
+    """Mean discriminator output (logit) on the clip minus that on the policy."""
+    block_shift: dict[str, float]
+    """Feature block -> change of the policy's mean output when that block of s and s' takes the
+    clip's values (rows paired evenly over the clip); for a linear discriminator they sum to the
+    gap over the paired rows."""
+    linear_r2: float
+    """R^2 of a least-squares linear fit (with intercept) of the output on the normalized input,
+    over the transitions of every source; 1: the discriminator is linear on them."""
+
+
+def separation(disc, regime: str, clip: tuple[np.ndarray, np.ndarray], policy: tuple[np.ndarray, np.ndarray],
+               others: list[tuple[np.ndarray, np.ndarray]], cond: float | None) -> Separation:
+    """``Separation`` of ``disc`` (an ``sdamp.amp.discriminator.Discriminator``) for raw transitions
+    (s, s_next) of the clip, the policy and any other sources, at condition ``cond`` (v_hat for
+    D_loco, None for D_rec). Needs at least one clip and one policy transition."""
+    from sdamp.motions.features import FEATURE_LAYOUT
+
+    if len(clip[0]) == 0 or len(policy[0]) == 0:
+        raise ValueError(f"separation ({regime}): needs clip and policy transitions, got {len(clip[0])} and {len(policy[0])}")
+
+    def tensors(s, n):
+        s_t, n_t = torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(n, dtype=torch.float32)
+        c = torch.full((s_t.shape[0], 1), float(cond)) if cond is not None else None
+        return s_t, n_t, c
+
+    with torch.no_grad():
+        out = {name: disc(*tensors(*pair)) for name, pair in (("clip", clip), ("policy", policy))}
+        base = float(out["policy"].mean())
+        pair = np.linspace(0, len(clip[0]) - 1, len(policy[0])).round().astype(int)
+        shift = {}
+        for block, sl in FEATURE_LAYOUT.items():
+            s, n = policy[0].copy(), policy[1].copy()
+            s[:, sl], n[:, sl] = clip[0][pair, sl], clip[1][pair, sl]
+            shift[block] = float(disc(*tensors(s, n)).mean()) - base
+        x = torch.cat([disc.normalized_input(*tensors(*p)) for p in [clip, policy, *others] if len(p[0])]).double()
+        y = torch.cat([disc.logits_of_input(disc.normalized_input(*tensors(*p))) for p in [clip, policy, *others]
+                       if len(p[0])]).double()
+    a = torch.cat([x, torch.ones(x.shape[0], 1, dtype=x.dtype)], dim=1)
+    fit = a @ torch.linalg.lstsq(a, y.unsqueeze(1)).solution
+    r2 = float(1.0 - (fit.squeeze(1) - y).square().sum() / (y - y.mean()).square().sum())
+    return Separation(regime, float(out["clip"].mean()) - base, shift, r2)
 
 
 @dataclass
@@ -117,9 +174,11 @@ def _rollout(runner_cfg, actor, regime: str, source: str, robots: int, seconds: 
     return np.concatenate(out_s), np.concatenate(out_n)
 
 
-def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, seed: int = 0) -> tuple[list[ProbeResult], bool]:
+def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, seed: int = 0,
+          separations: list | None = None) -> tuple[list[ProbeResult], bool]:
     """Every (regime, source) score of checkpoint ``ckpt`` of ``run_dir`` (a run dir or a policy
-    folder with train_cfg.json), and whether the clips' scores come from held-back segments."""
+    folder with train_cfg.json), and whether the clips' scores come from held-back segments.
+    ``separations``: a list that gets each regime's ``Separation`` appended."""
     from sdamp.amp.glue import build_env, held_out_frames, lifted_expert_features
     from sdamp.amp.runner import AmpRunner
     from sdamp.config.train_cfg import from_dict, to_rsl_rl_dict
@@ -152,12 +211,18 @@ def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, see
         t = t[rec] if key == "rec" else t[~rec]
         sc = _scores(alg, key, f[t], f[t + 1], v_hat) if t.size else np.zeros(0)
         results.append(ProbeResult(regime, "clip", float(sc.mean()) if sc.size else float("nan"), int(sc.size)))
+        samples = {"clip": (f[t], f[t + 1])}
         for source in SOURCES[1:] + DIAGNOSTIC_SOURCES:
             s, s_next = _rollout(tc, actor, regime, source, robots, seconds, seed)
             rec = np.asarray(route_rec(torch.as_tensor(s[:, GRAVITY_Z_INDEX]), tc.amp.gate_threshold))
             mask = rec if key == "rec" else ~rec
             sc = _scores(alg, key, s[mask], s_next[mask], v_hat) if mask.any() else np.zeros(0)
             results.append(ProbeResult(regime, source, float(sc.mean()) if sc.size else float("nan"), int(sc.size)))
+            samples[source] = (s[mask], s_next[mask])
+        if separations is not None and len(samples["clip"][0]) and len(samples["policy"][0]):
+            others = [v for k, v in samples.items() if k not in ("clip", "policy")]
+            separations.append(separation(alg.disc[key], regime, samples["clip"], samples["policy"], others,
+                                          v_hat if key == "loco" else None))
     return results, held_back
 
 
