@@ -71,6 +71,8 @@ def main(argv=None) -> int:
     parts = sorted(sep.block_shift.items(), key=lambda kv: -abs(kv[1]))
     print(f"  separation: gap {sep.gap:+.4f}, linear fit R^2 {sep.linear_r2:.3f}; "
           + ", ".join(f"{b} {v:+.4f}" for b, v in parts))
+    top = sorted(sep.joint_shift.items(), key=lambda kv: -abs(kv[1]))[:5]
+    print("  joint_pos by joint: " + ", ".join(f"{j.removesuffix('_joint')} {v:+.4f}" for j, v in top))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"checkpoint": str(ckpt), "args": {k: (str(v) if isinstance(v, Path) else v)

@@ -64,6 +64,8 @@ def main(argv=None) -> int:
         parts = sorted(sep.block_shift.items(), key=lambda kv: -abs(kv[1]))
         print(f"  {sep.regime:9s} gap {sep.gap:+.4f}  R^2 {sep.linear_r2:.3f}  "
               + "  ".join(f"{block} {v:+.4f}" for block, v in parts))
+        top = sorted(sep.joint_shift.items(), key=lambda kv: -abs(kv[1]))[:5]
+        print(f"  {'':9s} joint_pos by joint: " + "  ".join(f"{j.removesuffix('_joint')} {v:+.4f}" for j, v in top))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"checkpoint": str(ckpt), "held_back": held_back, "ranked": order,

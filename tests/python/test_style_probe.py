@@ -67,6 +67,7 @@ def test_separation_of_a_linear_discriminator_gives_each_blocks_hand_computed_pa
     block's inputs in both frames, the parts sum to the gap, and the linear fit is exact."""
     from sdamp.eval.style_probe import separation
     from sdamp.motions.features import FEATURE_DIM, FEATURE_LAYOUT
+    from sdamp.robot import g1
 
     dim = 2 * FEATURE_DIM + 1
     gen = torch.Generator().manual_seed(0)
@@ -87,6 +88,13 @@ def test_separation_of_a_linear_discriminator_gives_each_blocks_hand_computed_pa
         assert sep.block_shift[block] == pytest.approx(want, abs=1e-4), block
     assert sum(sep.block_shift.values()) == pytest.approx(sep.gap, abs=1e-4)
     assert sep.linear_r2 == pytest.approx(1.0, abs=1e-6)
+    first = FEATURE_LAYOUT["joint_pos"].start
+    assert list(sep.joint_shift) == list(g1.JOINT_NAMES)
+    for j, name in enumerate(g1.JOINT_NAMES):
+        k = first + j
+        want = scale * sum(float(((clip[f][:, k] - policy[f][:, k]) * an[off + k]).mean()) for f, off in ((0, 0), (1, FEATURE_DIM)))
+        assert sep.joint_shift[name] == pytest.approx(want, abs=1e-4), name
+    assert sum(sep.joint_shift.values()) == pytest.approx(sep.block_shift["joint_pos"], abs=1e-4)
 
 
 def test_separation_sees_a_discriminator_that_pays_for_spread_as_nonlinear():

@@ -90,6 +90,7 @@ def offline(run_dir: Path, ckpt: Path, regime: str = "walk", steps: int = 2000, 
     from sdamp.eval.probe import load_actor
     from sdamp.eval.style_probe import DIAGNOSTIC_SOURCES, REGIMES, SOURCES, _rollout, separation
     from sdamp.motions.features import FEATURE_DIM, GRAVITY_Z_INDEX
+    from sdamp.motions.model import model_info
     from sdamp.robot.gate import route_rec
 
     if regime not in REGIMES:
@@ -105,6 +106,7 @@ def offline(run_dir: Path, ckpt: Path, regime: str = "walk", steps: int = 2000, 
     library = env._motion_library
     clip = getattr(tc.amp, clip_attr)
     f = lifted_expert_features(env, library, (clip,))[clip]
+    joint_names = model_info(env.model).joint_names
     env.close()
 
     def routed(s: np.ndarray) -> np.ndarray:
@@ -150,5 +152,5 @@ def offline(run_dir: Path, ckpt: Path, regime: str = "walk", steps: int = 2000, 
     seq = [scores[s] for s in SOURCES]
     order = all(np.isfinite(seq)) and all(a > b for a, b in zip(seq, seq[1:]))
     others = [v for k, v in test.items() if k not in ("clip", "policy")]
-    sep = separation(disc, regime, test["clip"], test["policy"], others, cond)
+    sep = separation(disc, regime, test["clip"], test["policy"], others, cond, joint_names)
     return OfflineResult(acc_e, acc_p, scores, order, sep)

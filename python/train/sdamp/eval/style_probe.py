@@ -83,14 +83,23 @@ class Separation:
     linear_r2: float
     """R^2 of a least-squares linear fit (with intercept) of the output on the normalized input,
     over the transitions of every source; 1: the discriminator is linear on them."""
+    joint_shift: dict[str, float]
+    """Joint name -> the same change for that joint's angle alone (the ``joint_pos`` block, one
+    joint at a time)."""
 
 
 def separation(disc, regime: str, clip: tuple[np.ndarray, np.ndarray], policy: tuple[np.ndarray, np.ndarray],
-               others: list[tuple[np.ndarray, np.ndarray]], cond: float | None) -> Separation:
+               others: list[tuple[np.ndarray, np.ndarray]], cond: float | None,
+               joint_names: tuple[str, ...] | None = None) -> Separation:
     """``Separation`` of ``disc`` (an ``sdamp.amp.discriminator.Discriminator``) for raw transitions
     (s, s_next) of the clip, the policy and any other sources, at condition ``cond`` (v_hat for
-    D_loco, None for D_rec). Needs at least one clip and one policy transition."""
+    D_loco, None for D_rec). ``joint_names``: the features' joint order, the env model's
+    (``sdamp.motions.model.ModelInfo.joint_names``; default ``sdamp.robot.g1.JOINT_NAMES``).
+    Needs at least one clip and one policy transition."""
     from sdamp.motions.features import FEATURE_LAYOUT
+    from sdamp.robot import g1
+
+    joint_names = tuple(joint_names) if joint_names is not None else g1.JOINT_NAMES
 
     if len(clip[0]) == 0 or len(policy[0]) == 0:
         raise ValueError(f"separation ({regime}): needs clip and policy transitions, got {len(clip[0])} and {len(policy[0])}")
@@ -104,18 +113,25 @@ def separation(disc, regime: str, clip: tuple[np.ndarray, np.ndarray], policy: t
         out = {name: disc(*tensors(*pair)) for name, pair in (("clip", clip), ("policy", policy))}
         base = float(out["policy"].mean())
         pair = np.linspace(0, len(clip[0]) - 1, len(policy[0])).round().astype(int)
-        shift = {}
-        for block, sl in FEATURE_LAYOUT.items():
+
+        def swapped(sl) -> float:
             s, n = policy[0].copy(), policy[1].copy()
             s[:, sl], n[:, sl] = clip[0][pair, sl], clip[1][pair, sl]
-            shift[block] = float(disc(*tensors(s, n)).mean()) - base
+            return float(disc(*tensors(s, n)).mean()) - base
+
+        shift = {block: swapped(sl) for block, sl in FEATURE_LAYOUT.items()}
+        first = FEATURE_LAYOUT["joint_pos"].start
+        joints = {name: swapped(slice(first + j, first + j + 1)) for j, name in enumerate(joint_names)}
         x = torch.cat([disc.normalized_input(*tensors(*p)) for p in [clip, policy, *others] if len(p[0])]).double()
         y = torch.cat([disc.logits_of_input(disc.normalized_input(*tensors(*p))) for p in [clip, policy, *others]
                        if len(p[0])]).double()
-    a = torch.cat([x, torch.ones(x.shape[0], 1, dtype=x.dtype)], dim=1)
-    fit = a @ torch.linalg.lstsq(a, y.unsqueeze(1)).solution
-    r2 = float(1.0 - (fit.squeeze(1) - y).square().sum() / (y - y.mean()).square().sum())
-    return Separation(regime, float(out["clip"].mean()) - base, shift, r2)
+    # SVD least squares (numpy's gelsd): the condition column is constant, so the design is rank
+    # deficient, which torch's default QR driver does not resolve accurately.
+    x, y = x.numpy(), y.numpy()
+    a = np.concatenate([x, np.ones((x.shape[0], 1))], axis=1)
+    fit = a @ np.linalg.lstsq(a, y, rcond=None)[0]
+    r2 = float(1.0 - np.square(fit - y).sum() / np.square(y - y.mean()).sum())
+    return Separation(regime, float(out["clip"].mean()) - base, shift, r2, joints)
 
 
 @dataclass
@@ -185,6 +201,7 @@ def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, see
     from sdamp.eval.probe import load_actor
     from sdamp.robot.gate import route_rec
     from sdamp.motions.features import GRAVITY_Z_INDEX
+    from sdamp.motions.model import model_info
 
     tc = from_dict(json.loads((Path(run_dir) / "train_cfg.json").read_text()))
     _, actor = load_actor(Path(run_dir), ckpt)
@@ -198,6 +215,7 @@ def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, see
     library = env._motion_library
     clips = (tc.amp.rec_clip, tc.amp.walk_clip, tc.amp.run_clip)
     lifted = lifted_expert_features(env, library, clips)
+    joint_names = model_info(env.model).joint_names
     env.close()
     fraction = float(tc.amp.expert_holdout_fraction)
     held_back = fraction > 0.0
@@ -222,7 +240,7 @@ def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, see
         if separations is not None and len(samples["clip"][0]) and len(samples["policy"][0]):
             others = [v for k, v in samples.items() if k not in ("clip", "policy")]
             separations.append(separation(alg.disc[key], regime, samples["clip"], samples["policy"], others,
-                                          v_hat if key == "loco" else None))
+                                          v_hat if key == "loco" else None, joint_names))
     return results, held_back
 
 
