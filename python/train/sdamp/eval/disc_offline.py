@@ -130,6 +130,7 @@ def offline(run_dir: Path, ckpt: Path, regime: str = "walk", steps: int = 2000, 
         test[source] = rollout(source, max(1, robots // 4), seconds / 2, 0)
 
     dc = tc.amp.disc
+    torch.manual_seed(int(seed))  # the discriminator's initial weights
     disc = Discriminator(
         FEATURE_DIM, 1 if key == "loco" else 0, dc.hidden_dims, dc.activation,
         learning_rate=dc.learning_rate if learning_rate is None else learning_rate,
