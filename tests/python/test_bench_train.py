@@ -46,3 +46,25 @@ def test_openmp_spin_count_is_set_before_torch_unless_the_caller_chose_one(code,
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**base, **env}, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout == says
+
+
+def _bench_mirror(*args):
+    return subprocess.run([sys.executable, "-m", "sdamp.amp.bench_mirror", *args], capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_bench_mirror_refuses_a_preset_without_the_mirror_loss():
+    out = _bench_mirror("--preset", "smoke")
+    assert out.returncode == 2 and "ppo.mirror_loss_coeff 0.0" in out.stderr and "--preset paper" in out.stderr
+    out = _bench_mirror("--reps", "1")
+    assert out.returncode == 2 and "--reps >= 2" in out.stderr
+
+
+@pytest.mark.smoke
+def test_bench_mirror_prints_both_update_times_and_their_ratio():
+    out = _bench_mirror("--preset", "paper", "--envs", "4", "--threads", "1", "--reps", "2")
+    assert out.returncode == 0, out.stderr
+    m = re.search(r"^symmetry_s=([\d.]+) mirror_loss_s=([\d.]+) ratio=([\d.]+)$", out.stdout, re.M)
+    assert m, out.stdout
+    a, b, ratio = map(float, m.groups())
+    assert ratio == pytest.approx(b / a, abs=0.02)  # from the printed (rounded) times
