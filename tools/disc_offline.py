@@ -73,6 +73,8 @@ def main(argv=None) -> int:
           + ", ".join(f"{b} {v:+.4f}" for b, v in parts))
     top = sorted(sep.joint_shift.items(), key=lambda kv: -abs(kv[1]))[:5]
     print("  joint_pos by joint: " + ", ".join(f"{j.removesuffix('_joint')} {v:+.4f}" for j, v in top))
+    print("  mean posture's distance from the clip's (rad): "
+          + ", ".join(f"{src} {d:.3f}" for src, d in sep.posture_distance.items() if src != "clip"))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"checkpoint": str(ckpt), "args": {k: (str(v) if isinstance(v, Path) else v)

@@ -66,6 +66,8 @@ def main(argv=None) -> int:
               + "  ".join(f"{block} {v:+.4f}" for block, v in parts))
         top = sorted(sep.joint_shift.items(), key=lambda kv: -abs(kv[1]))[:5]
         print(f"  {'':9s} joint_pos by joint: " + "  ".join(f"{j.removesuffix('_joint')} {v:+.4f}" for j, v in top))
+        print(f"  {'':9s} mean posture's distance from the clip's (rad): "
+              + "  ".join(f"{src} {d:.3f}" for src, d in sep.posture_distance.items() if src != "clip"))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"checkpoint": str(ckpt), "held_back": held_back, "ranked": order,

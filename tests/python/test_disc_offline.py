@@ -36,7 +36,7 @@ def test_trained_offline_discriminator_separates_two_sets_by_the_block_that_diff
         acc_e = float((disc(torch.as_tensor(test_e[0]).float(), torch.as_tensor(test_e[1]).float(), c) > 0).float().mean())
         acc_p = float((disc(torch.as_tensor(test_p[0]).float(), torch.as_tensor(test_p[1]).float(), c) < 0).float().mean())
     assert acc_e > 0.95 and acc_p > 0.95, (acc_e, acc_p)
-    sep = separation(disc, "walk", test_e, test_p, [], cond=0.4)
+    sep = separation(disc, "walk", test_e, test_p, {}, cond=0.4)
     assert sep.gap > 1.0
     assert sep.block_shift["joint_vel"] > 0.8 * sep.gap
     assert all(abs(v) < 0.1 * sep.gap for b, v in sep.block_shift.items() if b != "joint_vel")

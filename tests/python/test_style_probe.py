@@ -79,7 +79,7 @@ def test_separation_of_a_linear_discriminator_gives_each_blocks_hand_computed_pa
     clip = (rng.normal(1.0, 1.0, (n, FEATURE_DIM)), rng.normal(1.0, 1.0, (n, FEATURE_DIM)))
     policy = (rng.normal(0.0, 1.0, (n, FEATURE_DIM)), rng.normal(0.0, 1.0, (n, FEATURE_DIM)))
     other = (rng.normal(-2.0, 3.0, (50, FEATURE_DIM)), rng.normal(-2.0, 3.0, (50, FEATURE_DIM)))
-    sep = separation(disc, "walk", clip, policy, [other], cond=0.4)
+    sep = separation(disc, "walk", clip, policy, {"other": other}, cond=0.4)
     scale = 1.0 / (1.0 + disc.normalizer.eps)  # the fresh normalizer: x / (1 + eps)
     an = a.numpy().astype(np.float64)
     for block, sl in FEATURE_LAYOUT.items():
@@ -95,6 +95,11 @@ def test_separation_of_a_linear_discriminator_gives_each_blocks_hand_computed_pa
         want = scale * sum(float(((clip[f][:, k] - policy[f][:, k]) * an[off + k]).mean()) for f, off in ((0, 0), (1, FEATURE_DIM)))
         assert sep.joint_shift[name] == pytest.approx(want, abs=1e-4), name
     assert sum(sep.joint_shift.values()) == pytest.approx(sep.block_shift["joint_pos"], abs=1e-4)
+    jp = FEATURE_LAYOUT["joint_pos"]
+    assert sep.posture_distance["clip"] == 0.0
+    for name, pair in (("policy", policy), ("other", other)):
+        want = np.linalg.norm(pair[0][:, jp].mean(axis=0) - clip[0][:, jp].mean(axis=0))
+        assert sep.posture_distance[name] == pytest.approx(want, rel=1e-9), name
 
 
 def test_separation_sees_a_discriminator_that_pays_for_spread_as_nonlinear():
@@ -113,9 +118,9 @@ def test_separation_sees_a_discriminator_that_pays_for_spread_as_nonlinear():
     clip = (rng.normal(0.0, 1.0, (n, FEATURE_DIM)), rng.normal(0.0, 1.0, (n, FEATURE_DIM)))
     policy = (clip[0].copy(), clip[1].copy())
     policy[0][:, 0] *= 2.0
-    sep = separation(disc, "walk", clip, policy, [], cond=0.4)
+    sep = separation(disc, "walk", clip, policy, {}, cond=0.4)
     assert sep.linear_r2 < 0.05
     assert sep.gap < -0.5  # E|x| of N(0, 1) vs N(0, 4): 0.80 vs 1.60, over 1 + eps
     assert sep.block_shift["base_height"] == pytest.approx(sep.gap, abs=0.05)  # feature 0 is base_height
     with pytest.raises(ValueError, match="walk.*needs clip and policy"):
-        separation(disc, "walk", (clip[0][:0], clip[1][:0]), policy, [], cond=0.4)
+        separation(disc, "walk", (clip[0][:0], clip[1][:0]), policy, {}, cond=0.4)

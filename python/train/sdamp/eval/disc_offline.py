@@ -152,6 +152,6 @@ def offline(run_dir: Path, ckpt: Path, regime: str = "walk", steps: int = 2000, 
         acc_p = float((disc(*tensors(*test["policy"])) < 0).float().mean())
     seq = [scores[s] for s in SOURCES]
     order = all(np.isfinite(seq)) and all(a > b for a, b in zip(seq, seq[1:]))
-    others = [v for k, v in test.items() if k not in ("clip", "policy")]
+    others = {k: v for k, v in test.items() if k not in ("clip", "policy")}
     sep = separation(disc, regime, test["clip"], test["policy"], others, cond, joint_names)
     return OfflineResult(acc_e, acc_p, scores, order, sep)

@@ -86,13 +86,16 @@ class Separation:
     joint_shift: dict[str, float]
     """Joint name -> the same change for that joint's angle alone (the ``joint_pos`` block, one
     joint at a time)."""
+    posture_distance: dict[str, float]
+    """Source -> Euclidean norm over the joints of its mean joint angles minus the clip's (rad):
+    how far its mean posture is from the clip's, which is all a linear discriminator can see of it."""
 
 
 def separation(disc, regime: str, clip: tuple[np.ndarray, np.ndarray], policy: tuple[np.ndarray, np.ndarray],
-               others: list[tuple[np.ndarray, np.ndarray]], cond: float | None,
+               others: dict[str, tuple[np.ndarray, np.ndarray]], cond: float | None,
                joint_names: tuple[str, ...] | None = None) -> Separation:
     """``Separation`` of ``disc`` (an ``sdamp.amp.discriminator.Discriminator``) for raw transitions
-    (s, s_next) of the clip, the policy and any other sources, at condition ``cond`` (v_hat for
+    (s, s_next) of the clip, the policy and any other named sources, at condition ``cond`` (v_hat for
     D_loco, None for D_rec). ``joint_names``: the features' joint order, the env model's
     (``sdamp.motions.model.ModelInfo.joint_names``; default ``sdamp.robot.g1.JOINT_NAMES``).
     Needs at least one clip and one policy transition."""
@@ -122,8 +125,9 @@ def separation(disc, regime: str, clip: tuple[np.ndarray, np.ndarray], policy: t
         shift = {block: swapped(sl) for block, sl in FEATURE_LAYOUT.items()}
         first = FEATURE_LAYOUT["joint_pos"].start
         joints = {name: swapped(slice(first + j, first + j + 1)) for j, name in enumerate(joint_names)}
-        x = torch.cat([disc.normalized_input(*tensors(*p)) for p in [clip, policy, *others] if len(p[0])]).double()
-        y = torch.cat([disc.logits_of_input(disc.normalized_input(*tensors(*p))) for p in [clip, policy, *others]
+        sources = {"clip": clip, "policy": policy, **others}
+        x = torch.cat([disc.normalized_input(*tensors(*p)) for p in sources.values() if len(p[0])]).double()
+        y = torch.cat([disc.logits_of_input(disc.normalized_input(*tensors(*p))) for p in sources.values()
                        if len(p[0])]).double()
     # SVD least squares (numpy's gelsd): the condition column is constant, so the design is rank
     # deficient, which torch's default QR driver does not resolve accurately.
@@ -131,7 +135,11 @@ def separation(disc, regime: str, clip: tuple[np.ndarray, np.ndarray], policy: t
     a = np.concatenate([x, np.ones((x.shape[0], 1))], axis=1)
     fit = a @ np.linalg.lstsq(a, y, rcond=None)[0]
     r2 = float(1.0 - np.square(fit - y).sum() / np.square(y - y.mean()).sum())
-    return Separation(regime, float(out["clip"].mean()) - base, shift, r2, joints)
+    jp = FEATURE_LAYOUT["joint_pos"]
+    clip_mean = clip[0][:, jp].mean(axis=0)
+    posture = {name: float(np.linalg.norm(p[0][:, jp].mean(axis=0) - clip_mean)) if len(p[0]) else float("nan")
+               for name, p in sources.items()}
+    return Separation(regime, float(out["clip"].mean()) - base, shift, r2, joints, posture)
 
 
 @dataclass
@@ -238,7 +246,7 @@ def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, see
             results.append(ProbeResult(regime, source, float(sc.mean()) if sc.size else float("nan"), int(sc.size)))
             samples[source] = (s[mask], s_next[mask])
         if separations is not None and len(samples["clip"][0]) and len(samples["policy"][0]):
-            others = [v for k, v in samples.items() if k not in ("clip", "policy")]
+            others = {k: v for k, v in samples.items() if k not in ("clip", "policy")}
             separations.append(separation(alg.disc[key], regime, samples["clip"], samples["policy"], others,
                                           v_hat if key == "loco" else None, joint_names))
     return results, held_back
