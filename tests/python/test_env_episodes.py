@@ -299,3 +299,22 @@ def test_gait_double_support_on_a_standing_robot_follows_the_clocks_window():
     np.testing.assert_allclose(env.gait_phase(), [0.52, 0.25], atol=1e-9)
     np.testing.assert_allclose(rew.numpy(), [1.0, 0.0], atol=1e-6)
     env.close()
+
+
+def test_a_single_robot_env_steps_like_robot_0_of_a_batch():
+    """One robot (N = 1, where out_state[:, -1] is already contiguous): the plant's clock moves one
+    policy step (decimation x sim dt) per step, a robot standing at zero action never ends its
+    episode in 0.5 s, and its states equal those of the same robot (seed, start) in a batch of two."""
+    one, two = G1Env(small_cfg(1)), G1Env(small_cfg(2))
+    two.state[:] = one.state[0]  # the same start (DR is off: the robots' models are the same)
+    try:
+        for k in range(25):
+            t0 = one.state[0, 0]
+            _, _, done1, _ = one.step(torch.zeros(1, one.num_actions))
+            _, _, done2, _ = two.step(torch.zeros(2, two.num_actions))
+            assert not done1.any() and not done2.any(), k
+            assert one.state[0, 0] == pytest.approx(t0 + one.decimation * one.sim_dt, abs=1e-9)
+            np.testing.assert_allclose(one.state[0], two.state[0], rtol=0, atol=1e-9)
+    finally:
+        one.close()
+        two.close()

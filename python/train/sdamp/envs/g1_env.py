@@ -454,7 +454,9 @@ class G1Env(VecEnv):
 
         start = self.state
         self.physics.step(start, self._ctrl, self._out_state, self._out_sensor, xfrc=self._xfrc)
-        self.state = np.ascontiguousarray(self._out_state[:, -1])
+        # A copy, never a view: with one robot out_state[:, -1] is already contiguous, and a view would
+        # alias the next step's start with its output.
+        self.state = self._out_state[:, -1].copy()
         foot_force = self._out_sensor[:, -1, lay.touch_adr]
         self._contact_sub = (self._out_sensor[:, :, lay.touch_adr] > 1.0).astype(np.float64)
         contact = self._contact_sub[:, -1]
