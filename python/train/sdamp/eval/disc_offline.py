@@ -88,10 +88,9 @@ def offline(run_dir: Path, ckpt: Path, regime: str = "walk", steps: int = 2000, 
     from sdamp.amp.glue import build_env, held_out_frames, lifted_expert_features
     from sdamp.config.train_cfg import from_dict
     from sdamp.eval.probe import load_actor
-    from sdamp.eval.style_probe import DIAGNOSTIC_SOURCES, REGIMES, SOURCES, _rollout, separation
-    from sdamp.motions.features import FEATURE_DIM, GRAVITY_Z_INDEX
+    from sdamp.eval.style_probe import DIAGNOSTIC_SOURCES, REGIMES, SOURCES, _rollout, routed_to, separation, transitions
+    from sdamp.motions.features import FEATURE_DIM
     from sdamp.motions.model import model_info
-    from sdamp.robot.gate import route_rec
 
     if regime not in REGIMES:
         raise ValueError(f"regime must be one of {tuple(REGIMES)}, got {regime!r}")
@@ -110,8 +109,7 @@ def offline(run_dir: Path, ckpt: Path, regime: str = "walk", steps: int = 2000, 
     env.close()
 
     def routed(s: np.ndarray) -> np.ndarray:
-        rec = np.asarray(route_rec(torch.as_tensor(s[:, GRAVITY_Z_INDEX]), tc.amp.gate_threshold))
-        return rec if key == "rec" else ~rec
+        return routed_to(key, s, tc.amp.gate_threshold)
 
     test_t = held_out_frames(library, clip, test_fraction)
     train_t = np.arange(0, test_t[0] - 1)
@@ -140,16 +138,12 @@ def offline(run_dir: Path, ckpt: Path, regime: str = "walk", steps: int = 2000, 
     )
     train_offline(disc, (f[train_t], f[train_t + 1]), policy_train, cond, steps, batch, norm, seed)
 
-    def tensors(s, n):
-        c = torch.full((len(s), 1), cond) if cond is not None else None
-        return torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(n, dtype=torch.float32), c
-
     scores = {}
     with torch.no_grad():
         for source, (s, n) in test.items():
-            scores[source] = float(disc.style_reward(*tensors(s, n)).mean()) if len(s) else float("nan")
-        acc_e = float((disc(*tensors(*test["clip"])) > 0).float().mean())
-        acc_p = float((disc(*tensors(*test["policy"])) < 0).float().mean())
+            scores[source] = float(disc.style_reward(*transitions(s, n, cond)).mean()) if len(s) else float("nan")
+        acc_e = float((disc(*transitions(*test["clip"], cond)) > 0).float().mean())
+        acc_p = float((disc(*transitions(*test["policy"], cond)) < 0).float().mean())
     seq = [scores[s] for s in SOURCES]
     order = all(np.isfinite(seq)) and all(a > b for a, b in zip(seq, seq[1:]))
     others = {k: v for k, v in test.items() if k not in ("clip", "policy")}

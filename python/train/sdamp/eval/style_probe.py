@@ -69,6 +69,22 @@ def pressed_arms_action() -> np.ndarray:
     return ((target - g1.DEFAULT_JOINT_POS) / g1.ACTION_SCALE)[ARM_JOINTS]
 
 
+def transitions(s: np.ndarray, s_next: np.ndarray, cond: float | None):
+    """(s, s', c) float32 tensors of raw transitions for a discriminator; c: the condition column
+    (``cond`` on every row; None: no condition, D_rec)."""
+    s_t, n_t = torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(s_next, dtype=torch.float32)
+    return s_t, n_t, (torch.full((s_t.shape[0], 1), float(cond)) if cond is not None else None)
+
+
+def routed_to(key: str, s: np.ndarray, gate_threshold: float) -> np.ndarray:
+    """Mask (N,) of the raw states ``s`` the gate sends to discriminator ``key`` ("rec" or "loco")."""
+    from sdamp.motions.features import GRAVITY_Z_INDEX
+    from sdamp.robot.gate import route_rec
+
+    rec = np.asarray(route_rec(torch.as_tensor(s[:, GRAVITY_Z_INDEX]), gate_threshold))
+    return rec if key == "rec" else ~rec
+
+
 @dataclass
 class Separation:
     """What a regime's discriminator separates the policy from the clip by (``separation``)."""
@@ -108,9 +124,7 @@ def separation(disc, regime: str, clip: tuple[np.ndarray, np.ndarray], policy: t
         raise ValueError(f"separation ({regime}): needs clip and policy transitions, got {len(clip[0])} and {len(policy[0])}")
 
     def tensors(s, n):
-        s_t, n_t = torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(n, dtype=torch.float32)
-        c = torch.full((s_t.shape[0], 1), float(cond)) if cond is not None else None
-        return s_t, n_t, c
+        return transitions(s, n, cond)
 
     with torch.no_grad():
         out = {name: disc(*tensors(*pair)) for name, pair in (("clip", clip), ("policy", policy))}
@@ -151,11 +165,8 @@ class ProbeResult:
 
 
 def _scores(alg, key: str, s: np.ndarray, s_next: np.ndarray, v_hat: float) -> np.ndarray:
-    disc = alg.disc[key]
-    s_t, n_t = torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(s_next, dtype=torch.float32)
-    cond = torch.full((s_t.shape[0], 1), float(v_hat)) if key == "loco" else None
     with torch.no_grad():
-        return disc.style_reward(s_t, n_t, cond).numpy()
+        return alg.disc[key].style_reward(*transitions(s, s_next, v_hat if key == "loco" else None)).numpy()
 
 
 def _rollout(runner_cfg, actor, regime: str, source: str, robots: int, seconds: float, seed: int):
@@ -207,8 +218,6 @@ def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, see
     from sdamp.amp.runner import AmpRunner
     from sdamp.config.train_cfg import from_dict, to_rsl_rl_dict
     from sdamp.eval.probe import load_actor
-    from sdamp.robot.gate import route_rec
-    from sdamp.motions.features import GRAVITY_Z_INDEX
     from sdamp.motions.model import model_info
 
     tc = from_dict(json.loads((Path(run_dir) / "train_cfg.json").read_text()))
@@ -233,15 +242,13 @@ def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, see
         clip = getattr(tc.amp, clip_attr)
         f = lifted[clip]
         t = held_out_frames(library, clip, fraction) if held_back else np.arange(f.shape[0] - 1)
-        rec = np.asarray(route_rec(torch.as_tensor(f[t, GRAVITY_Z_INDEX]), tc.amp.gate_threshold))
-        t = t[rec] if key == "rec" else t[~rec]
+        t = t[routed_to(key, f[t], tc.amp.gate_threshold)]
         sc = _scores(alg, key, f[t], f[t + 1], v_hat) if t.size else np.zeros(0)
         results.append(ProbeResult(regime, "clip", float(sc.mean()) if sc.size else float("nan"), int(sc.size)))
         samples = {"clip": (f[t], f[t + 1])}
         for source in SOURCES[1:] + DIAGNOSTIC_SOURCES:
             s, s_next = _rollout(tc, actor, regime, source, robots, seconds, seed)
-            rec = np.asarray(route_rec(torch.as_tensor(s[:, GRAVITY_Z_INDEX]), tc.amp.gate_threshold))
-            mask = rec if key == "rec" else ~rec
+            mask = routed_to(key, s, tc.amp.gate_threshold)
             sc = _scores(alg, key, s[mask], s_next[mask], v_hat) if mask.any() else np.zeros(0)
             results.append(ProbeResult(regime, source, float(sc.mean()) if sc.size else float("nan"), int(sc.size)))
             samples[source] = (s[mask], s_next[mask])
