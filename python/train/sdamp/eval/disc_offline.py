@@ -88,7 +88,8 @@ def offline(run_dir: Path, ckpt: Path, regime: str = "walk", steps: int = 2000, 
     from sdamp.amp.glue import build_env, held_out_frames, lifted_expert_features
     from sdamp.config.train_cfg import from_dict
     from sdamp.eval.probe import load_actor
-    from sdamp.eval.style_probe import DIAGNOSTIC_SOURCES, REGIMES, SOURCES, _rollout, routed_to, separation, transitions
+    from sdamp.eval.style_probe import (DIAGNOSTIC_SOURCES, REGIMES, SOURCES, _rollout, in_order, routed_to, separation,
+                                        transitions)
     from sdamp.motions.features import FEATURE_DIM
     from sdamp.motions.model import model_info
 
@@ -144,8 +145,7 @@ def offline(run_dir: Path, ckpt: Path, regime: str = "walk", steps: int = 2000, 
             scores[source] = float(disc.style_reward(*transitions(s, n, cond)).mean()) if len(s) else float("nan")
         acc_e = float((disc(*transitions(*test["clip"], cond)) > 0).float().mean())
         acc_p = float((disc(*transitions(*test["policy"], cond)) < 0).float().mean())
-    seq = [scores[s] for s in SOURCES]
-    order = all(np.isfinite(seq)) and all(a > b for a, b in zip(seq, seq[1:]))
+    order = in_order(scores)
     others = {k: v for k, v in test.items() if k not in ("clip", "policy")}
     sep = separation(disc, regime, test["clip"], test["policy"], others, cond, joint_names)
     return OfflineResult(acc_e, acc_p, scores, order, sep)

@@ -259,11 +259,13 @@ def probe(run_dir: Path, ckpt: Path, robots: int = 16, seconds: float = 6.0, see
     return results, held_back
 
 
+def in_order(score: dict[str, float]) -> bool:
+    """True when source -> score ranks clip > policy > arms_frozen > random (NaN fails; other
+    sources are ignored)."""
+    seq = [score[s] for s in SOURCES]
+    return all(np.isfinite(seq)) and all(a > b for a, b in zip(seq, seq[1:]))
+
+
 def ranked(results: list[ProbeResult]) -> dict[str, bool]:
-    """Regime -> True when its scores rank clip > policy > arms_frozen > random (NaN fails)."""
-    out = {}
-    for regime in REGIMES:
-        score = {r.source: r.score for r in results if r.regime == regime}
-        seq = [score[s] for s in SOURCES]
-        out[regime] = all(np.isfinite(seq)) and all(a > b for a, b in zip(seq, seq[1:]))
-    return out
+    """Regime -> True when its scores rank clip > policy > arms_frozen > random (``in_order``)."""
+    return {regime: in_order({r.source: r.score for r in results if r.regime == regime}) for regime in REGIMES}
