@@ -104,7 +104,8 @@ class Separation:
     joint at a time)."""
     posture_distance: dict[str, float]
     """Source -> Euclidean norm over the joints of its mean joint angles minus the clip's (rad):
-    how far its mean posture is from the clip's, which is all a linear discriminator can see of it."""
+    how far its mean posture is from the clip's (a linear discriminator sees posture only through
+    these means, weighted along its one direction)."""
 
 
 def separation(disc, regime: str, clip: tuple[np.ndarray, np.ndarray], policy: tuple[np.ndarray, np.ndarray],
