@@ -1,7 +1,7 @@
 """The ablations of issues 8 and 30: the same training recipe, seed and budget, one change per arm.
 
     python tools/ablate.py --out runs/ablation [--iterations 300] [--seed 1] [--preset full|paper|smoke]
-                           [--start RUN_OR_POLICY_DIR] [--set KEY=VALUE ...]
+                           [--start POLICY_DIR] [--set KEY=VALUE ...]
                            [--arms gated66,global,gated37,loco_no_vhat] [--threads 2] [--eval-suite quick]
                            [--report FILE.md]
 
@@ -68,8 +68,8 @@ def parse_args(argv):
     p.add_argument("--iterations", type=int, default=300, help="PPO iterations per arm (default 300)")
     p.add_argument("--seed", type=int, default=1, help="training seed of every arm (default 1)")
     p.add_argument("--preset", choices=("smoke", "full", "paper"), default="full")
-    p.add_argument("--start", type=Path, default=None, metavar="RUN_OR_POLICY_DIR",
-                   help="start every arm from this run's newest checkpoint or this policy folder, fresh discriminators")
+    p.add_argument("--start", type=Path, default=None, metavar="POLICY_DIR",
+                   help="start every arm from this policy folder (checkpoint.pt + train_cfg.json), fresh discriminators")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="a train config change for every arm, as run.py's --set (repeatable)")
     p.add_argument("--arms", default=",".join(ARMS), help="comma-separated subset of " + ",".join(ARMS))
@@ -100,17 +100,16 @@ def parse_args(argv):
 
 
 def start_iteration(start: Path) -> int:
-    """The iteration of the checkpoint ``run.py --resume START`` would load: a policy folder's
-    checkpoint.pt, else the run's newest checkpoint."""
-    from sdamp.amp.runner import latest_checkpoint, load_checkpoint
+    """The iteration of the checkpoint ``run.py --resume START --out ...`` loads: a policy folder's
+    checkpoint.pt. A run directory is refused (run.py resumes a run only into itself): ship a
+    candidate of it first."""
+    from sdamp.amp.runner import load_checkpoint
 
-    if not start.is_dir():
-        raise FileNotFoundError(f"{start} is not a run directory or policy folder")
-    folder = start / "checkpoint.pt"
-    path = folder if folder.is_file() else latest_checkpoint(start)
-    if path is None:
-        raise FileNotFoundError(f"{start} holds no checkpoint.pt and no checkpoints/model_<N>.pt")
-    return int(load_checkpoint(path)["iter"])
+    if not (start / "checkpoint.pt").is_file() or not (start / "train_cfg.json").is_file():
+        what = "a run directory" if (start / "checkpoints").is_dir() else "not a policy folder"
+        raise FileNotFoundError(f"{start} is {what} (checkpoint.pt + train_cfg.json); make one from a run's checkpoint "
+                                "with tools/ship_policy.py RUN --checkpoint RUN/checkpoints/model_<N>.pt --out runs/<name>")
+    return int(load_checkpoint(start / "checkpoint.pt")["iter"])
 
 
 def train_command(arm: str, args) -> list[str]:

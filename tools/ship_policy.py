@@ -5,7 +5,8 @@
 
 Writes into --out:
 - ``policy.onnx`` + ``bundle.json``: the newest checkpoint of RUN_DIR (or --checkpoint) exported
-  as ``run.py export`` does (the bundle contract, docs/bundle.md);
+  as ``run.py export`` does (the bundle contract, docs/bundle.md), the bundle named after --out's
+  folder (``g1_unified``, ``g1_paper``);
 - ``checkpoint.pt``: the slim checkpoint of that same iteration (weights, normalizers, counters,
   no optimizer moments or replay; a few MB), so a later run can continue with
   ``run.py --resume <out> --out runs/<new>``;
@@ -15,8 +16,8 @@ Writes into --out:
   ``config_changes.jsonl``, and ``learning_curves.png`` with the per-segment table in
   ``training_segments.md`` (``tools/training_curves.py``);
 - with --eval: that ``tools/evaluate.py`` output folder as ``eval/`` (reports, metrics, plots;
-  the bulky ``rollouts*.npz`` files are left out); every metrics.json in it must have been made
-  with a release seed (``--seeds release``: checkpoints are screened on the dev seeds, and the
+  the bulky ``rollouts*.npz`` files are left out); every metrics.json in it must be of the
+  policy shipped (its ``bundle.onnx_sha256``) and must have been made with a release seed (``--seeds release``: checkpoints are screened on the dev seeds, and the
   report of a shipped policy comes from seeds it was never picked on); with --ablations: that
   table as ``ablations.md``.
 
@@ -147,6 +148,22 @@ def not_release_reports(eval_dir: Path) -> list[str]:
     return out
 
 
+def other_policy_reports(eval_dir: Path, onnx: Path) -> list[str]:
+    """The metrics.json files under ``eval_dir`` whose ``bundle.onnx_sha256`` is not ``onnx``'s
+    sha256 (an evaluation of another policy), each as ``path (onnx_sha256 X, shipped Y)``."""
+    import hashlib
+    import json
+
+    shipped = hashlib.sha256(onnx.read_bytes()).hexdigest()
+    out = []
+    for f in sorted(eval_dir.rglob("metrics.json")):
+        bundle = json.loads(f.read_text()).get("bundle")
+        sha = bundle.get("onnx_sha256") if isinstance(bundle, dict) else None
+        if sha != shipped:
+            out.append(f"{f} (onnx_sha256 {sha}, shipped {shipped})")
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 epilog="The ship rule: a ship commits one policy directory's binaries once; "
@@ -210,7 +227,12 @@ def main(argv=None) -> int:
         stage = Path(tmp)
         atomic_torch_save(loaded if loaded.get("slim") else slim_state(loaded), stage / "checkpoint.pt")
         del loaded
-        export_run(args.run_dir, stage, ckpt=ckpt)
+        export_run(args.run_dir, stage, ckpt=ckpt, name=args.out.name)
+        if args.eval is not None:
+            bad = other_policy_reports(args.eval, stage / "policy.onnx")
+            if bad:
+                return fail("--eval: the report must be of the policy shipped (its bundle's onnx_sha256); "
+                            "these were not: " + "; ".join(bad))
         for name, text in recipe.items():
             (stage / name).write_text(text)
         # The history up to the shipped iteration (a run that goes on has written more).

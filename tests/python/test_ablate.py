@@ -29,6 +29,7 @@ def test_arms_from_one_start_resume_it_with_fresh_discriminators_and_one_change_
     start = tmp_path / "student"
     start.mkdir()
     torch.save({"iter": 120, "total_steps": 5}, start / "checkpoint.pt")
+    (start / "train_cfg.json").write_text("{}")
     args = ablate.parse_args(["--out", str(tmp_path / "abl"), "--start", str(start), "--iterations", "916",
                               "--seed", "4", "--set", "amp.disc.gp_weight=40"])
     assert args.start_iteration == 120 and args.arm_list == ["gated66", "global", "gated37", "loco_no_vhat"]
@@ -55,11 +56,19 @@ def test_arms_from_scratch_take_the_preset(tmp_path):
 @pytest.mark.parametrize("extra, message", [
     (["--arms", "gated66,nope"], "unknown arm(s) ['nope']"),
     (["--set", "no_equals"], "--set: 'no_equals' is not KEY=VALUE"),
-    (["--start", "/nonexistent/folder"], "--start: /nonexistent/folder is not a run directory or policy folder"),
-    (["--start", "."], "--start: no checkpoint model_<N>.pt or slim_<N>.pt in checkpoints"),
+    (["--start", "/nonexistent/folder"], "--start: /nonexistent/folder is not a policy folder (checkpoint.pt + train_cfg.json)"),
+    (["--start", "tests"], "--start: tests is not a policy folder"),
     (["--iterations", "0"], "--iterations: 0 must be >= 1"),
 ])
 def test_bad_arguments_exit_2_naming_them(extra, message, tmp_path):
     out = subprocess.run([sys.executable, str(TOOL), "--out", str(tmp_path), *extra],
                          capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert out.returncode == 2 and message in out.stderr, out.stderr
+
+
+def test_a_run_directory_as_start_is_refused_with_the_way_to_make_a_policy_folder(tmp_path):
+    """run.py resumes a run only into itself, so the arms need a policy folder to start from."""
+    (tmp_path / "run" / "checkpoints").mkdir(parents=True)
+    out = subprocess.run([sys.executable, str(TOOL), "--out", str(tmp_path / "abl"), "--start", str(tmp_path / "run")],
+                         capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert out.returncode == 2 and "is a run directory" in out.stderr and "tools/ship_policy.py" in out.stderr, out.stderr

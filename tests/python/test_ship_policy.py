@@ -110,18 +110,26 @@ def test_a_folder_in_a_repository_that_git_cannot_check_is_refused_without_repla
 
 
 def test_only_release_reports_are_shipped(run, tmp_path):
-    """--eval takes an evaluation made with release seeds only: a dev report, a report with a
-    training seed and a folder without metrics.json are refused, naming the file and seed."""
+    """--eval takes an evaluation of the policy shipped made with release seeds only: a dev report,
+    a report with a training seed, a folder without metrics.json and a release report of another
+    policy (its onnx_sha256) are refused, naming the file and seed or hash. The bundle is named
+    after --out's folder."""
+    import hashlib
     import json
 
     from sdamp.robot.seeds import EVAL_SEED_SETS
 
-    def report(name, seeds):
+    plain = tmp_path / "g1_paper"  # shipped without --eval: the policy's onnx and the bundle's name
+    assert _ship(run, plain, "model_3.pt").returncode == 0
+    sha = hashlib.sha256((plain / "policy.onnx").read_bytes()).hexdigest()
+    assert json.loads((plain / "bundle.json").read_text())["name"] == "g1_paper"
+
+    def report(name, seeds, onnx_sha=sha):
         d = tmp_path / name
         d.mkdir()
         for sub, seed in seeds.items():
             (d / sub).mkdir(parents=True, exist_ok=True)
-            (d / sub / "metrics.json").write_text(json.dumps({"seed": seed}))
+            (d / sub / "metrics.json").write_text(json.dumps({"seed": seed, "bundle": {"onnx_sha256": onnx_sha}}))
         (d / "report.md").write_text("# report\n")
         return d
 
@@ -138,3 +146,8 @@ def test_only_release_reports_are_shipped(run, tmp_path):
                           str(report("release", {"python": rel, "cpp": rel + 1}))], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "ship_release" / "eval" / "cpp" / "metrics.json").is_file()
+    other = report("other", {"python": rel}, onnx_sha="0" * 64)  # a release report of another policy
+    out = subprocess.run([sys.executable, str(SHIP), str(run), "--out", str(tmp_path / "ship_other"), "--eval", str(other)],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 2 and "onnx_sha256 " + "0" * 64 in out.stderr and sha in out.stderr, out.stderr
+    assert not (tmp_path / "ship_other").exists()

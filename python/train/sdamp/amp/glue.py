@@ -252,7 +252,7 @@ def actor_from_checkpoint(loaded: dict, train_cfg) -> torch.nn.Module:
     return actor.eval()
 
 
-def export_run(run_dir, out_dir, ckpt=None):
+def export_run(run_dir, out_dir, ckpt=None, name="g1_unified"):
     """Export the newest checkpoint of ``run_dir`` (or ``ckpt``) as a policy bundle (policy.onnx + bundle.json).
 
     The recipe is the checkpoint's own (``sdamp.amp.runner.checkpoint_recipe``: the copy it
@@ -261,7 +261,7 @@ def export_run(run_dir, out_dir, ckpt=None):
     term configs and the compiled training model) through ``sdamp.export.spec_from_env_info``. A
     recipe without it (older runs) falls back to its ``env_cfg.json`` (terms, timing, action clip,
     commands) and ``g1_bundle_spec`` (joint facts from g1.py and the MJCF). Returns the bundle
-    directory.
+    directory. ``name`` is the bundle's name (``bundle.json`` "name").
     """
     import json
     from pathlib import Path
@@ -280,12 +280,12 @@ def export_run(run_dir, out_dir, ckpt=None):
     actor = actor_from_checkpoint(loaded, train_cfg)
     source = str(ckpt.resolve())
     if "env_bundle_info.json" in recipe:
-        spec = spec_from_env_info(json.loads(recipe["env_bundle_info.json"]), name="g1_unified", source=source)
+        spec = spec_from_env_info(json.loads(recipe["env_bundle_info.json"]), name=name, source=source)
     elif "env_cfg.json" in recipe:
         env_cfg = json.loads(recipe["env_cfg.json"])
         obs_cfg, cmd, sim = env_cfg["observations"], env_cfg["commands"], env_cfg["sim"]
         spec = g1_bundle_spec(
-            name="g1_unified", source=source,
+            name=name, source=source,
             terms=[ObsTermSpec(t["name"], t["scale"], t["clip"], int(obs_cfg["history_length"])) for t in obs_cfg["terms"]],
             sim_dt_s=sim["sim_dt_s"], decimation=sim["decimation"],
             commands_normal={k: tuple(cmd["normal"][k]) for k in ("vx", "vy", "wz")},
