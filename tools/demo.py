@@ -158,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     context = (f"One trial, {scenario.name} of seed {a.seed}: the evaluation's own start (the first "
                f"{scenario.pose.family} pose of its held-out bank, its settle pushes), not one picked for how it goes. "
                "How the policy does at its best and at its worst over every trial: the release evaluation "
-               "(policies/g1_unified/eval/report.md, and the README's \"Where the shipped policy stands\").")
+               "(policies/g1_unified/eval/report.md, and the README's \"Where the shipped policies stand\").")
     lines = [f"# make demo: `{bundle['name']}` through g1_sim + g1_fsm", "", notice, "", context, "",
              "| metric | value |", "|---|---|",
              f"| stood up ({report.stand_rule(cfg, short=True)}) | {report._fmt(t['time_to_stand_s'] is not None)} |",

@@ -560,3 +560,23 @@ def test_python_and_cpp_loaders_apply_the_same_file_and_graph_rules(fixture_dir,
     assert str(py_err.value).split(":")[:2] == str(cpp_err.value).split(":")[:2]
     if "resolves to" in expected:
         assert "outside the bundle directory" in str(py_err.value) and "outside the bundle directory" in str(cpp_err.value)
+
+
+def test_the_paper_policy_loads_in_both_loaders_with_the_papers_clock_free_observation():
+    """policies/g1_paper (issue 30): its bundle loads in Python and C++ (both selftests run), its
+    observation is the paper's 96 x 4 with no gait clock, the terms the env's paper layout names."""
+    folder = ROOT / "policies" / "g1_paper"
+    if not (folder / "bundle.json").is_file():
+        pytest.skip(f"no {folder}/bundle.json")
+    doc = load_bundle(folder)
+    assert sdamp_cpp.PolicyRunner(str(folder)) is not None
+    assert doc["name"] == "g1_paper" and doc["observation"]["dim"] == 384
+    terms = [t["name"] for t in doc["observation"]["terms"]]
+    assert "gait_phase" not in terms
+    trained = json.loads((folder / "env_cfg.json").read_text())["observations"]
+    assert terms == [t["name"] for t in trained["terms"]] and trained["gait_clock"] is False
+    # The paper's frame: angular velocity, projected gravity, command, joint positions, joint
+    # velocities, last action: 3 + 3 + 3 + 29 + 29 + 29 = 96, four frames.
+    assert terms == ["base_ang_vel", "projected_gravity", "velocity_commands", "joint_pos_rel", "joint_vel", "last_action"]
+    assert [t["dim"] for t in doc["observation"]["terms"]] == [3, 3, 3, 29, 29, 29]
+    assert [t["name"] for t in sdamp_cpp.load_bundle(str(folder))["terms"]] == terms

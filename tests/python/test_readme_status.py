@@ -1,4 +1,4 @@
-"""The README's "Where the shipped policy stands" block is generated from the shipped evaluation
+"""The README's "Where the shipped policies stand" blocks are generated from the shipped evaluations
 (never retyped), and the release targets read the right numbers off a metrics.json."""
 
 import subprocess

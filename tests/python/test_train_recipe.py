@@ -177,7 +177,7 @@ def test_run_py_resume_of_a_policy_folder_needs_out(tmp_path):
     assert out.returncode == 2 and "--out NEW_RUN_DIR" in out.stderr, out.stderr
 
 
-COMMITTED_POLICIES = [SHIPPED]
+COMMITTED_POLICIES = sorted(p for p in (ROOT / "policies").iterdir() if (p / "bundle.json").is_file())
 
 
 @pytest.mark.parametrize("folder", COMMITTED_POLICIES, ids=lambda p: p.name)

@@ -3,8 +3,8 @@ sections, the goal it must meet, and whether it does.
 
 These are the project's targets for a released policy (issue 30 of the tracker: the paper's recipe
 must meet them on the release seeds, under both conditions and on both backends). The README's
-"Where the shipped policy stands" table is rendered from them by ``tools/readme_status.py``, so its
-numbers are the shipped evaluation's, never retyped, and its weak points are the targets missed.
+"Where the shipped policies stand" tables are rendered from them by ``tools/readme_status.py``, so their
+numbers are the shipped evaluations', never retyped, and their weak points are the targets missed.
 """
 
 from __future__ import annotations
