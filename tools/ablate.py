@@ -24,7 +24,8 @@ Arms (each a ``run.py --preset P --seed S --max-iterations K`` with ``--set`` ch
 Each arm is trained into OUT/<arm>, exported, and evaluated with ``tools/evaluate.py --backend
 python --suite <eval-suite> --kinds tracking,recovery`` into OUT/<arm>/eval. A finished arm
 (bundle and metrics present) is not redone. The table (training statistics averaged over the last
-10 % of iterations, and the evaluation metrics) goes to OUT/ablations.json and the --report file
+10 % of iterations, the evaluation metrics, and every release target the evaluation measures, as
+``sdamp.eval.targets`` reads it) goes to OUT/ablations.json and the --report file
 (default OUT/ablations.md). Exit status 2 on bad arguments, 1 when a training or evaluation fails.
 """
 
@@ -40,6 +41,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 import training_curves
+from sdamp.eval.report import conditions_of
+from sdamp.eval.targets import TARGETS, cell
 from sdamp.robot.gate import GATE_THRESHOLD
 
 GATE_37 = 1.0 - math.cos(math.radians(37.0))
@@ -49,6 +52,7 @@ ARMS = {
     "gated37": {"amp.gate_threshold": GATE_37},
     "loco_no_vhat": {"amp.loco_condition": False},
 }
+BAND_LABEL = "prior band over the last 500 iterations (accuracies {lo}-{hi}, style share >= {share}) holds"
 TRAIN_KEYS = {
     "fallen share": "env/Env/fallen_frac",
     "forward tracking error, normal (m/s)": "env/Env/track_err_xy_normal",
@@ -147,11 +151,25 @@ def run_arm(arm: str, args) -> Path:
     return run_dir
 
 
-def summarize(run_dir: Path) -> dict:
-    """Training statistics (mean of the last 10 % of iterations) and evaluation metrics of one arm."""
-    records = [json.loads(ln) for ln in (run_dir / "progress.jsonl").read_text().splitlines() if ln.strip()]
+def summarize(run_dir: Path, after: int = 0) -> dict:
+    """Training statistics of one arm's own iterations (those above ``after``, the start's: a run
+    resumed from a policy folder carries the folder's history): means over the last 10 % of them
+    and issue 28's prior band over the last 500 (``sdamp.amp.diagnose.prior_band``); and its
+    evaluation metrics."""
+    from sdamp.amp.diagnose import ACC_POLICY_BAND, MIN_STYLE_SHARE, prior_band
+
+    every = [json.loads(ln) for ln in (run_dir / "progress.jsonl").read_text().splitlines() if ln.strip()]
+    records = [r for r in every if r["iteration"] > after]
+    before = [r for r in every if r["iteration"] <= after]
+    base = before[-1] if before else {"total_steps": 0, "wall_s": 0.0}
     tail = records[-max(1, len(records) // 10):]
     train = {label: training_curves.mean_of(tail, key) for label, key in TRAIN_KEYS.items()}
+    band = prior_band(records, last=500)
+    train[f"last {band['iterations']} iterations: D_loco accuracy, policy samples"] = band["loco_acc_policy"]
+    train[f"last {band['iterations']} iterations: D_rec accuracy, policy samples"] = band["rec_acc_policy"]
+    train[f"last {band['iterations']} iterations: style share"] = band["style_share"]
+    train[BAND_LABEL.format(lo=ACC_POLICY_BAND[0], hi=ACC_POLICY_BAND[1], share=MIN_STYLE_SHARE)] = (
+        "yes" if band["passes"] else "no")
     m = json.loads((run_dir / "eval" / "metrics.json").read_text())
     normal = [t for t in m["tracking"] if t["mode"] == "normal" and t["cmd_vy"] == 0 and t["cmd_wz"] == 0]
     errs = [t["err_mps"] for t in normal if t["err_mps"] is not None]
@@ -161,9 +179,15 @@ def summarize(run_dir: Path) -> dict:
         **{f"get-up success, {pose}": v["success_rate"] for pose, v in m["recovery"].items()},
         **{f"clip distance, {regime}": st.get("clip_distance") for regime, st in m.get("style", {}).items()},
     }
+    for cond, sections in conditions_of(m).items():  # the release targets' own cells (sdamp.eval.targets)
+        for t in TARGETS:
+            if cond in t.conditions:
+                text, ok = cell(t, sections)
+                if ok is not None:
+                    evaluation[f"{t.label} [goal {t.goal}] ({cond})"] = text + ("" if ok else " (missed)")
     last = records[-1]
-    return {"iterations": last["iteration"], "env_steps": last["total_steps"], "wall_s": last["wall_s"],
-            "train": train, "eval": evaluation}
+    return {"iterations": last["iteration"] - after, "env_steps": last["total_steps"] - base["total_steps"],
+            "wall_s": last["wall_s"] - base["wall_s"], "train": train, "eval": evaluation}
 
 
 def fmt(v) -> str:
@@ -211,7 +235,7 @@ def main(argv=None) -> int:
     summaries = {}
     try:
         for arm in args.arm_list:
-            summaries[arm] = summarize(run_arm(arm, args))
+            summaries[arm] = summarize(run_arm(arm, args), after=args.start_iteration)
     except subprocess.CalledProcessError as e:
         print(f"ablate: {e.cmd[1]} failed with status {e.returncode}", file=sys.stderr)
         return 1

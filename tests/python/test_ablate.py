@@ -72,3 +72,42 @@ def test_a_run_directory_as_start_is_refused_with_the_way_to_make_a_policy_folde
     out = subprocess.run([sys.executable, str(TOOL), "--out", str(tmp_path / "abl"), "--start", str(tmp_path / "run")],
                          capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert out.returncode == 2 and "is a run directory" in out.stderr and "tools/ship_policy.py" in out.stderr, out.stderr
+
+
+def test_an_arms_summary_counts_only_its_own_iterations_and_reads_the_release_targets(tmp_path):
+    """A run resumed from a policy folder carries the folder's history: the summary's iterations,
+    steps, wall time, means and prior band come from the arm's own records only, and the
+    evaluation rows hold the release targets' cells (sdamp.eval.targets) with the misses marked."""
+    import json
+
+    run = tmp_path / "arm"
+    (run / "eval").mkdir(parents=True)
+    rows = []
+    for it in range(1, 21):
+        own = it > 10   # parent: accuracy 1.0 and share 0; the arm: 0.7 / 0.8 and 0.4
+        rows.append({"iteration": it, "total_steps": 100 * it, "wall_s": 2.0 * it, "style_share": 0.4 if own else 0.0,
+                     "loss/loco/acc_policy": 0.7 if own else 1.0, "loss/rec/acc_policy": 0.8 if own else 1.0,
+                     "env/Env/fallen_frac": 0.1 if own else 0.9})
+    (run / "progress.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    tracking = [{"mode": "normal", "cmd_vx": v, "cmd_vy": 0.0, "cmd_wz": 0.0, "survived": True, "err_mps": e,
+                 "yaw_drift_rps": 0.01, "lateral_drift_mps": 0.02, "mean_wz_rps": 0.0} for v, e in ((0.5, 0.04), (1.0, 0.12))]
+    metrics = {"tracking": tracking,
+               "tracking_summary": {"normal": {"per_command": [{"cmd_vx": 0.5, "err_vx_worst_mps": 0.04},
+                                                               {"cmd_vx": 1.0, "err_vx_worst_mps": 0.12}]}},
+               "recovery": {"all": {"success_rate": 0.97, "ci95": [0.93, 0.99], "median_time_s": 2.0}}}
+    (run / "eval" / "metrics.json").write_text(json.dumps(metrics))
+    s = ablate.summarize(run, after=10)
+    assert (s["iterations"], s["env_steps"], s["wall_s"]) == (10, 1000, 20.0)
+    assert s["train"]["fallen share"] == pytest.approx(0.1)
+    assert s["train"]["last 10 iterations: D_loco accuracy, policy samples"] == pytest.approx(0.7)
+    assert s["train"]["last 10 iterations: style share"] == pytest.approx(0.4)
+    from sdamp.amp.diagnose import ACC_POLICY_BAND, MIN_STYLE_SHARE
+
+    band = ablate.BAND_LABEL.format(lo=ACC_POLICY_BAND[0], hi=ACC_POLICY_BAND[1], share=MIN_STYLE_SHARE)
+    assert s["train"][band] == "no"   # 10 of the 500 iterations it needs
+    ev = s["eval"]
+    assert ev["forward tracking error, normal (m/s)"] == pytest.approx(0.08) and ev["forward trials survived (normal)"] == "2/2"
+    normal = next(k for k in ev if k.startswith("forward, normal mode") and k.endswith("(nominal)"))
+    assert ev[normal] == "0.120 (missed)"
+    getup = next(k for k in ev if k.startswith("getting up from the held-out bank") and k.endswith("(nominal)"))
+    assert ev[getup] == "0.970 [0.930, 0.990]"
