@@ -52,7 +52,9 @@ ARMS = {
     "gated37": {"amp.gate_threshold": GATE_37},
     "loco_no_vhat": {"amp.loco_condition": False},
 }
-BAND_LABEL = "prior band over the last 500 iterations (accuracies {lo}-{hi}, style share >= {share}) holds"
+BAND_WINDOW = 500
+"""Iterations in issue 28's prior band (the issues' \"last 500 trained iterations\")."""
+BAND_LABEL = "prior band over the last {window} iterations (accuracies {lo}-{hi}, style share >= {share}) holds"
 TRAIN_KEYS = {
     "fallen share": "env/Env/fallen_frac",
     "forward tracking error, normal (m/s)": "env/Env/track_err_xy_normal",
@@ -164,11 +166,11 @@ def summarize(run_dir: Path, after: int = 0) -> dict:
     base = before[-1] if before else {"total_steps": 0, "wall_s": 0.0}
     tail = records[-max(1, len(records) // 10):]
     train = {label: training_curves.mean_of(tail, key) for label, key in TRAIN_KEYS.items()}
-    band = prior_band(records, last=500)
+    band = prior_band(records, last=BAND_WINDOW)
     train[f"last {band['iterations']} iterations: D_loco accuracy, policy samples"] = band["loco_acc_policy"]
     train[f"last {band['iterations']} iterations: D_rec accuracy, policy samples"] = band["rec_acc_policy"]
     train[f"last {band['iterations']} iterations: style share"] = band["style_share"]
-    train[BAND_LABEL.format(lo=ACC_POLICY_BAND[0], hi=ACC_POLICY_BAND[1], share=MIN_STYLE_SHARE)] = (
+    train[BAND_LABEL.format(window=BAND_WINDOW, lo=ACC_POLICY_BAND[0], hi=ACC_POLICY_BAND[1], share=MIN_STYLE_SHARE)] = (
         "yes" if band["passes"] else "no")
     m = json.loads((run_dir / "eval" / "metrics.json").read_text())
     normal = [t for t in m["tracking"] if t["mode"] == "normal" and t["cmd_vy"] == 0 and t["cmd_wz"] == 0]

@@ -103,7 +103,7 @@ def test_an_arms_summary_counts_only_its_own_iterations_and_reads_the_release_ta
     assert s["train"]["last 10 iterations: style share"] == pytest.approx(0.4)
     from sdamp.amp.diagnose import ACC_POLICY_BAND, MIN_STYLE_SHARE
 
-    band = ablate.BAND_LABEL.format(lo=ACC_POLICY_BAND[0], hi=ACC_POLICY_BAND[1], share=MIN_STYLE_SHARE)
+    band = ablate.BAND_LABEL.format(window=ablate.BAND_WINDOW, lo=ACC_POLICY_BAND[0], hi=ACC_POLICY_BAND[1], share=MIN_STYLE_SHARE)
     assert s["train"][band] == "no"   # 10 of the 500 iterations it needs
     ev = s["eval"]
     assert ev["forward tracking error, normal (m/s)"] == pytest.approx(0.08) and ev["forward trials survived (normal)"] == "2/2"
