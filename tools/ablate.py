@@ -53,7 +53,7 @@ ARMS = {
     "loco_no_vhat": {"amp.loco_condition": False},
 }
 BAND_WINDOW = 500
-"""Iterations in issue 28's prior band (the issues' \"last 500 trained iterations\")."""
+"""Iterations in issue 28's prior band (its "last 500 trained iterations")."""
 BAND_LABEL = "prior band over the last {window} iterations (accuracies {lo}-{hi}, style share >= {share}) holds"
 TRAIN_KEYS = {
     "fallen share": "env/Env/fallen_frac",
