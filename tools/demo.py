@@ -59,6 +59,12 @@ def choose_bundle(out: Path, explicit: str | None) -> tuple[Path, str]:
                  f"({fix}): a random network, so expect the robot to stay on the floor.")
 
 
+def shown(path: Path) -> str:
+    """``path`` relative to the repository when it is inside it."""
+    path = path.resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -157,8 +163,10 @@ def main(argv: list[str] | None = None) -> int:
         write_video(poses, video, fps_of(bundle, fps), meshes, a.width, a.height, False, ROOT)
     context = (f"One trial, {scenario.name} of seed {a.seed}: the evaluation's own start (the first "
                f"{scenario.pose.family} pose of its held-out bank, its settle pushes), not one picked for how it goes. "
-               "How the policy does at its best and at its worst over every trial: the release evaluation "
-               "(policies/g1_unified/eval/report.md, and the README's \"Where the shipped policies stand\").")
+               + (f"How the policy does at its best and at its worst over every trial: the release evaluation "
+                  f"({shown(bundle_dir / 'eval' / 'report.md')}, and the README's \"Where the shipped policies stand\")."
+                  if (bundle_dir / "eval" / "report.md").is_file() else
+                  "This bundle has no release evaluation (eval/report.md); tools/evaluate.py measures it over every trial."))
     lines = [f"# make demo: `{bundle['name']}` through g1_sim + g1_fsm", "", notice, "", context, "",
              "| metric | value |", "|---|---|",
              f"| stood up ({report.stand_rule(cfg, short=True)}) | {report._fmt(t['time_to_stand_s'] is not None)} |",
