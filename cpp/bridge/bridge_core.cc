@@ -3,6 +3,7 @@
 #include <cmath>
 #include <algorithm>
 #include <cstring>
+#include <limits>
 
 namespace g1::bridge {
 namespace {
@@ -68,6 +69,15 @@ void DampingCmd(const std::array<float, kNumMotors>& kd, uint8_t mode_machine, L
 
 bool AllFinite(const g1lcm::low_cmd_t& c) {
   return Finite(c.q_des) && Finite(c.dq_des) && Finite(c.kp) && Finite(c.kd) && Finite(c.tau_ff);
+}
+
+std::pair<int, int> HottestMotor(const LowState& s) {
+  std::pair<int, int> hottest{0, std::numeric_limits<int>::min()};
+  for (int i = 0; i < kNumMotors; ++i) {
+    const int t = std::max<int>(s.motor_state[i].temperature[0], s.motor_state[i].temperature[1]);
+    if (t > hottest.second) hottest = {i, t};
+  }
+  return hottest;
 }
 
 BridgeCore::BridgeCore(const BridgeOptions& options)

@@ -59,6 +59,12 @@ void ToDdsCmd(const g1lcm::low_cmd_t& c, uint8_t mode_machine, LowCmd* out);
 void DampingCmd(const std::array<float, kNumMotors>& kd, uint8_t mode_machine, LowCmd* out);
 bool AllFinite(const g1lcm::low_cmd_t& c);
 
+// The hottest of the G1's motors (slots 0..28) in a LowState_: its slot and the higher of its two
+// temperature readings (MotorState_.temperature[2], deg C as the robot reports them). Slot 0 at
+// its reading when every motor reads the same. For the status line: the shipped policies hold the
+// shoulder rolls against the torso (docs/robot.md, the checklist).
+std::pair<int, int> HottestMotor(const LowState& s);
+
 class BridgeCore {
  public:
   explicit BridgeCore(const BridgeOptions& options);

@@ -257,6 +257,10 @@ class Node {
                  static_cast<long long>(remote_.estops()), c.mode_machine,
                  static_cast<long long>(c.last_tick), cmd_writer_.matched(),
                  dds_write_errors_ ? (", DDS write errors " + std::to_string(dds_write_errors_)).c_str() : "");
+    if (core_.have_state()) {
+      const auto [slot, celsius] = HottestMotor(last_state_);
+      std::fprintf(stderr, "g1_bridge: hottest motor %s %d C\n", common::kMotorJointNames[slot], celsius);
+    }
     if (args_.dry_run && core_.have_state()) {
       const LowState& s = last_state_;
       const RemoteSample rs = DecodeRemote(s.wireless_remote);

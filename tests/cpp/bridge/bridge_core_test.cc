@@ -259,5 +259,17 @@ TEST(BridgeCore, ResentCommandCarriesTheLatestModeMachine) {
   EXPECT_EQ(core.counters().cmds_resent, 1);
 }
 
+TEST(BridgeCore, HottestMotorIsTheHighestOfBothReadingsOverTheG1sMotors) {
+  LowState s = ValidState(1);
+  EXPECT_EQ(HottestMotor(s), std::make_pair(0, 0));  // all equal: slot 0
+  s.motor_state[3].temperature[0] = 50;
+  s.motor_state[3].temperature[1] = 20;
+  s.motor_state[16].temperature[0] = 41;  // left shoulder roll: its second reading is the highest
+  s.motor_state[16].temperature[1] = 55;
+  s.motor_state[kNumMotors].temperature[0] = 90;  // slot 29: not a G1 motor, never counted
+  EXPECT_EQ(HottestMotor(s), std::make_pair(16, 55));
+  EXPECT_STREQ(common::kMotorJointNames[16], "left_shoulder_roll_joint");
+}
+
 }  // namespace
 }  // namespace g1::bridge
