@@ -58,6 +58,21 @@ def test_energy_torque_and_smoothness():
     assert rw.joint_acc(x, cfg)[0] == pytest.approx(29 * 4.0)
 
 
+def test_torque_load_weighs_each_joint_by_its_own_limit():
+    """A left shoulder roll (25 N m motor) at 20 N m and a knee (139 N m) at 27.8 N m: 0.8^2 + 0.2^2,
+    though the knee's torque is the larger; averaged over the substeps (half of them at zero)."""
+    from sdamp.robot import g1
+
+    shoulder, knee = g1.JOINT_NAMES.index("left_shoulder_roll_joint"), g1.JOINT_NAMES.index("left_knee_joint")
+    assert (g1.EFFORT_LIMIT[shoulder], g1.EFFORT_LIMIT[knee]) == (25.0, 139.0)
+    torque = np.zeros((1, 4, 29))
+    torque[0, :2, shoulder] = 20.0
+    torque[0, :2, knee] = -27.8
+    x = _inputs(1, torque=torque)
+    assert rw.torque_load(x, RewardCfg())[0] == pytest.approx((0.8**2 + 0.2**2) / 2)
+    assert rw.REWARD_GROUPS["torque_load"] == "C_energy" and "torque_load" not in RewardCfg().weights  # off by default
+
+
 def test_posture_and_recovery_terms():
     cfg = RewardCfg()
     lying = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])

@@ -10,7 +10,7 @@ recovery_upright_lifted (uprightness times pelvis height) and recovery_torso_up 
 uprightness times head height), the last two off by default, and orientation (|g_xy|^2, a cost,
 upright only, off by default); R_smooth also lin_vel_z and ang_vel_xy (pelvis vertical speed and
 roll/pitch rates, costs, upright only, off by default);
-C_energy = energy (|tau * qdot|), torque_sq; C_fall = fallen (every fallen step) and fall_event
+C_energy = energy (|tau * qdot|), torque_sq and torque_load ((tau / limit)^2, off by default); C_fall = fallen (every fallen step) and fall_event
 (the step a robot falls). Functions return the raw quantity (costs are positive); the sign and
 size come from the weights in ``RewardCfg.weights``. Values are per policy step, NOT multiplied by
 dt (config/env_cfg.py explains the footing shared with the AMP reward).
@@ -23,6 +23,7 @@ from typing import Callable
 
 import numpy as np
 
+from sdamp.robot import g1
 from sdamp.robot.gate import gate_signal
 from sdamp.envs.observations import speed_ramp
 
@@ -191,6 +192,14 @@ def torque_sq(x: RewardInputs, cfg) -> np.ndarray:
     return np.mean(np.sum(x.torque**2, axis=2), axis=1)
 
 
+def torque_load(x: RewardInputs, cfg) -> np.ndarray:
+    """sum (tau / effort limit)^2 averaged over the substeps (cost, dimensionless): the load of the
+    release target (a joint's |tau| / limit), squared so the heaviest joint costs most. Unlike
+    ``torque_sq`` it weighs an arm's 25 N m motor as much as a knee's 139 N m one, so a shoulder
+    roll held against the torso at 0.8 of its limit costs 0.64, a knee at 0.2 costs 0.04."""
+    return np.mean(np.sum((x.torque / g1.EFFORT_LIMIT) ** 2, axis=2), axis=1)
+
+
 def commanded(commands: np.ndarray) -> np.ndarray:
     """(N,) bool: told to move (|v_cmd_xy| > 0.1 m/s or |wz_cmd| > 0.1 rad/s)."""
     return (np.linalg.norm(commands[:, :2], axis=1) > 0.1) | (np.abs(commands[:, 2]) > 0.1)
@@ -316,6 +325,7 @@ REWARD_TERMS: dict[str, Callable[[RewardInputs, object], np.ndarray]] = {
     "orientation": orientation,
     "energy": energy,
     "torque_sq": torque_sq,
+    "torque_load": torque_load,
     "fallen": fallen,
     "fall_event": fall_event,
     "feet_air_time": feet_air_time,
@@ -333,7 +343,7 @@ REWARD_GROUPS: dict[str, str] = {
     "recovery_height": "R_posture", "recovery_upright": "R_posture", "recovery_upright_lifted": "R_posture",
     "recovery_torso_up": "R_posture", "orientation": "R_posture",
     "lin_vel_z": "R_smooth", "ang_vel_xy": "R_smooth",
-    "energy": "C_energy", "torque_sq": "C_energy",
+    "energy": "C_energy", "torque_sq": "C_energy", "torque_load": "C_energy",
     "fallen": "C_fall", "fall_event": "C_fall",
     "feet_air_time": "R_cmd", "gait_contact": "R_cmd", "gait_force": "R_cmd",
     "gait_double_support": "R_cmd", "feet_swing_height": "R_cmd",
