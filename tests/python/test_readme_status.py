@@ -55,6 +55,17 @@ def test_targets_read_the_worst_command_the_interval_and_the_heaviest_joint():
     assert cell(_target("walking: highest"), m) == ("0.600 (b_joint)", False)
 
 
+def test_standing_reads_both_feet_down_in_the_zero_command_trial_only():
+    gait = [{"mode": "normal", "cmd_vx": 0.5, "survived": True, "stats": {"double_support_fraction": 0.2}},
+            {"mode": "normal", "cmd_vx": 0.0, "survived": True, "stats": {"double_support_fraction": 0.93}},
+            {"mode": "fast", "cmd_vx": 0.0, "survived": True, "stats": {"double_support_fraction": 0.1}}]
+    assert cell(_target("standing at a zero command"), {"gait": gait}) == ("0.930", True)
+    gait[1]["stats"]["double_support_fraction"] = 0.275   # stepping in place most of the time
+    assert cell(_target("standing at a zero command"), {"gait": gait}) == ("0.275", False)
+    gait[1]["survived"] = False   # a fall is not a measurement of standing
+    assert cell(_target("standing at a zero command"), {"gait": gait}) == ("-", None)
+
+
 @pytest.mark.parametrize("t", TARGETS, ids=lambda t: t.label[:40])
 def test_every_target_tolerates_an_empty_evaluation(t):
     assert cell(t, {}) == ("-", None) and cell(t, None) == ("-", None)

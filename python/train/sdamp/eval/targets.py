@@ -28,6 +28,11 @@ SEQUENCE_MIN_RATE = 0.95
 PUSH_IMPULSE_NS = 50.0
 PUSH_MIN_RATE = 0.90
 MAX_WALK_LOAD = 0.5
+STAND_MIN_DOUBLE_SUPPORT = 0.9
+"""Standing still at a zero command (issue 30: "no stepping in place beyond what balance needs"),
+measured as the share of time both feet are down in the zero-command forward trial's settled
+window (``metrics.gait_stats``' double_support_fraction, at the physics rate): a robot that
+stands has both feet down, and 0.9 leaves a tenth of the time for corrective steps."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +92,12 @@ def _push(m: dict) -> float | None:
     return e[0]["survival_rate"] if e else None
 
 
+def _standing(m: dict) -> float | None:
+    v = [g["stats"].get("double_support_fraction") for g in m.get("gait", []) if g.get("mode") == "normal"
+         and g.get("cmd_vx") == 0.0 and g.get("survived") and (g.get("stats") or {}).get("double_support_fraction") is not None]
+    return min(v) if v else None
+
+
 def _load(m: dict) -> float | None:
     v = [x["walk_mean"] for x in (m.get("load") or {}).values() if x.get("walk_mean") is not None]
     return max(v) if v else None
@@ -141,6 +152,8 @@ TARGETS = (
            lambda v: v >= PUSH_MIN_RATE, text=_rate_text(_push_section, "survival_ci95")),
     Target("walking: highest mean \\|tau\\| / limit of a joint", f"<= {MAX_WALK_LOAD}", _load,
            lambda v: v <= MAX_WALK_LOAD, text=_load_text),
+    Target("standing at a zero command: share of time with both feet down", f">= {STAND_MIN_DOUBLE_SUPPORT}",
+           _standing, lambda v: v >= STAND_MIN_DOUBLE_SUPPORT),
 )
 
 
