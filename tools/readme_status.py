@@ -76,6 +76,7 @@ def render(metrics: dict[str, dict], eval_dir: Path, name: str) -> str:
             missed.append(f"{t.label}, goal {t.goal}: " + "; ".join(where))
     L += ["", "Weak points (targets missed):" if missed else "Weak points: none of the targets is missed.", ""]
     L += [f"- {x}" for x in missed] + ([""] if missed else [])
+    L += sim_to_sim(conds, names)
     style = []
     for b, c in cols:
         st = (conds[b].get(c) or {}).get("style") or {}
@@ -88,6 +89,41 @@ def render(metrics: dict[str, dict], eval_dir: Path, name: str) -> str:
               + "; ".join(style) + ".", ""]
     L.append(end(name))
     return "\n".join(L)
+
+
+SIM_TO_SIM_MAX_REL = 0.10
+"""Issue 30: every metric on the cpp backend within 10 % of python."""
+
+
+def sim_to_sim(conds: dict[str, dict], names: list[str]) -> list[str]:
+    """Lines comparing the two backends on the targets' numbers: per condition, |cpp - python| /
+    |python| of every target both measure, the largest, and those above ``SIM_TO_SIM_MAX_REL``."""
+    if not all(b in conds for b in BACKENDS):
+        return []
+    out = []
+    for c in names:
+        rel = []
+        for t in TARGETS:
+            if c not in t.conditions:
+                continue
+            py, cpp = (t.value(conds[b].get(c)) if conds[b].get(c) is not None else None for b in BACKENDS)
+            if py is None or cpp is None or py == cpp == 0:
+                continue
+            rel.append((abs(cpp - py) / abs(py) if py else float("inf"), t.label, py, cpp))
+        if not rel:
+            continue
+        over = sorted((r for r in rel if r[0] > SIM_TO_SIM_MAX_REL), reverse=True)
+        worst = max(rel)
+        out.append(f"Sim-to-sim, {c}: of {len(rel)} target numbers, the largest cpp-python difference is "
+                   f"{100 * worst[0]:.1f} % ({worst[1]}); "
+                   + (f"{len(over)} differ by more than {100 * SIM_TO_SIM_MAX_REL:g} %: "
+                      + "; ".join(f"{lab} {py:.3f} python, {cpp:.3f} cpp" for _, lab, py, cpp in over)
+                      if over else f"none differs by more than {100 * SIM_TO_SIM_MAX_REL:g} %") + ".")
+        out.append("")
+    if out:
+        out += ["(A rate of n trials moves in steps of 1/n, and drifts near zero give large relative "
+                "differences from small absolute ones: read the numbers above with the table.)", ""]
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -66,6 +66,25 @@ def test_standing_reads_both_feet_down_in_the_zero_command_trial_only():
     assert cell(_target("standing at a zero command"), {"gait": gait}) == ("-", None)
 
 
+def test_sim_to_sim_names_the_targets_whose_backends_differ_by_more_than_10_percent():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("readme_status", TOOL)
+    rs = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rs)
+
+    def metrics(yaw, lateral):
+        tr = [{"mode": "normal", "cmd_vx": 0.5, "cmd_vy": 0.0, "cmd_wz": 0.0, "yaw_drift_rps": yaw,
+               "lateral_drift_mps": lateral, "mean_wz_rps": 0.0}]
+        return {"nominal": {"tracking": tr}}
+
+    lines = rs.sim_to_sim({"python": metrics(0.050, 0.020), "cpp": metrics(0.060, 0.021)}, ["nominal"])
+    text = " ".join(lines)
+    assert "of 2 target numbers" in text and "largest cpp-python difference is 20.0 %" in text
+    assert "1 differ by more than 10 %" in text and "0.050 python, 0.060 cpp" in text and "lateral" not in text
+    assert rs.sim_to_sim({"python": metrics(0.05, 0.02)}, ["nominal"]) == []   # one backend: nothing to compare
+
+
 @pytest.mark.parametrize("t", TARGETS, ids=lambda t: t.label[:40])
 def test_every_target_tolerates_an_empty_evaluation(t):
     assert cell(t, {}) == ("-", None) and cell(t, None) == ("-", None)
