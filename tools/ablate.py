@@ -81,7 +81,8 @@ def parse_args(argv):
     p.add_argument("--arms", default=",".join(ARMS), help="comma-separated subset of " + ",".join(ARMS))
     p.add_argument("--threads", type=int, default=2, help="physics threads per run")
     p.add_argument("--eval-suite", choices=("quick", "full"), default="quick")
-    p.add_argument("--eval-seed", type=int, default=0)
+    p.add_argument("--eval-seed", type=int, default=None,
+                   help="evaluation seed (default: the first dev seed, tools/evaluate.py --seeds dev)")
     p.add_argument("--report", type=Path, default=None, help="markdown table (default OUT/ablations.md)")
     args = p.parse_args(argv)
     arms = [a for a in args.arms.split(",") if a]
@@ -96,6 +97,12 @@ def parse_args(argv):
     if bad:
         p.error(f"--set: {bad[0]!r} is not KEY=VALUE")
     args.arm_list = arms
+    from sdamp.robot.seeds import EVAL_SEED_SETS, seed_set
+
+    if args.eval_seed is None:
+        args.eval_seed = EVAL_SEED_SETS["dev"].start  # arms are compared, never shipped: the dev seeds
+    elif seed_set(args.eval_seed) is None:
+        p.error(f"--eval-seed: {args.eval_seed} is not an evaluation seed (dev or release, sdamp.robot.seeds)")
     args.start_iteration = 0
     if args.start is not None:
         try:

@@ -46,6 +46,13 @@ def test_arms_from_one_start_resume_it_with_fresh_discriminators_and_one_change_
     assert _flag(cmd, "--resume") == str(tmp_path / "abl" / "global") and not _sets(cmd) and "--out" not in cmd
 
 
+def test_the_arms_are_evaluated_on_the_first_dev_seed_by_default(tmp_path):
+    from sdamp.robot.seeds import EVAL_SEED_SETS
+
+    args = ablate.parse_args(["--out", str(tmp_path)])
+    assert args.eval_seed == EVAL_SEED_SETS["dev"].start
+
+
 def test_arms_from_scratch_take_the_preset(tmp_path):
     args = ablate.parse_args(["--out", str(tmp_path), "--preset", "paper", "--arms", "loco_no_vhat", "--iterations", "7"])
     cmd = ablate.train_command("loco_no_vhat", args)
@@ -59,6 +66,7 @@ def test_arms_from_scratch_take_the_preset(tmp_path):
     (["--start", "/nonexistent/folder"], "--start: /nonexistent/folder is not a policy folder (checkpoint.pt + train_cfg.json)"),
     (["--start", "tests"], "--start: tests is not a policy folder"),
     (["--iterations", "0"], "--iterations: 0 must be >= 1"),
+    (["--eval-seed", "0"], "--eval-seed: 0 is not an evaluation seed"),   # tools/evaluate.py would refuse it after the training
 ])
 def test_bad_arguments_exit_2_naming_them(extra, message, tmp_path):
     out = subprocess.run([sys.executable, str(TOOL), "--out", str(tmp_path), *extra],
