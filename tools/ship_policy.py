@@ -17,9 +17,10 @@ Writes into --out:
   ``training_segments.md`` (``tools/training_curves.py``);
 - with --eval: that ``tools/evaluate.py`` output folder as ``eval/`` (reports, metrics, plots;
   the bulky ``rollouts*.npz`` files are left out); every metrics.json in it must be of the
-  policy shipped (its ``bundle.onnx_sha256``) and must have been made with a release seed (``--seeds release``: checkpoints are screened on the dev seeds, and the
-  report of a shipped policy comes from seeds it was never picked on); with --ablations: that
-  table as ``ablations.md``.
+  policy shipped (its ``bundle.onnx_sha256``) and must have been made with a release seed
+  (``--seeds release``: checkpoints are screened on the dev seeds, and the report of a shipped
+  policy comes from seeds it was never picked on); with --ablations: that table as
+  ``ablations.md``.
 
 A training run may keep going while this runs: the checkpoint is chosen once and everything
 exported comes from it. The hand-written ``training_log.md`` in --out is never touched.
