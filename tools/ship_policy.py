@@ -40,8 +40,9 @@ checked. When --out has a ``.git`` above it but git cannot answer (git not insta
 rev-parse`` fails), the ship is refused unless ``--replace`` is given (without git, --replace also
 needs ``GIT_PYTHON_REFRESH=quiet``: rsl-rl imports GitPython, which refuses to load).
 
-Exit status 2 on a missing run dir, checkpoint or eval folder, on a checkpoint that carries no
-recipe when the run's config changed after it, and on a refusal by the ship rule.
+Exit status 2 on a missing run dir, checkpoint or eval folder, on an eval folder not of the
+policy shipped or not made with release seeds, on a checkpoint that carries no recipe when the
+run's config changed after it, and on a refusal by the ship rule.
 """
 
 from __future__ import annotations
