@@ -47,6 +47,7 @@ def test_smoke_preset_trains_checkpoints_exports_and_resumes(tmp_path):
     assert list(run.glob("events.out.tfevents.*"))
     doc = load_bundle(run / "bundle")
     assert doc["observation"]["dim"] == 384 and doc["onnx"]["output_dim"] == 29
+    assert doc["name"] == "smoke"   # an exported candidate is named after its run
     info = json.loads((run / "env_bundle_info.json").read_text())  # the live env facts the bundle is made of
     assert doc["joints"]["kp"] == info["joints"]["kp"] and doc["commands"]["fast"] == info["commands"]["fast"]
     progress = _progress(run)

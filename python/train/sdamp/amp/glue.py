@@ -252,7 +252,7 @@ def actor_from_checkpoint(loaded: dict, train_cfg) -> torch.nn.Module:
     return actor.eval()
 
 
-def export_run(run_dir, out_dir, ckpt=None, name="g1_unified"):
+def export_run(run_dir, out_dir, ckpt=None, name=None):
     """Export the newest checkpoint of ``run_dir`` (or ``ckpt``) as a policy bundle (policy.onnx + bundle.json).
 
     The recipe is the checkpoint's own (``sdamp.amp.runner.checkpoint_recipe``: the copy it
@@ -261,7 +261,8 @@ def export_run(run_dir, out_dir, ckpt=None, name="g1_unified"):
     term configs and the compiled training model) through ``sdamp.export.spec_from_env_info``. A
     recipe without it (older runs) falls back to its ``env_cfg.json`` (terms, timing, action clip,
     commands) and ``g1_bundle_spec`` (joint facts from g1.py and the MJCF). Returns the bundle
-    directory. ``name`` is the bundle's name (``bundle.json`` "name").
+    directory. ``name`` is the bundle's name (``bundle.json`` "name"; default: the run's folder
+    name, so an exported candidate says which run it came from).
     """
     import json
     from pathlib import Path
@@ -271,6 +272,7 @@ def export_run(run_dir, out_dir, ckpt=None, name="g1_unified"):
     from sdamp.export import ObsTermSpec, g1_bundle_spec, spec_from_env_info, write_bundle
 
     run_dir = Path(run_dir)
+    name = name or run_dir.resolve().name
     ckpt = Path(ckpt) if ckpt is not None else latest_checkpoint(run_dir)
     if not (run_dir / "train_cfg.json").is_file():
         raise FileNotFoundError(f"{run_dir / 'train_cfg.json'} not found (is {run_dir} a run directory?)")
