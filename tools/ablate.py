@@ -23,7 +23,10 @@ Arms (each a ``run.py --preset P --seed S --max-iterations K`` with ``--set`` ch
 
 Each arm is trained into OUT/<arm>, exported, and evaluated with ``tools/evaluate.py --backend
 python --suite <eval-suite> --kinds tracking,recovery`` into OUT/<arm>/eval. A finished arm
-(bundle and metrics present) is not redone. The table (training statistics averaged over the last
+(bundle and metrics present) is not redone; a half-trained one resumes from its checkpoints. With
+``--archive DIR`` each finished arm's history (from the start's iteration on), evaluation and
+recipe are also written to DIR/<arm> (``ARCHIVE_FILES``, a few hundred kB), and an arm found there
+is taken from there: the table survives the loss of the ignored ``runs/``. The table (training statistics averaged over the last
 10 % of iterations, the evaluation metrics, and every release target the evaluation measures, as
 ``sdamp.eval.targets`` reads it) goes to OUT/ablations.json and the --report file
 (default OUT/ablations.md). Exit status 2 on bad arguments, 1 when a training or evaluation fails.
@@ -84,6 +87,9 @@ def parse_args(argv):
     p.add_argument("--eval-seed", type=int, default=None,
                    help="evaluation seed (default: the first dev seed, tools/evaluate.py --seeds dev)")
     p.add_argument("--report", type=Path, default=None, help="markdown table (default OUT/ablations.md)")
+    p.add_argument("--archive", type=Path, default=None, metavar="DIR",
+                   help="keep each finished arm's history, evaluation and recipe in DIR/<arm> (e.g. under "
+                        "experiments/, committed); an arm found there is not trained or evaluated again")
     args = p.parse_args(argv)
     arms = [a for a in args.arms.split(",") if a]
     bad = [a for a in arms if a not in ARMS]
@@ -143,7 +149,40 @@ def train_command(arm: str, args) -> list[str]:
     return cmd
 
 
+ARCHIVE_FILES = ("progress.jsonl.xz", "metrics.json.xz", "eval_report.md", "train_cfg.json", "config_changes.jsonl")
+"""What ``--archive`` keeps of a finished arm: enough to recompute its row of the table."""
+
+
+def archived(arm: str, args) -> Path | None:
+    """The arm's folder in ``--archive`` when it holds a finished arm, else None."""
+    if args.archive is None:
+        return None
+    d = args.archive / arm
+    return d if all((d / f).is_file() for f in ("progress.jsonl.xz", "metrics.json.xz")) else None
+
+
+def archive_arm(run_dir: Path, dst: Path, after: int) -> None:
+    """Write a finished arm's history from the start's iteration on (its own, and the start's
+    record for the differences), its evaluation and its recipe into ``dst`` (``ARCHIVE_FILES``)."""
+    import lzma
+    import shutil
+
+    dst.mkdir(parents=True, exist_ok=True)
+    lines = [ln for ln in (run_dir / "progress.jsonl").read_text().splitlines() if ln.strip()]
+    kept = [ln for ln in lines if json.loads(ln)["iteration"] >= after]
+    (dst / "progress.jsonl.xz").write_bytes(lzma.compress(("\n".join(kept) + "\n").encode()))
+    (dst / "metrics.json.xz").write_bytes(lzma.compress((run_dir / "eval" / "metrics.json").read_bytes()))
+    shutil.copy2(run_dir / "eval" / "report.md", dst / "eval_report.md")
+    shutil.copy2(run_dir / "train_cfg.json", dst / "train_cfg.json")
+    changes = run_dir / "config_changes.jsonl"
+    (dst / "config_changes.jsonl").write_text(changes.read_text() if changes.is_file() else "")
+
+
 def run_arm(arm: str, args) -> Path:
+    done = archived(arm, args)
+    if done is not None:
+        print(f"[{arm}] finished: {done}", flush=True)
+        return done
     run_dir = args.out / arm
     bundle = run_dir / "bundle"
     if not (bundle / "bundle.json").is_file():
@@ -157,6 +196,9 @@ def run_arm(arm: str, args) -> Path:
                "--out", str(eval_dir), "--no-progress"]
         print(f"[{arm}] evaluate: {' '.join(cmd)}", flush=True)
         subprocess.run(cmd, check=True, cwd=ROOT)
+    if args.archive is not None:
+        archive_arm(run_dir, args.archive / arm, args.start_iteration)
+        print(f"[{arm}] archived in {args.archive / arm}", flush=True)
     return run_dir
 
 
@@ -167,7 +209,11 @@ def summarize(run_dir: Path, after: int = 0) -> dict:
     evaluation metrics."""
     from sdamp.amp.diagnose import ACC_POLICY_BAND, MIN_STYLE_SHARE, prior_band
 
-    every = [json.loads(ln) for ln in (run_dir / "progress.jsonl").read_text().splitlines() if ln.strip()]
+    import lzma
+
+    text = ((run_dir / "progress.jsonl").read_text() if (run_dir / "progress.jsonl").is_file()
+            else lzma.decompress((run_dir / "progress.jsonl.xz").read_bytes()).decode())
+    every = [json.loads(ln) for ln in text.splitlines() if ln.strip()]
     records = [r for r in every if r["iteration"] > after]
     before = [r for r in every if r["iteration"] <= after]
     base = before[-1] if before else {"total_steps": 0, "wall_s": 0.0}
@@ -179,7 +225,8 @@ def summarize(run_dir: Path, after: int = 0) -> dict:
     train[f"last {band['iterations']} iterations: style share"] = band["style_share"]
     train[BAND_LABEL.format(window=BAND_WINDOW, lo=ACC_POLICY_BAND[0], hi=ACC_POLICY_BAND[1], share=MIN_STYLE_SHARE)] = (
         "yes" if band["passes"] else "no")
-    m = json.loads((run_dir / "eval" / "metrics.json").read_text())
+    m = json.loads((run_dir / "eval" / "metrics.json").read_text() if (run_dir / "eval" / "metrics.json").is_file()
+                   else lzma.decompress((run_dir / "metrics.json.xz").read_bytes()).decode())
     normal = [t for t in m["tracking"] if t["mode"] == "normal" and t["cmd_vy"] == 0 and t["cmd_wz"] == 0]
     errs = [t["err_mps"] for t in normal if t["err_mps"] is not None]
     evaluation = {

@@ -119,3 +119,25 @@ def test_an_arms_summary_counts_only_its_own_iterations_and_reads_the_release_ta
     assert ev[normal] == "0.120 (missed)"
     getup = next(k for k in ev if k.startswith("getting up from the held-out bank") and k.endswith("(nominal)"))
     assert ev[getup] == "0.970 [0.930, 0.990]"
+
+
+def test_an_archived_arm_gives_the_same_summary_and_is_not_trained_again(tmp_path):
+    """--archive keeps a finished arm's own history (and the start's record), evaluation and recipe;
+    the summary from the archive equals the one from the run dir, and run_arm takes the archive
+    without training or evaluating (nothing to run here: the run dir does not even exist)."""
+    import json
+
+    run = tmp_path / "runs" / "gated66"
+    (run / "eval").mkdir(parents=True)
+    rows = [{"iteration": it, "total_steps": 100 * it, "wall_s": 2.0 * it, "style_share": 0.4,
+             "loss/loco/acc_policy": 0.7, "loss/rec/acc_policy": 0.8} for it in range(1, 21)]
+    (run / "progress.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    (run / "eval" / "metrics.json").write_text(json.dumps({"tracking": [], "recovery": {}}))
+    (run / "eval" / "report.md").write_text("# report\n")
+    (run / "train_cfg.json").write_text("{}")
+    ablate.archive_arm(run, tmp_path / "archive" / "gated66", after=10)
+    assert sorted(p.name for p in (tmp_path / "archive" / "gated66").iterdir()) == sorted(ablate.ARCHIVE_FILES)
+    assert ablate.summarize(tmp_path / "archive" / "gated66", after=10) == ablate.summarize(run, after=10)
+    args = ablate.parse_args(["--out", str(tmp_path / "elsewhere"), "--archive", str(tmp_path / "archive")])
+    assert ablate.run_arm("gated66", args) == tmp_path / "archive" / "gated66"
+    assert ablate.archived("global", args) is None
