@@ -57,7 +57,8 @@ ARMS = {
 }
 BAND_WINDOW = 500
 """Iterations in issue 28's prior band (its "last 500 trained iterations")."""
-BAND_LABEL = "prior band over the last {window} iterations (accuracies {lo}-{hi}, style share >= {share}) holds"
+BAND_LABEL = ("prior band over the last {window} iterations (accuracies of the arm's discriminators {lo}-{hi}, "
+              "style share >= {share}) holds")
 TRAIN_KEYS = {
     "fallen share": "env/Env/fallen_frac",
     "forward tracking error, normal (m/s)": "env/Env/track_err_xy_normal",
@@ -223,8 +224,12 @@ def summarize(run_dir: Path, after: int = 0) -> dict:
     train[f"last {band['iterations']} iterations: D_loco accuracy, policy samples"] = band["loco_acc_policy"]
     train[f"last {band['iterations']} iterations: D_rec accuracy, policy samples"] = band["rec_acc_policy"]
     train[f"last {band['iterations']} iterations: style share"] = band["style_share"]
+    # Over the discriminators the arm has (``global`` trains no D_loco: its accuracy is NaN).
+    accs = [band[f"{k}_acc_policy"] for k in ("loco", "rec") if math.isfinite(band[f"{k}_acc_policy"])]
+    holds = (band["iterations"] >= BAND_WINDOW and bool(accs) and band["style_share"] >= MIN_STYLE_SHARE
+             and all(ACC_POLICY_BAND[0] <= a <= ACC_POLICY_BAND[1] for a in accs))
     train[BAND_LABEL.format(window=BAND_WINDOW, lo=ACC_POLICY_BAND[0], hi=ACC_POLICY_BAND[1], share=MIN_STYLE_SHARE)] = (
-        "yes" if band["passes"] else "no")
+        "yes" if holds else "no")
     m = json.loads((run_dir / "eval" / "metrics.json").read_text() if (run_dir / "eval" / "metrics.json").is_file()
                    else lzma.decompress((run_dir / "metrics.json.xz").read_bytes()).decode())
     normal = [t for t in m["tracking"] if t["mode"] == "normal" and t["cmd_vy"] == 0 and t["cmd_wz"] == 0]

@@ -113,6 +113,12 @@ def test_an_arms_summary_counts_only_its_own_iterations_and_reads_the_release_ta
 
     band = ablate.BAND_LABEL.format(window=ablate.BAND_WINDOW, lo=ACC_POLICY_BAND[0], hi=ACC_POLICY_BAND[1], share=MIN_STYLE_SHARE)
     assert s["train"][band] == "no"   # 10 of the 500 iterations it needs
+    # An arm without D_loco (global): the band over the discriminator it has.
+    for r in rows:
+        r["loss/loco/acc_policy"] = float("nan")
+    rows += [dict(rows[-1], iteration=it, total_steps=100 * it, wall_s=2.0 * it) for it in range(21, 521)]
+    (run / "progress.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    assert ablate.summarize(run, after=10)["train"][band] == "yes"   # 510 own iterations, D_rec 0.8, share 0.4
     ev = s["eval"]
     assert ev["forward tracking error, normal (m/s)"] == pytest.approx(0.08) and ev["forward trials survived (normal)"] == "2/2"
     normal = next(k for k in ev if k.startswith("forward, normal mode") and k.endswith("(nominal)"))
