@@ -20,8 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-ARM_GEOM_KEYS = ("upper_arm", "forearm", "wrist", "hand", "elbow", "shoulder")
-"""Substrings of the model's arm collision geoms' names (``left_upper_arm_collision``, ...)."""
+ARM_GEOM_KEYS = ("shoulder", "upper_arm", "forearm", "wrist", "hand")
+"""Substrings of the model's arm collision geoms' names (``left_shoulder_collision``,
+``left_upper_arm_collision``, ...; the shoulder capsule collides with the floor only)."""
 
 
 def is_arm_geom(name: str) -> bool:
