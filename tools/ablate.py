@@ -22,14 +22,19 @@ Arms (each a ``run.py --preset P --seed S --max-iterations K`` with ``--set`` ch
   clip half the time each (``amp.loco_condition=false``): the walk and run clips mixed.
 
 Each arm is trained into OUT/<arm>, exported, and evaluated with ``tools/evaluate.py --backend
-python --suite <eval-suite> --kinds tracking,recovery`` into OUT/<arm>/eval. A finished arm
-(bundle and metrics present) is not redone; a half-trained one resumes from its checkpoints. With
+python --suite <eval-suite>`` (nominal): the quick suite with ``--kinds tracking,recovery`` into
+OUT/<arm>/eval, the full suite with every kind (sequences and pushes too) into OUT/<arm>/eval_full.
+A finished arm (bundle and that suite's metrics present) is not redone; a half-trained one resumes
+from its checkpoints; a trained arm run again with the other suite is only evaluated. With
 ``--archive DIR`` each finished arm's history (from the start's iteration on), evaluation and
-recipe are also written to DIR/<arm> (``ARCHIVE_FILES``, a few hundred kB), and an arm found there
-is taken from there: the table survives the loss of the ignored ``runs/``. The table (training statistics averaged over the last
-10 % of iterations, the evaluation metrics, and every release target the evaluation measures, as
-``sdamp.eval.targets`` reads it) goes to OUT/ablations.json and the --report file
-(default OUT/ablations.md). Exit status 2 on bad arguments, 1 when a training or evaluation fails.
+recipe are also written to DIR/<arm> (``ARCHIVE_FILES``, a few hundred kB; the full suite's
+evaluation as ``metrics_full.json.xz`` and ``eval_report_full.md``), and an arm found there with
+the suite's evaluation is taken from there: the table survives the loss of the ignored ``runs/``.
+The table (training statistics averaged over the last 10 % of iterations, the evaluation metrics,
+and every release target the evaluation measures, as ``sdamp.eval.targets`` reads it) goes to
+OUT/ablations.json and the --report file (default OUT/ablations.md; with the full suite
+OUT/ablations_full.json and OUT/ablations_full.md). Exit status 2 on bad arguments, 1 when a
+training or evaluation fails or an archived arm lacks the suite's evaluation and its run is gone.
 """
 
 from __future__ import annotations
@@ -151,20 +156,33 @@ def train_command(arm: str, args) -> list[str]:
 
 
 ARCHIVE_FILES = ("progress.jsonl.xz", "metrics.json.xz", "eval_report.md", "train_cfg.json", "config_changes.jsonl")
-"""What ``--archive`` keeps of a finished arm: enough to recompute its row of the table."""
+"""What ``--archive`` keeps of a finished arm: enough to recompute its row of the table (the quick
+suite's evaluation; a full-suite one adds ``suite_files("full")``)."""
+
+
+def eval_dir_name(suite: str) -> str:
+    """An arm's evaluation folder in its run directory: ``eval`` (quick), ``eval_full`` (full)."""
+    return "eval" if suite == "quick" else f"eval_{suite}"
+
+
+def suite_files(suite: str) -> tuple[str, str]:
+    """The archive's (metrics, report) file names of an evaluation suite."""
+    return ("metrics.json.xz", "eval_report.md") if suite == "quick" else (f"metrics_{suite}.json.xz",
+                                                                           f"eval_report_{suite}.md")
 
 
 def archived(arm: str, args) -> Path | None:
-    """The arm's folder in ``--archive`` when it holds a finished arm, else None."""
+    """The arm's folder in ``--archive`` when it holds a finished arm with the suite's evaluation, else None."""
     if args.archive is None:
         return None
     d = args.archive / arm
-    return d if all((d / f).is_file() for f in ("progress.jsonl.xz", "metrics.json.xz")) else None
+    return d if all((d / f).is_file() for f in ("progress.jsonl.xz", suite_files(args.eval_suite)[0])) else None
 
 
-def archive_arm(run_dir: Path, dst: Path, after: int) -> None:
+def archive_arm(run_dir: Path, dst: Path, after: int, suite: str = "quick") -> None:
     """Write a finished arm's history from the start's iteration on (its own, and the start's
-    record for the differences), its evaluation and its recipe into ``dst`` (``ARCHIVE_FILES``)."""
+    record for the differences), its evaluation of ``suite`` and its recipe into ``dst``
+    (``ARCHIVE_FILES``, the suite's evaluation under ``suite_files(suite)``)."""
     import lzma
     import shutil
 
@@ -172,8 +190,10 @@ def archive_arm(run_dir: Path, dst: Path, after: int) -> None:
     lines = [ln for ln in (run_dir / "progress.jsonl").read_text().splitlines() if ln.strip()]
     kept = [ln for ln in lines if json.loads(ln)["iteration"] >= after]
     (dst / "progress.jsonl.xz").write_bytes(lzma.compress(("\n".join(kept) + "\n").encode()))
-    (dst / "metrics.json.xz").write_bytes(lzma.compress((run_dir / "eval" / "metrics.json").read_bytes()))
-    shutil.copy2(run_dir / "eval" / "report.md", dst / "eval_report.md")
+    metrics, report = suite_files(suite)
+    eval_dir = run_dir / eval_dir_name(suite)
+    (dst / metrics).write_bytes(lzma.compress((eval_dir / "metrics.json").read_bytes()))
+    shutil.copy2(eval_dir / "report.md", dst / report)
     shutil.copy2(run_dir / "train_cfg.json", dst / "train_cfg.json")
     changes = run_dir / "config_changes.jsonl"
     (dst / "config_changes.jsonl").write_text(changes.read_text() if changes.is_file() else "")
@@ -187,23 +207,32 @@ def run_arm(arm: str, args) -> Path:
     run_dir = args.out / arm
     bundle = run_dir / "bundle"
     if not (bundle / "bundle.json").is_file():
+        if args.archive is not None and (args.archive / arm / "progress.jsonl.xz").is_file():
+            raise ArmMissing(f"{arm}: {args.archive / arm} has the trained arm but no {args.eval_suite}-suite "
+                             f"evaluation ({suite_files(args.eval_suite)[0]}), and its bundle {bundle} is gone; "
+                             "evaluate it from a copy of its run or train it again without --archive")
         cmd = train_command(arm, args)
         print(f"[{arm}] train: {' '.join(cmd)}", flush=True)
         subprocess.run(cmd, check=True, cwd=ROOT)
-    eval_dir = run_dir / "eval"
+    eval_dir = run_dir / eval_dir_name(args.eval_suite)
     if not (eval_dir / "metrics.json").is_file():
         cmd = [sys.executable, str(ROOT / "tools/evaluate.py"), "--bundle", str(bundle), "--backend", "python",
-               "--suite", args.eval_suite, "--seed", str(args.eval_seed), "--kinds", "tracking,recovery",
+               "--suite", args.eval_suite, "--seed", str(args.eval_seed), "--conditions", "nominal",
+               *(["--kinds", "tracking,recovery"] if args.eval_suite == "quick" else []),
                "--out", str(eval_dir), "--no-progress"]
         print(f"[{arm}] evaluate: {' '.join(cmd)}", flush=True)
         subprocess.run(cmd, check=True, cwd=ROOT)
     if args.archive is not None:
-        archive_arm(run_dir, args.archive / arm, args.start_iteration)
+        archive_arm(run_dir, args.archive / arm, args.start_iteration, args.eval_suite)
         print(f"[{arm}] archived in {args.archive / arm}", flush=True)
     return run_dir
 
 
-def summarize(run_dir: Path, after: int = 0) -> dict:
+class ArmMissing(RuntimeError):
+    """An arm that can be neither taken from the archive nor evaluated (its run is gone)."""
+
+
+def summarize(run_dir: Path, after: int = 0, suite: str = "quick") -> dict:
     """Training statistics of one arm's own iterations (those above ``after``, the start's: a run
     resumed from a policy folder carries the folder's history): means over the last 10 % of them
     and issue 28's prior band over the last 500 (``sdamp.amp.diagnose.prior_band``); and its
@@ -230,8 +259,9 @@ def summarize(run_dir: Path, after: int = 0) -> dict:
              and all(ACC_POLICY_BAND[0] <= a <= ACC_POLICY_BAND[1] for a in accs))
     train[BAND_LABEL.format(window=BAND_WINDOW, lo=ACC_POLICY_BAND[0], hi=ACC_POLICY_BAND[1], share=MIN_STYLE_SHARE)] = (
         "yes" if holds else "no")
-    m = json.loads((run_dir / "eval" / "metrics.json").read_text() if (run_dir / "eval" / "metrics.json").is_file()
-                   else lzma.decompress((run_dir / "metrics.json.xz").read_bytes()).decode())
+    live = run_dir / eval_dir_name(suite) / "metrics.json"
+    m = json.loads(live.read_text() if live.is_file()
+                   else lzma.decompress((run_dir / suite_files(suite)[0]).read_bytes()).decode())
     normal = [t for t in m["tracking"] if t["mode"] == "normal" and t["cmd_vy"] == 0 and t["cmd_wz"] == 0]
     errs = [t["err_mps"] for t in normal if t["err_mps"] is not None]
     evaluation = {
@@ -269,7 +299,8 @@ def write_report(summaries: dict, args, path: Path) -> None:
         + f", seed {args.seed} and budget ({args.iterations} iterations) per arm; `python tools/ablate.py "
         + " ".join(args.argv) + "`. "
         f"Training statistics: mean over the last 10 % of iterations. Evaluation: `tools/evaluate.py --backend python "
-        f"--suite {args.eval_suite} --seed {args.eval_seed} --kinds tracking,recovery`.",
+        f"--suite {args.eval_suite} --seed {args.eval_seed} --conditions nominal"
+        + (" --kinds tracking,recovery`." if args.eval_suite == "quick" else "` (every kind)."),
         "",
         f"Arms: `gated66` = two gated discriminators, gate {GATE_THRESHOLD} (66.4 deg); `global` = one discriminator "
         f"on all three clips; `gated37` = gate {GATE_37!r} (37 deg); `loco_no_vhat` = D_loco without v_hat, walk and "
@@ -296,12 +327,16 @@ def main(argv=None) -> int:
     summaries = {}
     try:
         for arm in args.arm_list:
-            summaries[arm] = summarize(run_arm(arm, args), after=args.start_iteration)
+            summaries[arm] = summarize(run_arm(arm, args), after=args.start_iteration, suite=args.eval_suite)
     except subprocess.CalledProcessError as e:
         print(f"ablate: {e.cmd[1]} failed with status {e.returncode}", file=sys.stderr)
         return 1
-    (args.out / "ablations.json").write_text(json.dumps({"gate_37": GATE_37, "arms": summaries}, indent=1))
-    report = args.report or args.out / "ablations.md"
+    except ArmMissing as e:
+        print(f"ablate: {e}", file=sys.stderr)
+        return 1
+    stem = "ablations" if args.eval_suite == "quick" else f"ablations_{args.eval_suite}"
+    (args.out / f"{stem}.json").write_text(json.dumps({"gate_37": GATE_37, "arms": summaries}, indent=1))
+    report = args.report or args.out / f"{stem}.md"
     write_report(summaries, args, report)
     print(report.read_text())
     return 0

@@ -147,3 +147,51 @@ def test_an_archived_arm_gives_the_same_summary_and_is_not_trained_again(tmp_pat
     args = ablate.parse_args(["--out", str(tmp_path / "elsewhere"), "--archive", str(tmp_path / "archive")])
     assert ablate.run_arm("gated66", args) == tmp_path / "archive" / "gated66"
     assert ablate.archived("global", args) is None
+
+
+def test_the_full_suite_has_its_own_folder_and_archive_names_and_every_kind(tmp_path, monkeypatch, capsys):
+    """--eval-suite full evaluates a trained arm into eval_full (every kind: sequences and pushes
+    too) and archives it beside the quick suite's evaluation; an archived arm without that
+    evaluation and without its run is an error naming the missing file, exit 1, nothing run."""
+    import json
+
+    run = tmp_path / "runs" / "global"
+    for d in ("eval", "eval_full", "bundle"):
+        (run / d).mkdir(parents=True)
+    (run / "bundle" / "bundle.json").write_text("{}")
+    rows = [{"iteration": it, "total_steps": 100 * it, "wall_s": 2.0 * it, "style_share": 0.4,
+             "loss/loco/acc_policy": 0.7, "loss/rec/acc_policy": 0.8} for it in range(1, 21)]
+    (run / "progress.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    quick = {"tracking": [], "recovery": {"all": {"success_rate": 1.0, "ci95": [0.78, 1.0], "median_time_s": 1.4}}}
+    full = {"tracking": [], "recovery": {"all": {"success_rate": 0.96, "ci95": [0.91, 0.98], "median_time_s": 1.5}}}
+    (run / "eval" / "metrics.json").write_text(json.dumps(quick))
+    (run / "eval_full" / "metrics.json").write_text(json.dumps(full))
+    for d in ("eval", "eval_full"):
+        (run / d / "report.md").write_text(f"# {d}\n")
+    (run / "train_cfg.json").write_text("{}")
+    archive = tmp_path / "archive"
+    ablate.archive_arm(run, archive / "global", after=10)
+    ablate.archive_arm(run, archive / "global", after=10, suite="full")
+    assert sorted(p.name for p in (archive / "global").iterdir()) == sorted(
+        ablate.ARCHIVE_FILES + ablate.suite_files("full"))
+    assert (archive / "global" / "eval_report_full.md").read_text() == "# eval_full\n"
+    for suite, rate in (("quick", 1.0), ("full", 0.96)):
+        s = ablate.summarize(archive / "global", after=10, suite=suite)
+        assert s == ablate.summarize(run, after=10, suite=suite)
+        assert s["eval"]["get-up success, all"] == rate
+    # The evaluation command of each suite.
+    calls = []
+    monkeypatch.setattr(ablate.subprocess, "run", lambda cmd, **kw: calls.append(cmd))
+    (run / "eval_full" / "metrics.json").unlink()
+    args = ablate.parse_args(["--out", str(tmp_path / "runs"), "--eval-suite", "full"])
+    ablate.run_arm("global", args)
+    assert len(calls) == 1 and _flag(calls[0], "--suite") == "full" and "--kinds" not in calls[0]
+    assert _flag(calls[0], "--out") == str(run / "eval_full") and _flag(calls[0], "--conditions") == "nominal"
+    # Archived with the quick suite only, its run gone: no training, no evaluation, a named error.
+    calls.clear()
+    only_quick = tmp_path / "archive2"
+    ablate.archive_arm(run, only_quick / "global", after=10)
+    code = ablate.main(["--out", str(tmp_path / "gone"), "--arms", "global", "--eval-suite", "full",
+                        "--archive", str(only_quick)])
+    assert code == 1 and not calls
+    assert "metrics_full.json.xz" in capsys.readouterr().err
