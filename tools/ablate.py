@@ -277,8 +277,10 @@ def summarize(run_dir: Path, after: int = 0, suite: str = "quick") -> dict:
                 if ok is not None:
                     evaluation[f"{t.label} [goal {t.goal}] ({cond})"] = text + ("" if ok else " (missed)")
     last = records[-1]
+    getup = {t["name"]: t["time_to_stand_s"] for t in m.get("trials", [])
+             if t.get("kind") == "recovery" and t.get("condition") == "nominal"}
     return {"iterations": last["iteration"] - after, "env_steps": last["total_steps"] - base["total_steps"],
-            "wall_s": last["wall_s"] - base["wall_s"], "train": train, "eval": evaluation}
+            "wall_s": last["wall_s"] - base["wall_s"], "train": train, "eval": evaluation, "getup_times": getup}
 
 
 def fmt(v) -> str:
@@ -315,8 +317,37 @@ def write_report(summaries: dict, args, path: Path) -> None:
         labels = list(dict.fromkeys(k for a in arms for k in summaries[a][section]))
         for label in labels:
             lines.append(f"| {section}: {label} | " + " | ".join(fmt(summaries[a][section].get(label)) for a in arms) + " |")
+    lines += paired_lines(summaries)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
+
+
+BASELINE = "gated66"
+"""The arm the others are paired against: the recipe itself."""
+
+
+def paired_lines(summaries: dict) -> list[str]:
+    """Each arm's get-up times against the baseline's on the same held-out poses (the evaluation
+    seed fixes the bank; ``sdamp.eval.metrics.paired_times``), nominal."""
+    from sdamp.eval.metrics import paired_times
+
+    base = summaries.get(BASELINE, {}).get("getup_times")
+    others = [a for a in summaries if a != BASELINE and summaries[a].get("getup_times")]
+    if not base or not others:
+        return []
+    lines = ["", f"Getting up, paired against `{BASELINE}` on the same held-out poses (nominal): the arm's time minus "
+             f"`{BASELINE}`'s on each pose both got up from, its median with a 95 % bootstrap interval over the poses, "
+             "the poses the arm was faster / slower / equal on with the sign test's two-sided p, and the poses only "
+             "one of the two failed.", "",
+             f"| arm | poses | both up | median difference (s) [95 % CI] | faster / slower / equal | sign test p | "
+             f"failed only `{BASELINE}` / only the arm |", "|---|---:|---:|---|---|---:|---|"]
+    for arm in others:
+        r = paired_times(base, summaries[arm]["getup_times"])
+        ci = r["median_diff_ci95"]
+        med = "n/a" if r["median_diff_s"] is None else f"{r['median_diff_s']:+.3f} [{ci[0]:+.3f}, {ci[1]:+.3f}]"
+        lines.append(f"| `{arm}` | {r['pairs']} | {r['both_succeeded']} | {med} | {r['faster']} / {r['slower']} / "
+                     f"{r['equal']} | {fmt(r['sign_test_p'])} | {r['failed_only_base']} / {r['failed_only_other']} |")
+    return lines
 
 
 def main(argv=None) -> int:

@@ -195,3 +195,15 @@ def test_the_full_suite_has_its_own_folder_and_archive_names_and_every_kind(tmp_
                         "--archive", str(only_quick)])
     assert code == 1 and not calls
     assert "metrics_full.json.xz" in capsys.readouterr().err
+
+
+def test_the_report_pairs_each_arms_get_up_times_with_the_baselines_on_the_same_poses():
+    base = {f"recovery_flat_prone_{i:03d}": 1.0 + 0.1 * i for i in range(10)}
+    arm = {k: v + 0.5 for k, v in base.items()}
+    arm["recovery_flat_prone_000"] = None                  # one pose only the arm failed
+    summaries = {"gated66": {"getup_times": base}, "global": {"getup_times": arm}, "gated37": {"getup_times": {}}}
+    lines = ablate.paired_lines(summaries)
+    rows = [ln for ln in lines if ln.startswith("| `")]
+    assert len(rows) == 1 and rows[0].startswith("| `global` | 10 | 9 | +0.500 [+0.500, +0.500] | 0 / 9 / 0 |")
+    assert rows[0].endswith("| 0.003906 | 0 / 1 |")           # 2 / 2^9
+    assert ablate.paired_lines({"global": {"getup_times": arm}}) == []   # no baseline, no pairing

@@ -314,3 +314,28 @@ def test_load_impacts_and_gentleness_hand_derived():
     assert g == {"peak_joint_speed_rps": 12.0, "peak_joint": 7, "peak_base_acc_mps2": pytest.approx(25.0),
                  "impacts": 2, "peak_nonfoot_force_n": 800.0}
     assert M.gentleness(t, dq, v, np.zeros(5), 400.0, t_end_s=0.03)["peak_joint_speed_rps"] == 0.0
+
+
+def test_sign_test_p_is_the_hand_computed_binomial_tail():
+    assert M.sign_test_p(9, 1) == pytest.approx(2 * (1 + 10) / 1024)   # 0.021484375
+    assert M.sign_test_p(1, 9) == M.sign_test_p(9, 1)
+    assert M.sign_test_p(5, 5) == 1.0 and M.sign_test_p(0, 1) == 1.0
+    assert M.sign_test_p(0, 0) is None
+
+
+def test_paired_times_pairs_the_same_poses_and_counts_each_kind_of_difference():
+    base = {"p0": 1.0, "p1": 2.0, "p2": 3.0, "p3": None, "p4": 1.5, "p5": 2.0, "only_base": 9.0}
+    other = {"p0": 1.5, "p1": 2.5, "p2": 3.5, "p3": 2.0, "p4": None, "p5": 2.0, "only_other": 0.1}
+    r = M.paired_times(base, other)
+    assert (r["pairs"], r["both_succeeded"]) == (6, 4)
+    assert (r["faster"], r["slower"], r["equal"]) == (0, 3, 1)
+    assert (r["failed_only_base"], r["failed_only_other"]) == (1, 1)
+    assert r["sign_test_p"] == pytest.approx(0.25)                   # 3 : 0, 2 * 1/8
+    assert r["median_diff_s"] == pytest.approx(0.5)                  # diffs 0.5, 0.5, 0.5, 0
+    lo, hi = r["median_diff_ci95"]
+    assert 0.0 <= lo <= 0.5 <= hi == pytest.approx(0.5)
+    assert M.paired_times(base, other) == r                          # seeded: the same interval
+    # Identical differences: a degenerate interval at that difference.
+    same = M.paired_times({"a": 1.0, "b": 2.0}, {"a": 1.25, "b": 2.25})
+    assert same["median_diff_ci95"] == [pytest.approx(0.25), pytest.approx(0.25)]
+    assert M.paired_times({"a": None}, {"a": None})["median_diff_s"] is None

@@ -274,6 +274,44 @@ def wilson_ci95(successes: int, trials: int) -> list[float] | None:
     return [0.0 if successes == 0 else mid - half, 1.0 if successes == trials else mid + half]
 
 
+def sign_test_p(wins: int, losses: int) -> float | None:
+    """Exact two-sided sign test: the probability, with wins and losses equally likely, of a split
+    at least as uneven as ``wins`` : ``losses`` (ties left out beforehand). None for no pairs."""
+    n = wins + losses
+    if n == 0:
+        return None
+    k = min(wins, losses)
+    return min(1.0, 2.0 * sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n)
+
+
+PAIRED_BOOTSTRAP = 10_000
+"""Resamples of the paired bootstrap (``paired_times``)."""
+
+
+def paired_times(base: dict[str, float | None], other: dict[str, float | None], seed: int = 0) -> dict:
+    """Two policies on the same start poses (trial name -> time, None where it failed): the
+    poses both finished, ``other`` minus ``base``'s time on each; its median with a 95 % percentile
+    bootstrap interval over the pairs (``PAIRED_BOOTSTRAP`` resamples, numpy generator ``seed``);
+    the poses ``other`` was faster / slower / equal on and the sign test's p (``sign_test_p``);
+    and the poses only one of them failed. Trials present in only one are left out
+    (``pairs`` counts the shared ones)."""
+    names = sorted(set(base) & set(other))
+    both = [n for n in names if base[n] is not None and other[n] is not None]
+    d = np.array([other[n] - base[n] for n in both], dtype=np.float64)
+    faster, slower = int((d < 0).sum()), int((d > 0).sum())
+    out = {"pairs": len(names), "both_succeeded": len(both), "faster": faster, "slower": slower,
+           "equal": len(both) - faster - slower, "sign_test_p": sign_test_p(faster, slower),
+           "failed_only_base": sum(base[n] is None and other[n] is not None for n in names),
+           "failed_only_other": sum(other[n] is None and base[n] is not None for n in names),
+           "median_diff_s": None, "median_diff_ci95": None}
+    if len(d):
+        rng = np.random.default_rng(seed)
+        boot = np.median(d[rng.integers(0, len(d), size=(PAIRED_BOOTSTRAP, len(d)))], axis=1)
+        out["median_diff_s"] = float(np.median(d))
+        out["median_diff_ci95"] = [float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))]
+    return out
+
+
 def yaw_rad(quat_wxyz: np.ndarray) -> np.ndarray:
     """Heading of the pelvis x axis in the world xy plane, rad, unwrapped over time. Shape: (T,)."""
     q = np.asarray(quat_wxyz, dtype=np.float64)
