@@ -60,6 +60,8 @@ ARMS = {
     "gated37": {"amp.gate_threshold": GATE_37},
     "loco_no_vhat": {"amp.loco_condition": False},
 }
+STYLE_FIGURES = ("cadence_spm", "stride_length_m", "double_support_fraction", "flight_fraction", "pelvis_height_mean_m")
+"""Gait figures of each style regime put beside the clip's in the table (``metrics.json`` style.<regime>.figures)."""
 BAND_WINDOW = 500
 """Iterations in issue 28's prior band (its "last 500 trained iterations")."""
 BAND_LABEL = ("prior band over the last {window} iterations (accuracies of the arm's discriminators {lo}-{hi}, "
@@ -270,6 +272,22 @@ def summarize(run_dir: Path, after: int = 0, suite: str = "quick") -> dict:
         **{f"get-up success, {pose}": v["success_rate"] for pose, v in m["recovery"].items()},
         **{f"clip distance, {regime}": st.get("clip_distance") for regime, st in m.get("style", {}).items()},
     }
+    gate = m.get("gate") or {}
+    if gate.get("share_rec") is not None:
+        evaluation[f"gate: share of the evaluation's transitions on rec (|g_z + 1| > {fmt(gate.get('threshold'))})"] = (
+            gate["share_rec"])
+    for regime, st in m.get("style", {}).items():  # the gait figures against the clip's (sdamp.eval.style)
+        if st.get("cmd_vx_mps") is None:
+            continue  # the get-up regime: no gait to compare
+        fig = st.get("figures") or {}
+        pol, clip = fig.get("policy") or {}, fig.get("clip") or {}
+        for key in STYLE_FIGURES:
+            if key in pol or key in clip:
+                evaluation[f"{regime} at {fmt(st.get('cmd_vx_mps'))} m/s: {key} (clip {fmt(clip.get(key))})"] = pol.get(key)
+        if "arm_swing_left_rad" in pol:
+            evaluation[f"{regime} at {fmt(st.get('cmd_vx_mps'))} m/s: arm swing, mean of left and right (rad) "
+                       f"(clip {fmt((clip['arm_swing_left_rad'] + clip['arm_swing_right_rad']) / 2)})"] = (
+                (pol["arm_swing_left_rad"] + pol["arm_swing_right_rad"]) / 2)
     for cond, sections in conditions_of(m).items():  # the release targets' own cells (sdamp.eval.targets)
         for t in TARGETS:
             if cond in t.conditions:

@@ -207,3 +207,22 @@ def test_the_report_pairs_each_arms_get_up_times_with_the_baselines_on_the_same_
     assert len(rows) == 1 and rows[0].startswith("| `global` | 10 | 9 | +0.500 [+0.500, +0.500] | 0 / 9 / 0 |")
     assert rows[0].endswith("| 0.003906 | 0 / 1 |")           # 2 / 2^9
     assert ablate.paired_lines({"global": {"getup_times": arm}}) == []   # no baseline, no pairing
+
+
+def test_the_table_puts_each_walking_regimes_gait_figures_beside_the_clips(tmp_path):
+    import json
+
+    run = tmp_path / "arm"
+    (run / "eval").mkdir(parents=True)
+    (run / "progress.jsonl").write_text(json.dumps({"iteration": 1, "total_steps": 10, "wall_s": 1.0}) + "\n")
+    pol = {"cadence_spm": 280.0, "stride_length_m": 0.2, "arm_swing_left_rad": 0.1, "arm_swing_right_rad": 0.3}
+    clip = {"cadence_spm": 73.5, "stride_length_m": 0.75, "arm_swing_left_rad": 0.5, "arm_swing_right_rad": 0.7}
+    style = {"walk": {"cmd_vx_mps": 0.5, "clip_distance": 1.1, "figures": {"policy": pol, "clip": clip}},
+             "getup": {"clip_distance": 1.3, "figures": {"policy": pol, "clip": clip}}}
+    (run / "eval" / "metrics.json").write_text(json.dumps({"tracking": [], "recovery": {}, "style": style,
+                                                           "gate": {"threshold": 0.6, "share_rec": 0.04}}))
+    ev = ablate.summarize(run)["eval"]
+    assert ev["gate: share of the evaluation's transitions on rec (|g_z + 1| > 0.6)"] == 0.04
+    assert ev["walk at 0.5 m/s: cadence_spm (clip 73.5)"] == 280.0
+    assert ev["walk at 0.5 m/s: arm swing, mean of left and right (rad) (clip 0.6)"] == pytest.approx(0.2)
+    assert not any(k.startswith("getup at") for k in ev) and ev["clip distance, getup"] == 1.3
