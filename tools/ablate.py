@@ -24,7 +24,9 @@ Arms (each a ``run.py --preset P --seed S --max-iterations K`` with ``--set`` ch
 Each arm is trained into OUT/<arm>, exported, and evaluated with ``tools/evaluate.py --backend
 python --suite <eval-suite>`` (nominal): the quick suite with ``--kinds tracking,recovery`` into
 OUT/<arm>/eval, the full suite with every kind (sequences and pushes too) into OUT/<arm>/eval_full.
-A finished arm (bundle and that suite's metrics present) is not redone; a half-trained one resumes
+Then, once per arm, ``PROBES``: ``tools/self_contact.py`` (the arms' force on the body) and
+``tools/style_probe.py`` (its own discriminators' scores of clip, policy, arms held in, random
+motion and standing still). A finished arm (bundle and that suite's metrics present) is not redone; a half-trained one resumes
 from its checkpoints; a trained arm run again with the other suite is only evaluated. With
 ``--archive DIR`` each finished arm's history (from the start's iteration on), evaluation and
 recipe are also written to DIR/<arm> (``ARCHIVE_FILES``, a few hundred kB; the full suite's
@@ -162,6 +164,15 @@ ARCHIVE_FILES = ("progress.jsonl.xz", "metrics.json.xz", "eval_report.md", "trai
 suite's evaluation; a full-suite one adds ``suite_files("full")``)."""
 
 
+PROBES = {
+    "self_contact.json": ("tools/self_contact.py",),
+    "style_probe.json": ("tools/style_probe.py", "--robots", "8", "--seconds", "4"),
+}
+"""Per arm, once, after its evaluation: the arms-on-body force (docs/eval.md, "Self-contact") and
+the style probe of its own discriminators (issue 28), each tool's ``--json`` in the arm's folder
+and in the archive."""
+
+
 def eval_dir_name(suite: str) -> str:
     """An arm's evaluation folder in its run directory: ``eval`` (quick), ``eval_full`` (full)."""
     return "eval" if suite == "quick" else f"eval_{suite}"
@@ -199,6 +210,9 @@ def archive_arm(run_dir: Path, dst: Path, after: int, suite: str = "quick") -> N
     shutil.copy2(run_dir / "train_cfg.json", dst / "train_cfg.json")
     changes = run_dir / "config_changes.jsonl"
     (dst / "config_changes.jsonl").write_text(changes.read_text() if changes.is_file() else "")
+    for name in PROBES:
+        if (run_dir / name).is_file():
+            shutil.copy2(run_dir / name, dst / name)
 
 
 def run_arm(arm: str, args) -> Path:
@@ -224,6 +238,11 @@ def run_arm(arm: str, args) -> Path:
                "--out", str(eval_dir), "--no-progress"]
         print(f"[{arm}] evaluate: {' '.join(cmd)}", flush=True)
         subprocess.run(cmd, check=True, cwd=ROOT)
+    for name, (tool, *extra) in PROBES.items():
+        if not (run_dir / name).is_file():
+            cmd = [sys.executable, str(ROOT / tool), str(run_dir), *extra, "--json", str(run_dir / name)]
+            print(f"[{arm}] probe: {' '.join(cmd)}", flush=True)
+            subprocess.run(cmd, check=True, cwd=ROOT)
     if args.archive is not None:
         archive_arm(run_dir, args.archive / arm, args.start_iteration, args.eval_suite)
         print(f"[{arm}] archived in {args.archive / arm}", flush=True)
@@ -295,10 +314,30 @@ def summarize(run_dir: Path, after: int = 0, suite: str = "quick") -> dict:
                 if ok is not None:
                     evaluation[f"{t.label} [goal {t.goal}] ({cond})"] = text + ("" if ok else " (missed)")
     last = records[-1]
+    evaluation.update(probe_rows(run_dir))
     getup = {t["name"]: t["time_to_stand_s"] for t in m.get("trials", [])
              if t.get("kind") == "recovery" and t.get("condition") == "nominal"}
     return {"iterations": last["iteration"] - after, "env_steps": last["total_steps"] - base["total_steps"],
             "wall_s": last["wall_s"] - base["wall_s"], "train": train, "eval": evaluation, "getup_times": getup}
+
+
+def probe_rows(run_dir: Path) -> dict:
+    """The table's rows from the arm's ``PROBES`` files, where present: the arms' mean force on
+    the rest of the robot per forward command, and per regime the style probe's scores and order."""
+    rows = {}
+    contact = run_dir / "self_contact.json"
+    if contact.is_file():
+        for c in json.loads(contact.read_text())["commands"]:
+            rows[f"self-contact: arm force on the body at {fmt(c['cmd_vx'])} m/s (N)"] = c["arm_force_mean_n"]
+    probe = run_dir / "style_probe.json"
+    if probe.is_file():
+        p = json.loads(probe.read_text())
+        order = ("clip", "policy", "arms_frozen", "random", "still")
+        for regime, ok in p["ranked"].items():
+            score = {s["source"]: s["score"] for s in p["scores"] if s["regime"] == regime}
+            rows[f"style probe, {regime}: {' / '.join(order)} (ranked?)"] = (
+                " / ".join(fmt(score.get(src)) for src in order) + (" (yes)" if ok else " (no)"))
+    return rows
 
 
 def fmt(v) -> str:

@@ -185,8 +185,13 @@ def test_the_full_suite_has_its_own_folder_and_archive_names_and_every_kind(tmp_
     (run / "eval_full" / "metrics.json").unlink()
     args = ablate.parse_args(["--out", str(tmp_path / "runs"), "--eval-suite", "full"])
     ablate.run_arm("global", args)
-    assert len(calls) == 1 and _flag(calls[0], "--suite") == "full" and "--kinds" not in calls[0]
-    assert _flag(calls[0], "--out") == str(run / "eval_full") and _flag(calls[0], "--conditions") == "nominal"
+    evals = [c for c in calls if c[1].endswith("evaluate.py")]
+    assert len(evals) == 1 and _flag(evals[0], "--suite") == "full" and "--kinds" not in evals[0]
+    assert _flag(evals[0], "--out") == str(run / "eval_full") and _flag(evals[0], "--conditions") == "nominal"
+    # The probes, once each, into the arm's folder (none of their files there yet).
+    probes = {Path(c[1]).name: c for c in calls if c not in evals}
+    assert sorted(probes) == ["self_contact.py", "style_probe.py"]
+    assert _flag(probes["style_probe.py"], "--json") == str(run / "style_probe.json") and probes["style_probe.py"][2] == str(run)
     # Archived with the quick suite only, its run gone: no training, no evaluation, a named error.
     calls.clear()
     only_quick = tmp_path / "archive2"
@@ -226,3 +231,17 @@ def test_the_table_puts_each_walking_regimes_gait_figures_beside_the_clips(tmp_p
     assert ev["walk at 0.5 m/s: cadence_spm (clip 73.5)"] == 280.0
     assert ev["walk at 0.5 m/s: arm swing, mean of left and right (rad) (clip 0.6)"] == pytest.approx(0.2)
     assert not any(k.startswith("getup at") for k in ev) and ev["clip distance, getup"] == 1.3
+
+
+def test_the_probes_files_give_the_arm_force_and_the_style_probes_order(tmp_path):
+    import json
+
+    (tmp_path / "self_contact.json").write_text(json.dumps({"commands": [
+        {"cmd_vx": 0.0, "arm_force_mean_n": 3.25}, {"cmd_vx": 0.5, "arm_force_mean_n": 8.5}]}))
+    scores = [{"regime": "walk", "source": src, "score": v} for src, v in
+              (("clip", 0.9), ("policy", 0.7), ("arms_frozen", 0.6), ("random", 0.5), ("still", 0.75))]
+    (tmp_path / "style_probe.json").write_text(json.dumps({"ranked": {"walk": True}, "scores": scores}))
+    rows = ablate.probe_rows(tmp_path)
+    assert rows["self-contact: arm force on the body at 0.5 m/s (N)"] == 8.5
+    assert rows["style probe, walk: clip / policy / arms_frozen / random / still (ranked?)"] == "0.9 / 0.7 / 0.6 / 0.5 / 0.75 (yes)"
+    assert ablate.probe_rows(tmp_path / "none") == {}
