@@ -335,7 +335,7 @@ def train(args) -> int:
     import torch
 
     from sdamp.amp.glue import build_env, export_run, seed_everything, set_action_std
-    from sdamp.amp.runner import CONFIG_CHANGES, AmpRunner
+    from sdamp.amp.runner import CONFIG_CHANGES, WITHOUT_DISCRIMINATORS, AmpRunner
     from sdamp.config.train_cfg import to_dict, to_rsl_rl_dict
 
     device = cfg.runner.device
@@ -391,7 +391,7 @@ def train(args) -> int:
     runner = AmpRunner(env, to_rsl_rl_dict(cfg), amp_interface, log_dir=run_dir, device=device)
     if ckpt is not None:
         ckpt = _widen_if_needed(ckpt, old_layout, new_layout, rank)
-        runner.load(ckpt)
+        runner.load(ckpt, load_cfg=WITHOUT_DISCRIMINATORS if args.reset_discriminators else None)
         if "ppo.learning_rate" in args.parsed_overrides:  # a --set rate wins over the checkpoint's
             runner.alg.learning_rate = float(cfg.ppo.learning_rate)
             for group in runner.alg.optimizer.param_groups:

@@ -412,3 +412,30 @@ def test_paper_preset_is_the_papers_recipe():
     from sdamp.config.train_cfg import to_rsl_rl_dict
 
     to_rsl_rl_dict(cfg)
+
+
+def test_a_reset_resume_may_change_d_locos_input_width_from_a_full_or_a_slim_checkpoint(tmp_path):
+    """Issue 30's loco_no_vhat arm: resuming with --reset-discriminators and amp.loco_condition
+    flipped loads everything but the discriminators, whose shapes differ (D_loco loses its v_hat
+    input), from a run's full checkpoint and from a policy folder's slim one."""
+    from sdamp.amp.runner import slim_state
+
+    run = tmp_path / "r"
+    out = _run_py("--preset", "smoke", "--out", str(run), "--envs", "4", "--threads", "1", "--max-iterations", "1",
+                  "--no-export")
+    assert out.returncode == 0, out.stderr[-2000:]
+    full = run / "checkpoints" / "model_1.pt"
+    folder = tmp_path / "policy"
+    folder.mkdir()
+    torch.save(slim_state(torch.load(full, weights_only=False)), folder / "checkpoint.pt")
+    (folder / "train_cfg.json").write_text((run / "train_cfg.json").read_text())
+    for i, start in enumerate((full, folder)):
+        dst = tmp_path / f"arm{i}"
+        args = ["--resume", str(start), "--out", str(dst)] if start == folder else ["--resume", str(run)]
+        out = _run_py(*args, "--reset-discriminators", "--set", "amp.loco_condition=false", "--max-iterations", str(2 + i),
+                      "--threads", "1", "--no-export")
+        assert out.returncode == 0, out.stderr[-2000:]
+        assert "discriminators reset" in out.stdout
+        ckpt = torch.load((dst if start == folder else run) / "checkpoints" / f"model_{2 + i}.pt", weights_only=False)
+        width = ckpt["amp_state_dict"]["disc"]["loco"]["trunk.0.weight"].shape[1]
+        assert width == ckpt["amp_state_dict"]["disc"]["rec"]["trunk.0.weight"].shape[1]   # no v_hat column

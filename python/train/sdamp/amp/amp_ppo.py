@@ -346,24 +346,28 @@ class AmpPPO(PPO):
         it = super().load(loaded_dict, load_cfg, strict)
         if load_cfg is None or load_cfg.get("amp", True):
             amp = loaded_dict["amp_state_dict"]
-            for k in DISC_KEYS:
-                self.disc[k].load_state_dict(amp["disc"][k], strict=strict)
-                self.disc[k].optimizer.load_state_dict(amp["disc_optimizer"][k])
+            if load_cfg is None or load_cfg.get("discriminators", True):
+                for k in DISC_KEYS:
+                    self.disc[k].load_state_dict(amp["disc"][k], strict=strict)
+                    self.disc[k].optimizer.load_state_dict(amp["disc_optimizer"][k])
             self.num_amp_updates = int(amp.get("num_amp_updates", 0))
             self.load_rank_state(amp)
         return it
 
-    def load_slim(self, loaded: dict, strict: bool = True) -> None:
+    def load_slim(self, loaded: dict, strict: bool = True, discriminators: bool = True) -> None:
         """Weights and normalizers of a slim checkpoint (``sdamp.amp.runner.slim_state``); the
-        optimizers keep their fresh state, PPO's at the saved learning rate; replay stays empty."""
+        optimizers keep their fresh state, PPO's at the saved learning rate; replay stays empty.
+        ``discriminators`` False keeps the fresh discriminators (their counters and generator
+        are still loaded)."""
         self._raw_actor.load_state_dict(loaded["actor_state_dict"], strict=strict)
         self._raw_critic.load_state_dict(loaded["critic_state_dict"], strict=strict)
         self.learning_rate = float(loaded["learning_rate"])
         for group in self.optimizer.param_groups:
             group["lr"] = self.learning_rate
         amp = loaded["amp_state_dict"]
-        for k in DISC_KEYS:
-            self.disc[k].load_state_dict(amp["disc"][k], strict=strict)
+        if discriminators:
+            for k in DISC_KEYS:
+                self.disc[k].load_state_dict(amp["disc"][k], strict=strict)
         self.num_amp_updates = int(amp.get("num_amp_updates", 0))
         self.generator.set_state(amp["generator"])
 

@@ -216,6 +216,13 @@ def slim_state(full: dict) -> dict:
     return out
 
 
+WITHOUT_DISCRIMINATORS = {"actor": True, "critic": True, "optimizer": True, "iteration": True, "rnd": True,
+                          "discriminators": False}
+"""``AmpRunner.load``'s ``load_cfg`` for a resume with fresh discriminators (``run.py
+--reset-discriminators``): everything but the discriminators' weights and optimizers, whose shape
+may differ (``amp.loco_condition`` changes D_loco's input width)."""
+
+
 def rank_sidecar(path: Path, rank: int) -> Path:
     """Per-rank part of a checkpoint (replay buffers, RNG, env state) of rank > 0."""
     return Path(path).with_name(Path(path).stem + f".rank{rank}.pt")
@@ -478,7 +485,7 @@ class AmpRunner(OnPolicyRunner):
         loaded = load_checkpoint(path, map_location or "cpu")
         slim = bool(loaded.get("slim"))
         if slim:
-            self.alg.load_slim(loaded, strict)
+            self.alg.load_slim(loaded, strict, discriminators=load_cfg is None or load_cfg.get("discriminators", True))
             if self.is_main:
                 self.printer(f"{path.name} is a slim checkpoint: optimizers restart at lr "
                              f"{loaded['learning_rate']:.3g}, replay buffers start empty (not an exact resume)")
