@@ -51,3 +51,23 @@ def test_issue28_cap80_summary_is_the_readme_s():
     band = {ln.split("|")[1].strip(): (ln.split("|")[2].strip(), ln.split("|")[6].strip()) for ln in tables
             if ln.count("|") == 7 and "updates)" in ln}
     assert band == {"current": ("1-350", "False"), "cap80": ("1-500", "True")}
+
+
+def test_issue30_ablations_table_is_the_readme_s(tmp_path):
+    """tools/ablate.py recomputes issue 30's full-suite table from the archive alone (nothing is
+    trained or evaluated: every arm asked for is archived with its full-suite evaluation), and
+    the README holds every row of it."""
+    here = ROOT / "experiments" / "issue30_ablations"
+    arms = [a for a in ("gated66", "global", "gated37", "loco_no_vhat") if (here / a / "metrics_full.json.xz").is_file()]
+    assert arms[:3] == ["gated66", "global", "gated37"]
+    out = subprocess.run([sys.executable, str(ROOT / "tools" / "ablate.py"), "--out", str(tmp_path), "--start",
+                          str(ROOT / "policies" / "g1_paper"), "--iterations", "916", "--seed", "4", "--set",
+                          "runner.save_interval=100", "--threads", "2", "--eval-suite", "full", "--archive", str(here),
+                          "--arms", ",".join(arms)], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "train:" not in out.stdout.split("# Ablations")[0] and "evaluate:" not in out.stdout.split("# Ablations")[0]
+    rows = [ln for ln in (tmp_path / "ablations_full.md").read_text().splitlines() if ln.startswith("|")]
+    readme = (here / "README.md").read_text()
+    assert len(rows) > 60 and [ln for ln in rows if ln not in readme] == []
+    band = next(ln for ln in rows if "prior band over the last 500 iterations" in ln)
+    assert band.count("| yes") == len(arms)
