@@ -331,8 +331,10 @@ def probe_rows(run_dir: Path) -> dict:
             rows[f"self-contact: arm force on the body at {fmt(c['cmd_vx'])} m/s (N)"] = c["arm_force_mean_n"]
     probe = run_dir / "style_probe.json"
     if probe.is_file():
+        from sdamp.eval.style_probe import DIAGNOSTIC_SOURCES, SOURCES
+
         p = json.loads(probe.read_text())
-        order = ("clip", "policy", "arms_frozen", "random", "still")
+        order = SOURCES + DIAGNOSTIC_SOURCES
         for regime, ok in p["ranked"].items():
             score = {s["source"]: s["score"] for s in p["scores"] if s["regime"] == regime}
             rows[f"style probe, {regime}: {' / '.join(order)} (ranked?)"] = (
