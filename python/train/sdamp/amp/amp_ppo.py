@@ -49,6 +49,12 @@ if metadata.version("rsl-rl-lib") != RSL_RL_VERSION:
     raise ImportError(f"sdamp.amp needs rsl-rl-lib=={RSL_RL_VERSION} (requirements.txt), found {metadata.version('rsl-rl-lib')}")
 
 
+def loads_discriminators(load_cfg: dict | None) -> bool:
+    """Whether a checkpoint load with this ``load_cfg`` restores the discriminators' weights and
+    optimizers (``sdamp.amp.runner.WITHOUT_DISCRIMINATORS`` says no)."""
+    return load_cfg is None or bool(load_cfg.get("discriminators", True))
+
+
 class AmpPPO(PPO):
     """PPO + two gated AMP discriminators.
 
@@ -346,7 +352,7 @@ class AmpPPO(PPO):
         it = super().load(loaded_dict, load_cfg, strict)
         if load_cfg is None or load_cfg.get("amp", True):
             amp = loaded_dict["amp_state_dict"]
-            if load_cfg is None or load_cfg.get("discriminators", True):
+            if loads_discriminators(load_cfg):
                 for k in DISC_KEYS:
                     self.disc[k].load_state_dict(amp["disc"][k], strict=strict)
                     self.disc[k].optimizer.load_state_dict(amp["disc_optimizer"][k])
@@ -354,18 +360,18 @@ class AmpPPO(PPO):
             self.load_rank_state(amp)
         return it
 
-    def load_slim(self, loaded: dict, strict: bool = True, discriminators: bool = True) -> None:
+    def load_slim(self, loaded: dict, strict: bool = True, load_cfg: dict | None = None) -> None:
         """Weights and normalizers of a slim checkpoint (``sdamp.amp.runner.slim_state``); the
         optimizers keep their fresh state, PPO's at the saved learning rate; replay stays empty.
-        ``discriminators`` False keeps the fresh discriminators (their counters and generator
-        are still loaded)."""
+        A ``load_cfg`` with ``discriminators`` False keeps the fresh discriminators (their counters
+        and generator are still loaded), as ``load`` does."""
         self._raw_actor.load_state_dict(loaded["actor_state_dict"], strict=strict)
         self._raw_critic.load_state_dict(loaded["critic_state_dict"], strict=strict)
         self.learning_rate = float(loaded["learning_rate"])
         for group in self.optimizer.param_groups:
             group["lr"] = self.learning_rate
         amp = loaded["amp_state_dict"]
-        if discriminators:
+        if loads_discriminators(load_cfg):
             for k in DISC_KEYS:
                 self.disc[k].load_state_dict(amp["disc"][k], strict=strict)
         self.num_amp_updates = int(amp.get("num_amp_updates", 0))

@@ -485,7 +485,7 @@ class AmpRunner(OnPolicyRunner):
         loaded = load_checkpoint(path, map_location or "cpu")
         slim = bool(loaded.get("slim"))
         if slim:
-            self.alg.load_slim(loaded, strict, discriminators=load_cfg is None or load_cfg.get("discriminators", True))
+            self.alg.load_slim(loaded, strict, load_cfg)
             if self.is_main:
                 self.printer(f"{path.name} is a slim checkpoint: optimizers restart at lr "
                              f"{loaded['learning_rate']:.3g}, replay buffers start empty (not an exact resume)")
