@@ -5,7 +5,7 @@
 # keys (Shift+letter) in the g1_sim pane; Ctrl-b then an arrow moves between panes (or click).
 #
 # usage: scripts/g1_tmux.sh [--policy DIR] [--scenario NAME] [--viewer] [--detach] [--socket NAME]
-#   --policy DIR     policy bundle (default policies/g1_unified)
+#   --policy DIR     policy bundle (default: the default policy, sdamp.DEFAULT_POLICY)
 #   --scenario NAME  g1_sim's start (default supine; see g1_sim --help)
 #   --viewer         open g1_sim's viewer window (needs a display: DISPLAY set)
 #   --detach         start the session but do not attach (attach: tmux -L SOCKET attach -t g1)
@@ -16,7 +16,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
-policy=policies/g1_unified scenario=supine viewer=--headless attach=1 socket=sdamp-g1
+policy= scenario=supine viewer=--headless attach=1 socket=sdamp-g1
 while [ $# -gt 0 ]; do
   case $1 in
     --policy) policy=${2:?--policy needs a directory}; shift 2 ;;
@@ -32,6 +32,7 @@ build=${SDAMP_BUILD_DIR:-$root/build}
 sim=$build/cpp/sim/g1_sim fsm=$build/cpp/fsm/g1_fsm py=$root/.venv/bin/python
 for f in "$sim" "$fsm"; do [ -x "$f" ] || { echo "g1_tmux: $f is not built (run make build, or set SDAMP_BUILD_DIR)" >&2; exit 2; }; done
 [ -x "$py" ] || { echo "g1_tmux: $py missing (run make setup)" >&2; exit 2; }
+[ -n "$policy" ] || policy=$("$py" -c 'import sdamp; print(sdamp.DEFAULT_POLICY)')
 [ -f "$policy/bundle.json" ] || { echo "g1_tmux: --policy $policy has no bundle.json" >&2; exit 2; }
 command -v tmux >/dev/null || { echo "g1_tmux: tmux is not installed (make setup installs it)" >&2; exit 2; }
 if [ "${SDAMP_IN_NETNS:-}" != 1 ]; then exec scripts/netns.sh "$0" --policy "$policy" --scenario "$scenario" \

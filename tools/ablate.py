@@ -8,7 +8,10 @@
 Without ``--start`` every arm trains from scratch with ``--preset``; with it, every arm starts
 from that one checkpoint (issue 30: "same start checkpoint"), with fresh discriminators
 (``run.py --resume START --out OUT/<arm> --reset-discriminators``), its recipe, and
-``--iterations`` more iterations. ``--set`` goes to every arm, before the arm's own change.
+``--iterations`` more iterations. ``--set`` goes to every arm, before the arm's own change. When
+every arm asked for is in ``--archive`` with the suite's evaluation, a ``--start`` that no longer
+exists is taken at the iteration the archive records (its histories' first record); one that
+exists must be at that iteration (exit 2 otherwise).
 
 Arms (each a ``run.py --preset P --seed S --max-iterations K`` with ``--set`` changes):
 - ``gated66``: the paper's two gated discriminators, gate |g_z + 1| > 0.6 (66.4 deg), the
@@ -121,11 +124,41 @@ def parse_args(argv):
         p.error(f"--eval-seed: {args.eval_seed} is not an evaluation seed (dev or release, sdamp.robot.seeds)")
     args.start_iteration = 0
     if args.start is not None:
+        # Every arm asked for archived with the suite's evaluation: the start is only needed for its
+        # iteration, which the archive records (a start folder of the ignored runs/ may be gone).
         try:
-            args.start_iteration = start_iteration(args.start)
-        except (FileNotFoundError, RuntimeError) as e:  # sdamp.amp.runner.CheckpointError is a RuntimeError
-            p.error(f"--start: {e}")
+            from_archive = archived_start(arms, args) if all(archived(a, args) is not None for a in arms) else None
+        except ValueError as e:
+            p.error(f"--archive: {e}")
+        if from_archive is not None and not args.start.exists():
+            args.start_iteration = from_archive[0]
+        else:
+            try:
+                args.start_iteration = start_iteration(args.start)
+            except (FileNotFoundError, RuntimeError) as e:  # sdamp.amp.runner.CheckpointError is a RuntimeError
+                p.error(f"--start: {e}")
+        if from_archive is not None and from_archive[0] != args.start_iteration:
+            p.error(f"--start: {args.start} is at iteration {args.start_iteration}, but the archived arms started at "
+                    f"iteration {from_archive[0]} ({from_archive[1]}'s first record): give the start they were "
+                    f"trained from")
     return args
+
+
+def archived_start(arms: list[str], args) -> tuple[int, Path] | None:
+    """(the iteration the archived arms started from, the history that says so): the first record
+    of each arm's archived ``progress.jsonl.xz`` is its start's (``archive_arm``); None for no arm.
+    ValueError, naming them, when the arms started from different iterations."""
+    import lzma
+
+    starts = {}
+    for arm in arms:
+        f = args.archive / arm / "progress.jsonl.xz"
+        with lzma.open(f, "rt") as fh:
+            starts[arm] = (int(json.loads(fh.readline())["iteration"]), f)
+    if len({it for it, _ in starts.values()}) > 1:
+        raise ValueError("the archived arms started from different iterations: "
+                         + ", ".join(f"{a} {it} ({f})" for a, (it, f) in starts.items()))
+    return next(iter(starts.values()), None)
 
 
 def start_iteration(start: Path) -> int:

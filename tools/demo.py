@@ -1,9 +1,9 @@
-"""`make demo`: the unified policy through the C++ deploy stack on the paper's sequence.
+"""`make demo`: the default policy through the C++ deploy stack on the paper's sequence.
 
-Picks the policy: the shipped one (policies/g1_unified/) if it exists, else the newest exported
-bundle under runs/ (any folder with a bundle.json), else a fixture made on the spot by
-tools/make_fixture_bundle.py (a random MLP: it will not get up; the demo then shows the
-machinery, not a skill) and says which. Runs g1_sim --lockstep and g1_fsm --sync (inside a
+Picks the policy: the default shipped one (``sdamp.DEFAULT_POLICY``, policies/g1_paper/) if it
+exists, else the newest exported bundle under runs/ (any folder with a bundle.json), else a
+fixture made on the spot by tools/make_fixture_bundle.py (a random MLP: it will not get up;
+the demo then shows the machinery, not a skill) and says which. Runs g1_sim --lockstep and g1_fsm --sync (inside a
 private network namespace) on the evaluation's own sequence trial: lying on the back (or front)
 in the first pose of the held-out bank of the seed (``sdamp.eval.posebank``, the release seed by
 default: the release evaluation's ``sequence_supine_00``), its settle pushes, then get up -> walk
@@ -29,7 +29,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("MUJOCO_GL", "osmesa")  # before mujoco is imported: CPU rendering
 
-SHIPPED = ROOT / "policies" / "g1_unified"
+from sdamp import DEFAULT_POLICY  # noqa: E402  (sdamp imports no mujoco)
+
+SHIPPED = DEFAULT_POLICY
 RUNS = ROOT / "runs"
 DEFAULT_MESHES = ROOT.parent / "shared" / "robots" / "g1_29dof" / "meshes"
 

@@ -27,13 +27,13 @@ from pathlib import Path
 import pytest
 
 import bench_sim as harness
-from sdamp import REPO_ROOT
+from sdamp import DEFAULT_POLICY
 from sdamp.cmake_build import lcm_types
 from sdamp.robot import deploy
 
 BRIDGE_BIN = harness.BUILD / "cpp" / "bridge" / "g1_bridge"
 PROBE_BIN = harness.BUILD / "cpp" / "bridge" / "g1_bridge_probe"
-SHIPPED = REPO_ROOT / "policies" / "g1_unified"
+SHIPPED = DEFAULT_POLICY  # what an owner puts on the robot
 
 pytestmark = [
     pytest.mark.skipif(not harness.in_netns(),

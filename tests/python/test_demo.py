@@ -28,7 +28,7 @@ def test_the_demo_trial_is_the_evaluations_sequence_trial():
     from sdamp.eval import suites
     from sdamp.eval.posebank import make_bank
 
-    bundle = json.loads((ROOT / "policies" / "g1_unified" / "bundle.json").read_text())
+    bundle = json.loads((demo.SHIPPED / "bundle.json").read_text())
     s = demo.evaluation_sequence(2_000_000, "supine", bundle)
     # The full bank of evaluate.py, as drawn there (every family), gives the same trial.
     cfg = suites.SUITES["full"]

@@ -53,17 +53,27 @@ def test_issue28_cap80_summary_is_the_readme_s():
     assert band == {"current": ("1-350", "False"), "cap80": ("1-500", "True")}
 
 
+ABLATIONS = ROOT / "experiments" / "issue30_ablations"
+START_2783 = ROOT / "runs" / "g1_paper_2783"
+"""The arms' start as the README's command names it: iteration 2783 of the paper run, shipped as a
+candidate into the ignored runs/ (gone in a fresh clone: then the archive gives its iteration)."""
+
+
+def ablate(out: Path, start: Path, archive: Path, arms: list[str]):
+    return subprocess.run([sys.executable, str(ROOT / "tools" / "ablate.py"), "--out", str(out), "--start", str(start),
+                           "--iterations", "916", "--seed", "4", "--set", "runner.save_interval=100", "--threads", "2",
+                           "--eval-suite", "full", "--archive", str(archive), "--arms", ",".join(arms)],
+                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+
+
 def test_issue30_ablations_table_is_the_readme_s(tmp_path):
     """tools/ablate.py recomputes issue 30's full-suite table from the archive alone (nothing is
     trained or evaluated: every arm asked for is archived with its full-suite evaluation), and
     the README holds every row of it."""
-    here = ROOT / "experiments" / "issue30_ablations"
+    here = ABLATIONS
     arms = [a for a in ("gated66", "global", "gated37", "loco_no_vhat") if (here / a / "metrics_full.json.xz").is_file()]
     assert arms[:3] == ["gated66", "global", "gated37"]
-    out = subprocess.run([sys.executable, str(ROOT / "tools" / "ablate.py"), "--out", str(tmp_path), "--start",
-                          str(ROOT / "policies" / "g1_paper"), "--iterations", "916", "--seed", "4", "--set",
-                          "runner.save_interval=100", "--threads", "2", "--eval-suite", "full", "--archive", str(here),
-                          "--arms", ",".join(arms)], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    out = ablate(tmp_path, START_2783, here, arms)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "train:" not in out.stdout.split("# Ablations")[0] and "evaluate:" not in out.stdout.split("# Ablations")[0]
     rows = [ln for ln in (tmp_path / "ablations_full.md").read_text().splitlines() if ln.startswith("|")]
@@ -71,3 +81,18 @@ def test_issue30_ablations_table_is_the_readme_s(tmp_path):
     assert len(rows) > 60 and [ln for ln in rows if ln not in readme] == []
     band = next(ln for ln in rows if "prior band over the last 500 iterations" in ln)
     assert band.count("| yes") == len(arms)
+
+
+def test_an_archived_table_from_a_start_at_another_iteration_exits_2_naming_both(tmp_path):
+    """The archive records the iteration its arms started from (each history's first record, 2783);
+    a --start that exists and is elsewhere (the shipped policies/g1_paper moved on to 3699) is
+    refused, not summarized with the wrong iterations."""
+    import torch
+
+    start = tmp_path / "start"
+    start.mkdir()
+    (start / "train_cfg.json").write_text((ABLATIONS / "gated66" / "train_cfg.json").read_text())
+    torch.save({"iter": 3699, "total_steps": 1}, start / "checkpoint.pt")
+    out = ablate(tmp_path / "out", start, ABLATIONS, ["gated66", "gated37"])
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert "is at iteration 3699" in out.stderr and "started at iteration 2783" in out.stderr, out.stderr
