@@ -3,7 +3,7 @@
     python tools/ablate.py --out runs/ablation [--iterations 300] [--seed 1] [--preset full|paper|smoke]
                            [--start POLICY_DIR] [--set KEY=VALUE ...]
                            [--arms gated66,global,gated37,loco_no_vhat] [--threads 2] [--eval-suite quick]
-                           [--report FILE.md]
+                           [--report FILE.md] [--archive DIR] [--baseline ARM_DIR]
 
 Without ``--start`` every arm trains from scratch with ``--preset``; with it, every arm starts
 from that one checkpoint (issue 30: "same start checkpoint"), with fresh discriminators
@@ -15,7 +15,7 @@ exists must be at that iteration (exit 2 otherwise).
 
 Arms (each a ``run.py --preset P --seed S --max-iterations K`` with ``--set`` changes):
 - ``gated66``: the paper's two gated discriminators, gate |g_z + 1| > 0.6 (66.4 deg), the
-  baseline; identical to the shipped recipe.
+  baseline; identical to the ``paper`` preset's recipe.
 - ``global``: one discriminator on all three clips (``amp.discriminators=global``).
 - ``gated37``: the gate at a tilt of 37 deg, |g_z + 1| > 1 - cos(37 deg) = 0.2014 (the paper's
   text says "about 37 deg"; its equation says 0.6). Only the AMP gate moves: the env's
@@ -35,7 +35,9 @@ from its checkpoints; a trained arm run again with the other suite is only evalu
 recipe are also written to DIR/<arm> (``ARCHIVE_FILES``, a few hundred kB; the full suite's
 evaluation as ``metrics_full.json.xz`` and ``eval_report_full.md``), and an arm found there with
 the suite's evaluation is taken from there: the table survives the loss of the ignored ``runs/``.
-The table (training statistics averaged over the last 10 % of iterations, the evaluation metrics,
+``--baseline ARM_DIR`` puts a finished arm of another ablation from the same start (archived, e.g. a
+replicate's other seed) into the table as its first column, ``baseline``, and pairs every arm's
+get-up times against it. The table (training statistics averaged over the last 10 % of iterations, the evaluation metrics,
 and every release target the evaluation measures, as ``sdamp.eval.targets`` reads it) goes to
 OUT/ablations.json and the --report file (default OUT/ablations.md; with the full suite
 OUT/ablations_full.json and OUT/ablations_full.md). Exit status 2 on bad arguments, 1 when a
@@ -100,6 +102,10 @@ def parse_args(argv):
     p.add_argument("--eval-seed", type=int, default=None,
                    help="evaluation seed (default: the first dev seed, tools/evaluate.py --seeds dev)")
     p.add_argument("--report", type=Path, default=None, help="markdown table (default OUT/ablations.md)")
+    p.add_argument("--baseline", type=Path, default=None, metavar="ARM_DIR",
+                   help="a finished arm of another ablation from the same start (an --archive folder, e.g. "
+                        "experiments/issue30_ablations/gated66), shown as the first column `baseline` and the arm "
+                        "every other is paired against (a replicate with another --seed)")
     p.add_argument("--archive", type=Path, default=None, metavar="DIR",
                    help="keep each finished arm's history, evaluation and recipe in DIR/<arm> (e.g. under "
                         "experiments/, committed); an arm found there is not trained or evaluated again")
@@ -116,6 +122,12 @@ def parse_args(argv):
     if bad:
         p.error(f"--set: {bad[0]!r} is not KEY=VALUE")
     args.arm_list = arms
+    if args.baseline is not None:
+        need = ("progress.jsonl.xz", suite_files(args.eval_suite)[0])
+        missing = [f for f in need if not (args.baseline / f).is_file()]
+        if missing:
+            p.error(f"--baseline: {args.baseline} is not an archived arm with the {args.eval_suite} suite's "
+                    f"evaluation (no {', '.join(missing)})")
     from sdamp.robot.seeds import EVAL_SEED_SETS, seed_set
 
     if args.eval_seed is None:
@@ -141,6 +153,14 @@ def parse_args(argv):
             p.error(f"--start: {args.start} is at iteration {args.start_iteration}, but the archived arms started at "
                     f"iteration {from_archive[0]} ({from_archive[1]}'s first record): give the start they were "
                     f"trained from")
+    if args.baseline is not None:
+        import lzma
+
+        with lzma.open(args.baseline / "progress.jsonl.xz", "rt") as fh:
+            first = int(json.loads(fh.readline())["iteration"])
+        if first != args.start_iteration:
+            p.error(f"--baseline: {args.baseline} started at iteration {first} (its progress.jsonl.xz's first record), "
+                    f"the arms at {args.start_iteration}: a baseline must come from the same start")
     return args
 
 
@@ -398,7 +418,9 @@ def write_report(summaries: dict, args, path: Path) -> None:
         "",
         f"Arms: `gated66` = two gated discriminators, gate {GATE_THRESHOLD} (66.4 deg); `global` = one discriminator "
         f"on all three clips; `gated37` = gate {GATE_37!r} (37 deg); `loco_no_vhat` = D_loco without v_hat, walk and "
-        f"run clips mixed. In `global` every transition goes to the rec slot.",
+        f"run clips mixed. In `global` every transition goes to the rec slot."
+        + (f" `baseline` = the finished arm archived in {args.baseline}, from the same start (its own seed and recipe: "
+           f"its train_cfg.json); the arms are paired against it." if args.baseline is not None else ""),
         "",
         "| | " + " | ".join(f"`{a}`" for a in arms) + " |",
         "|---|" + "---:|" * len(arms),
@@ -409,7 +431,7 @@ def write_report(summaries: dict, args, path: Path) -> None:
         labels = list(dict.fromkeys(k for a in arms for k in summaries[a][section]))
         for label in labels:
             lines.append(f"| {section}: {label} | " + " | ".join(fmt(summaries[a][section].get(label)) for a in arms) + " |")
-    lines += paired_lines(summaries)
+    lines += paired_lines(summaries, "baseline" if args.baseline is not None else BASELINE)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
 
@@ -418,21 +440,21 @@ BASELINE = "gated66"
 """The arm the others are paired against: the recipe itself."""
 
 
-def paired_lines(summaries: dict) -> list[str]:
-    """Each arm's get-up times against the baseline's on the same held-out poses (the evaluation
-    seed fixes the bank; ``sdamp.eval.metrics.paired_times``), nominal."""
+def paired_lines(summaries: dict, baseline: str = BASELINE) -> list[str]:
+    """Each arm's get-up times against the baseline's (the arm named ``baseline``) on the same
+    held-out poses (the evaluation seed fixes the bank; ``sdamp.eval.metrics.paired_times``), nominal."""
     from sdamp.eval.metrics import paired_times
 
-    base = summaries.get(BASELINE, {}).get("getup_times")
-    others = [a for a in summaries if a != BASELINE and summaries[a].get("getup_times")]
+    base = summaries.get(baseline, {}).get("getup_times")
+    others = [a for a in summaries if a != baseline and summaries[a].get("getup_times")]
     if not base or not others:
         return []
-    lines = ["", f"Getting up, paired against `{BASELINE}` on the same held-out poses (nominal): the arm's time minus "
-             f"`{BASELINE}`'s on each pose both got up from, its median with a 95 % bootstrap interval over the poses, "
+    lines = ["", f"Getting up, paired against `{baseline}` on the same held-out poses (nominal): the arm's time minus "
+             f"`{baseline}`'s on each pose both got up from, its median with a 95 % bootstrap interval over the poses, "
              "the poses the arm was faster / slower / equal on with the sign test's two-sided p, and the poses only "
              "one of the two failed.", "",
              f"| arm | poses | both up | median difference (s) [95 % CI] | faster / slower / equal | sign test p | "
-             f"failed only `{BASELINE}` / only the arm |", "|---|---:|---:|---|---|---:|---|"]
+             f"failed only `{baseline}` / only the arm |", "|---|---:|---:|---|---|---:|---|"]
     for arm in others:
         r = paired_times(base, summaries[arm]["getup_times"])
         ci = r["median_diff_ci95"]
@@ -448,6 +470,8 @@ def main(argv=None) -> int:
     args.argv = list(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     summaries = {}
+    if args.baseline is not None:
+        summaries["baseline"] = summarize(args.baseline, after=args.start_iteration, suite=args.eval_suite)
     try:
         for arm in args.arm_list:
             summaries[arm] = summarize(run_arm(arm, args), after=args.start_iteration, suite=args.eval_suite)

@@ -96,3 +96,21 @@ def test_an_archived_table_from_a_start_at_another_iteration_exits_2_naming_both
     out = ablate(tmp_path / "out", start, ABLATIONS, ["gated66", "gated37"])
     assert out.returncode == 2, out.stderr[-2000:]
     assert "is at iteration 3699" in out.stderr and "started at iteration 2783" in out.stderr, out.stderr
+
+
+def test_a_baseline_from_another_ablation_is_paired_like_an_arm_of_the_same_table(tmp_path):
+    """--baseline ARM_DIR (a replicate's comparison): gated37 paired against the archived gated66
+    given as --baseline gives the same row as in the four-arm table, where gated66 is an arm."""
+    out = subprocess.run([sys.executable, str(ROOT / "tools" / "ablate.py"), "--out", str(tmp_path), "--start",
+                          str(START_2783), "--iterations", "916", "--seed", "4", "--set", "runner.save_interval=100",
+                          "--eval-suite", "full", "--archive", str(ABLATIONS), "--arms", "gated37",
+                          "--baseline", str(ABLATIONS / "gated66")], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = (tmp_path / "ablations_full.md").read_text().splitlines()
+    assert next(r for r in rows if r.startswith("| | ")) == "| | `baseline` | `gated37` |"
+    paired = next(r for r in rows if r.startswith("| `gated37` | 140 |"))
+    assert paired in (ABLATIONS / "README.md").read_text()
+    bad = subprocess.run([sys.executable, str(ROOT / "tools" / "ablate.py"), "--out", str(tmp_path), "--start",
+                          str(START_2783), "--eval-suite", "full", "--archive", str(ABLATIONS), "--arms", "gated37",
+                          "--baseline", str(ABLATIONS)], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert bad.returncode == 2 and f"--baseline: {ABLATIONS} is not an archived arm" in bad.stderr, bad.stderr
