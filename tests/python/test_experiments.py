@@ -114,3 +114,20 @@ def test_a_baseline_from_another_ablation_is_paired_like_an_arm_of_the_same_tabl
                           str(START_2783), "--eval-suite", "full", "--archive", str(ABLATIONS), "--arms", "gated37",
                           "--baseline", str(ABLATIONS)], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert bad.returncode == 2 and f"--baseline: {ABLATIONS} is not an archived arm" in bad.stderr, bad.stderr
+
+
+def test_issue30_replicate_table_is_the_readme_s(tmp_path):
+    """The recipe's arm trained again with seed 5 (experiments/issue30_ablations/seed5), tabled
+    against seed 4's as --baseline: recomputed from the two archives alone, every row is in the
+    README."""
+    out = subprocess.run([sys.executable, str(ROOT / "tools" / "ablate.py"), "--out", str(tmp_path), "--start",
+                          str(START_2783), "--iterations", "916", "--seed", "5", "--set", "runner.save_interval=100",
+                          "--threads", "2", "--eval-suite", "full", "--archive", str(ABLATIONS / "seed5"), "--arms",
+                          "gated66", "--baseline", str(ABLATIONS / "gated66")], capture_output=True, text=True,
+                         timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "train:" not in out.stdout.split("# Ablations")[0]
+    rows = [ln for ln in (tmp_path / "ablations_full.md").read_text().splitlines() if ln.startswith("|")]
+    readme = (ABLATIONS / "README.md").read_text()
+    assert len(rows) > 60 and [ln for ln in rows if ln not in readme] == []
+    assert next(r for r in rows if r.startswith("| | ")) == "| | `baseline` | `gated66` |"
