@@ -35,10 +35,10 @@ from its checkpoints; a trained arm run again with the other suite is only evalu
 recipe are also written to DIR/<arm> (``ARCHIVE_FILES``, a few hundred kB; the full suite's
 evaluation as ``metrics_full.json.xz`` and ``eval_report_full.md``), and an arm found there with
 the suite's evaluation is taken from there: the table survives the loss of the ignored ``runs/``.
-``--baseline ARM_DIR`` puts a finished arm of another ablation from the same start (archived, e.g. a
-replicate's other seed) into the table as its first column, ``baseline``, and pairs every arm's
-get-up times against it. The table (training statistics averaged over the last 10 % of iterations, the evaluation metrics,
-and every release target the evaluation measures, as ``sdamp.eval.targets`` reads it) goes to
+``--baseline ARM_DIR`` puts a finished arm of another ablation from the same start (archived, e.g.
+a replicate's other seed) into the table as its first column, ``baseline``, and pairs every arm's
+get-up times against it. The table (training statistics averaged over the last 10 % of
+iterations, the evaluation metrics, and every release target the evaluation measures, as ``sdamp.eval.targets`` reads it) goes to
 OUT/ablations.json and the --report file (default OUT/ablations.md; with the full suite
 OUT/ablations_full.json and OUT/ablations_full.md). Exit status 2 on bad arguments, 1 when a
 training or evaluation fails or an archived arm lacks the suite's evaluation and its run is gone.
@@ -154,27 +154,28 @@ def parse_args(argv):
                     f"iteration {from_archive[0]} ({from_archive[1]}'s first record): give the start they were "
                     f"trained from")
     if args.baseline is not None:
-        import lzma
-
-        with lzma.open(args.baseline / "progress.jsonl.xz", "rt") as fh:
-            first = int(json.loads(fh.readline())["iteration"])
+        first = first_iteration(args.baseline / "progress.jsonl.xz")
         if first != args.start_iteration:
             p.error(f"--baseline: {args.baseline} started at iteration {first} (its progress.jsonl.xz's first record), "
                     f"the arms at {args.start_iteration}: a baseline must come from the same start")
     return args
 
 
-def archived_start(arms: list[str], args) -> tuple[int, Path] | None:
-    """(the iteration the archived arms started from, the history that says so): the first record
-    of each arm's archived ``progress.jsonl.xz`` is its start's (``archive_arm``); None for no arm.
-    ValueError, naming them, when the arms started from different iterations."""
+def first_iteration(history: Path) -> int:
+    """The iteration of an archived ``progress.jsonl.xz``'s first record: its start's (``archive_arm``)."""
     import lzma
 
+    with lzma.open(history, "rt") as fh:
+        return int(json.loads(fh.readline())["iteration"])
+
+
+def archived_start(arms: list[str], args) -> tuple[int, Path] | None:
+    """(the iteration the archived arms started from, the history that says so; ``first_iteration``);
+    None for no arm. ValueError, naming them, when the arms started from different iterations."""
     starts = {}
     for arm in arms:
         f = args.archive / arm / "progress.jsonl.xz"
-        with lzma.open(f, "rt") as fh:
-            starts[arm] = (int(json.loads(fh.readline())["iteration"]), f)
+        starts[arm] = (first_iteration(f), f)
     if len({it for it, _ in starts.values()}) > 1:
         raise ValueError("the archived arms started from different iterations: "
                          + ", ".join(f"{a} {it} ({f})" for a, (it, f) in starts.items()))

@@ -59,10 +59,11 @@ START_2783 = ROOT / "runs" / "g1_paper_2783"
 candidate into the ignored runs/ (gone in a fresh clone: then the archive gives its iteration)."""
 
 
-def ablate(out: Path, start: Path, archive: Path, arms: list[str]):
+def ablate(out: Path, start: Path, archive: Path, arms: list[str], *extra: str, seed: int = 4):
+    """The README's tools/ablate.py command (full suite) on ``arms`` of ``archive``."""
     return subprocess.run([sys.executable, str(ROOT / "tools" / "ablate.py"), "--out", str(out), "--start", str(start),
-                           "--iterations", "916", "--seed", "4", "--set", "runner.save_interval=100", "--threads", "2",
-                           "--eval-suite", "full", "--archive", str(archive), "--arms", ",".join(arms)],
+                           "--iterations", "916", "--seed", str(seed), "--set", "runner.save_interval=100", "--threads",
+                           "2", "--eval-suite", "full", "--archive", str(archive), "--arms", ",".join(arms), *extra],
                           capture_output=True, text=True, timeout=300, cwd=ROOT)
 
 
@@ -101,18 +102,13 @@ def test_an_archived_table_from_a_start_at_another_iteration_exits_2_naming_both
 def test_a_baseline_from_another_ablation_is_paired_like_an_arm_of_the_same_table(tmp_path):
     """--baseline ARM_DIR (a replicate's comparison): gated37 paired against the archived gated66
     given as --baseline gives the same row as in the four-arm table, where gated66 is an arm."""
-    out = subprocess.run([sys.executable, str(ROOT / "tools" / "ablate.py"), "--out", str(tmp_path), "--start",
-                          str(START_2783), "--iterations", "916", "--seed", "4", "--set", "runner.save_interval=100",
-                          "--eval-suite", "full", "--archive", str(ABLATIONS), "--arms", "gated37",
-                          "--baseline", str(ABLATIONS / "gated66")], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    out = ablate(tmp_path, START_2783, ABLATIONS, ["gated37"], "--baseline", str(ABLATIONS / "gated66"))
     assert out.returncode == 0, out.stderr[-2000:]
     rows = (tmp_path / "ablations_full.md").read_text().splitlines()
     assert next(r for r in rows if r.startswith("| | ")) == "| | `baseline` | `gated37` |"
     paired = next(r for r in rows if r.startswith("| `gated37` | 140 |"))
     assert paired in (ABLATIONS / "README.md").read_text()
-    bad = subprocess.run([sys.executable, str(ROOT / "tools" / "ablate.py"), "--out", str(tmp_path), "--start",
-                          str(START_2783), "--eval-suite", "full", "--archive", str(ABLATIONS), "--arms", "gated37",
-                          "--baseline", str(ABLATIONS)], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    bad = ablate(tmp_path, START_2783, ABLATIONS, ["gated37"], "--baseline", str(ABLATIONS))
     assert bad.returncode == 2 and f"--baseline: {ABLATIONS} is not an archived arm" in bad.stderr, bad.stderr
 
 
@@ -120,11 +116,8 @@ def test_issue30_replicate_table_is_the_readme_s(tmp_path):
     """The recipe's arm trained again with seed 5 (experiments/issue30_ablations/seed5), tabled
     against seed 4's as --baseline: recomputed from the two archives alone, every row is in the
     README."""
-    out = subprocess.run([sys.executable, str(ROOT / "tools" / "ablate.py"), "--out", str(tmp_path), "--start",
-                          str(START_2783), "--iterations", "916", "--seed", "5", "--set", "runner.save_interval=100",
-                          "--threads", "2", "--eval-suite", "full", "--archive", str(ABLATIONS / "seed5"), "--arms",
-                          "gated66", "--baseline", str(ABLATIONS / "gated66")], capture_output=True, text=True,
-                         timeout=300, cwd=ROOT)
+    out = ablate(tmp_path, START_2783, ABLATIONS / "seed5", ["gated66"], "--baseline", str(ABLATIONS / "gated66"),
+                 seed=5)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "train:" not in out.stdout.split("# Ablations")[0]
     rows = [ln for ln in (tmp_path / "ablations_full.md").read_text().splitlines() if ln.startswith("|")]
