@@ -3,8 +3,8 @@
 Picks the policy: the default shipped one (``sdamp.DEFAULT_POLICY``, policies/g1_paper/) if it
 exists, else the newest exported bundle under runs/ (any folder with a bundle.json), else a
 fixture made on the spot by tools/make_fixture_bundle.py (a random MLP: it will not get up;
-the demo then shows the machinery, not a skill) and says which. Runs g1_sim --lockstep and g1_fsm --sync (inside a
-private network namespace) on the evaluation's own sequence trial: lying on the back (or front)
+the demo then shows the machinery, not a skill) and says which. Runs g1_sim --lockstep and
+g1_fsm --sync (inside a private network namespace) on the evaluation's own sequence trial: lying on the back (or front)
 in the first pose of the held-out bank of the seed (``sdamp.eval.posebank``, the release seed by
 default: the release evaluation's ``sequence_supine_00``), its settle pushes, then get up -> walk
 1 m/s -> fast mode, run 2.5 m/s -> walk -> stop. The pose is the bank's first, not one picked for
