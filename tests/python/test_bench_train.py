@@ -13,7 +13,11 @@ def _bench(*args):
                           timeout=300)
 
 
-@pytest.mark.parametrize("item, says", [("ppo.bogus=3", "no field 'ppo.bogus'"), ("nokv", "'nokv' is not KEY=VALUE")])
+@pytest.mark.parametrize("item, says", [
+    ("ppo.bogus=3", "no field 'ppo.bogus'"), ("nokv", "'nokv' is not KEY=VALUE"),
+    ("runner.torch_compile_mode=max-autotune", "runner.torch_compile_mode must be one of None, 'default', "
+                                                "'max-autotune-no-cudagraphs', got 'max-autotune'"),
+])
 def test_a_bad_set_exits_2_naming_it(item, says):
     out = _bench("--set", item)
     assert out.returncode == 2 and says in out.stderr
@@ -68,3 +72,27 @@ def test_bench_mirror_prints_both_update_times_and_their_ratio():
     assert m, out.stdout
     a, b, ratio = map(float, m.groups())
     assert ratio == pytest.approx(b / a, abs=0.02)  # from the printed (rounded) times
+
+
+def _bench_compile(*args):
+    return subprocess.run([sys.executable, "-m", "sdamp.amp.bench_compile", *args], capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_bench_compile_refuses_bad_arguments():
+    out = _bench_compile("--reps", "1")
+    assert out.returncode == 2 and "--reps >= 2" in out.stderr
+    out = _bench_compile("--mode", "max-autotune")  # a CUDA-graph mode, which rsl-rl-lib refuses
+    assert out.returncode == 2 and "--mode" in out.stderr
+
+
+@pytest.mark.smoke
+def test_bench_compile_prints_both_phases_eager_and_compiled_and_their_ratios():
+    out = _bench_compile("--preset", "smoke", "--envs", "4", "--threads", "1", "--reps", "2")
+    assert out.returncode == 0, out.stderr
+    med = {(ph, v): float(t) for ph, v, t in re.findall(r"^  (act|update)\s+(eager|compiled)\s+median ([\d.]+) s", out.stdout, re.M)}
+    assert len(med) == 4, out.stdout
+    m = re.search(r"^act_ratio=([\d.]+) update_ratio=([\d.]+)$", out.stdout, re.M)
+    assert m, out.stdout
+    for ph, ratio in zip(("act", "update"), map(float, m.groups())):
+        assert ratio == pytest.approx(med[ph, "compiled"] / med[ph, "eager"], rel=2e-3)  # from the printed times

@@ -53,7 +53,7 @@ GOLDEN = [
 KEYS = tuple(GOLDEN[0])
 
 
-def golden_history() -> list[dict]:
+def golden_history(compile_mode: str | None = None) -> list[dict]:
     from sdamp.amp.glue import build_env, seed_everything
     from sdamp.amp.runner import AmpRunner
     from sdamp.config.train_cfg import smoke, to_rsl_rl_dict
@@ -63,6 +63,7 @@ def golden_history() -> list[dict]:
     try:
         cfg = smoke()
         cfg.runner.num_envs, cfg.runner.threads, cfg.runner.seed = 16, 1, 0
+        cfg.runner.torch_compile_mode = compile_mode
         # No fallen-cache starts: that cache is generated on each machine (motions/data), so its
         # poses are not part of what a fixed seed fixes.
         cfg.env = {**cfg.env, "resets.fallen_cache_fraction": 0.0, "resets.standing_fraction": 0.55}
@@ -76,8 +77,11 @@ def golden_history() -> list[dict]:
     return [{k: h[k] for k in KEYS} for h in runner.history]
 
 
-def test_fixed_seed_smoke_losses_equal_the_recorded_ones():
-    got = golden_history()
+@pytest.mark.parametrize("compile_mode", [None, "default"])
+def test_fixed_seed_smoke_losses_equal_the_recorded_ones(compile_mode):
+    """Eager, and with actor and critic compiled by rsl-rl-lib (``runner.torch_compile_mode``):
+    the same algorithm, so the same losses within floating-point tolerance."""
+    got = golden_history(compile_mode)
     for it, (want, have) in enumerate(zip(GOLDEN, got)):
         for k in KEYS:
             assert have[k] == pytest.approx(want[k], rel=1e-4, abs=1e-6), (it, k)

@@ -408,7 +408,9 @@ class AmpPPO(PPO):
         actor = actor_class(obs, cfg["obs_groups"], "actor", env.num_actions, **actor_cfg).to(device)
         critic = critic_class(obs, cfg["obs_groups"], "critic", 1, **critic_cfg).to(device)
         storage = RolloutStorage("rl", env.num_envs, cfg["num_steps_per_env"], obs, [env.num_actions], device)
-        return alg_class(
+        alg = alg_class(
             actor, critic, storage, amp_interface=amp_interface, num_steps_per_env=cfg["num_steps_per_env"],
             device=device, multi_gpu_cfg=cfg.get("multi_gpu"), **alg_cfg,
         )
+        alg.compile(cfg.get("torch_compile_mode"))  # rsl-rl-lib's: None leaves actor and critic eager
+        return alg

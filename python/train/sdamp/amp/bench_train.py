@@ -1,13 +1,14 @@
 """End-to-end training throughput against the env alone, measured side by side in one process.
 
     python -m sdamp.amp.bench_train [--preset full] [--envs 128] [--threads 2] [--seconds 20] [--iterations 3]
-                                    [--profile] [--set KEY=VALUE ...]
+                                    [--warmup 1] [--profile] [--set KEY=VALUE ...]
 
 Prints, as its last line,
 ``train_steps_per_s=<x> collect_steps_per_s=<c> env_steps_per_s=<y> ratio=<x/y>``: env steps (policy
 steps x robots) per second of (a) the env stepped with random actions for ``--seconds``, and
 (b) ``--iterations`` full AMP-PPO iterations (rollout with policy + style reward, PPO update,
-discriminator updates) and their rollout part alone.
+discriminator updates) and their rollout part alone, timed after ``--warmup`` untimed ones (default
+1: the first iteration's allocations and, with ``runner.torch_compile_mode`` set, the compiling).
 
 ``--profile`` also prints, over the ``--iterations`` iterations, where the time goes, per phase:
 the env step (physics, observations, rewards), the policy's act (actor and critic forward,
@@ -34,12 +35,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--iterations", type=int, default=3)
+    p.add_argument("--warmup", type=int, default=1,
+                   help="untimed iterations first (default 1: the first allocations and torch.compile's compiling)")
     p.add_argument("--profile", action="store_true", help="print the time per phase of the iterations")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="change a train config field, e.g. ppo.num_learning_epochs=2 (repeatable)")
     args = p.parse_args(argv)
-    if args.envs < 1 or args.threads < 1 or args.seconds <= 0 or args.iterations < 1:
-        print("bench_train: --envs, --threads, --iterations must be >= 1 and --seconds > 0", file=sys.stderr)
+    if args.envs < 1 or args.threads < 1 or args.seconds <= 0 or args.iterations < 1 or args.warmup < 0:
+        print("bench_train: --envs, --threads, --iterations must be >= 1, --warmup >= 0 and --seconds > 0", file=sys.stderr)
         return 2
     from sdamp.config.openmp import set_openmp_env
 
@@ -58,6 +61,11 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"bench_train: --set: {e}", file=sys.stderr)
         return 2
+    try:
+        rsl_cfg = to_rsl_rl_dict(cfg)
+    except ValueError as e:
+        print(f"bench_train: {e}", file=sys.stderr)
+        return 2
     torch.set_num_threads(cfg.runner.torch_threads)
     seed_everything(0)
     env, iface, _ = build_env(cfg)
@@ -68,21 +76,27 @@ def main(argv: list[str] | None = None) -> int:
             env.step(torch.randn(n, env.num_actions))
             steps += n
     env_sps = steps / (time.time() - t0)
-    runner = AmpRunner(env, to_rsl_rl_dict(cfg), iface, printer=lambda s: None)
+    runner = AmpRunner(env, rsl_cfg, iface, printer=lambda s: None)
     phases = instrument(runner) if args.profile else None
+    runner.learn(args.warmup)  # untimed: first allocations, and torch.compile's compiling
+    if phases is not None:
+        phases.update(dict.fromkeys(phases, 0.0))
+    steps0, wall0 = runner.total_steps, runner.total_time_s
     runner.learn(args.iterations)
-    total = sum(r["total_steps"] for r in runner.history[-1:])
-    wall = runner.history[-1]["wall_s"]
-    collect = sum(cfg.runner.num_steps_per_env * n / r["collect_steps_per_s"] for r in runner.history)
+    timed = runner.history[args.warmup:]
+    total = runner.total_steps - steps0
+    wall = runner.total_time_s - wall0
+    collect = sum(cfg.runner.num_steps_per_env * n / r["collect_steps_per_s"] for r in timed)
     train_sps = total / wall
     collect_sps = total / collect
     wait = os.environ.get("OMP_WAIT_POLICY") or "unset (spin, then sleep)"
     print(f"preset {args.preset}: {n} robots, {args.threads} physics threads, {cfg.runner.torch_threads} torch thread(s), "
-          f"OMP_WAIT_POLICY {wait}, GOMP_SPINCOUNT {spin}")
+          f"OMP_WAIT_POLICY {wait}, GOMP_SPINCOUNT {spin}, torch.compile {cfg.runner.torch_compile_mode or 'off'}, "
+          f"{args.iterations} iterations timed after {args.warmup} untimed")
     print(f"train_steps_per_s={train_sps:.1f} collect_steps_per_s={collect_sps:.1f} env_steps_per_s={env_sps:.1f} "
           f"ratio={train_sps / env_sps:.3f}")
     if phases is not None:
-        print(profile_table(phases, runner.history[-1]["wall_s"], args.iterations))
+        print(profile_table(phases, wall, args.iterations))
     env.close()
     return 0
 

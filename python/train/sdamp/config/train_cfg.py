@@ -151,6 +151,11 @@ class RunnerCfg:
     torch_threads: int = 1
     """Intra-op threads of the learner. 1 on CPU: the physics pool owns the cores, and torch's own
     pool fighting it for 2 cores made a smoke iteration 7x slower (measured)."""
+    torch_compile_mode: str | None = None
+    """``torch.compile`` mode of the actor and critic (rsl-rl-lib's ``PPO.compile``): None (eager),
+    ``"default"`` or ``"max-autotune-no-cudagraphs"``. Same algorithm, floating-point-level
+    differences (``tests/python/test_train_golden.py``); about 10 s of compiling when training
+    starts, so the smoke preset stays eager. Measured: docs/training.md, "Throughput"."""
     device: str = "cpu"
     export_at_end: bool = True
     slim_checkpoints: bool = True
@@ -425,11 +430,16 @@ def check_amp_cfg(amp: dict) -> None:
         raise ValueError(f"amp.disc_update_interval must be an integer >= 1, got {interval!r}")
 
 
+COMPILE_MODES = (None, "default", "max-autotune-no-cudagraphs")
+"""``runner.torch_compile_mode`` values: rsl-rl-lib refuses the CUDA-graph modes."""
+
+
 def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
     """The train_cfg dict for rsl-rl-lib 5.5.1 (runner + ``sdamp.amp.amp_ppo:AmpPPO``).
 
     Raises ValueError naming the field for a ``runner.seed`` outside training's seeds
-    (``sdamp.robot.seeds.TRAINING_SEEDS``) or a bad ``ppo.mirror_loss_coeff``."""
+    (``sdamp.robot.seeds.TRAINING_SEEDS``), a bad ``runner.torch_compile_mode`` or a bad
+    ``ppo.mirror_loss_coeff``."""
     p, a = cfg.policy, cfg.amp
     actor = {
         "class_name": "MLPModel",
@@ -445,6 +455,9 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
         "obs_normalization": p.obs_normalization,
     }
     check_training_seed(cfg.runner.seed, "runner.seed")
+    if cfg.runner.torch_compile_mode not in COMPILE_MODES:
+        raise ValueError(f"runner.torch_compile_mode must be one of {', '.join(map(repr, COMPILE_MODES))}, "
+                         f"got {cfg.runner.torch_compile_mode!r}")
     ppo = dataclasses.asdict(cfg.ppo)
     mirror = ppo.pop("mirror_loss_coeff")
     if not (isinstance(mirror, (int, float)) and math.isfinite(mirror) and mirror >= 0):
@@ -480,4 +493,5 @@ def to_rsl_rl_dict(cfg: TrainCfg) -> dict:
         "critic": critic,
         "algorithm": {"class_name": "sdamp.amp.amp_ppo:AmpPPO", **ppo, "amp_cfg": amp_cfg, "symmetry_cfg": symmetry},
         "check_for_nan": True,
+        "torch_compile_mode": cfg.runner.torch_compile_mode,
     }
