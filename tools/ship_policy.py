@@ -1,6 +1,6 @@
-"""Assemble a shipped policy folder (policies/g1_unified) from a training run.
+"""Assemble a shipped policy folder (policies/<name>) from a training run.
 
-    python tools/ship_policy.py RUN_DIR [--out policies/g1_unified] [--checkpoint FILE]
+    python tools/ship_policy.py RUN_DIR --out policies/<name> [--checkpoint FILE]
                                 [--eval EVAL_OUT_DIR] [--ablations ABLATIONS_MD] [--replace]
 
 Writes into --out:
@@ -52,9 +52,6 @@ import json
 import shutil
 import sys
 from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
-
 
 BINARIES = ("policy.onnx", "checkpoint.pt", "progress.jsonl.xz", "bundle.json")
 """The files of a policy folder that a ship commits once (the ship rule, module docstring)."""
@@ -171,8 +168,8 @@ def main(argv=None) -> int:
                                 epilog="The ship rule: a ship commits one policy directory's binaries once; "
                                        "candidates live in the ignored runs/ (see --replace).")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
-    p.add_argument("--out", type=Path, default=ROOT / "policies" / "g1_unified",
-                   help="policy folder to write (default: policies/g1_unified; a candidate: runs/<name>)")
+    p.add_argument("--out", type=Path, required=True,
+                   help="policy folder to write (a ship: policies/<name>; a candidate: runs/<name>)")
     p.add_argument("--checkpoint", type=Path, default=None, help="checkpoint to ship (default: the run's newest)")
     p.add_argument("--eval", type=Path, default=None, help="tools/evaluate.py output folder to include as eval/")
     p.add_argument("--ablations", type=Path, default=None, help="tools/ablate.py table to include as ablations.md")

@@ -151,3 +151,9 @@ def test_only_release_reports_are_shipped(run, tmp_path):
                          capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 2 and "onnx_sha256 " + "0" * 64 in out.stderr and sha in out.stderr, out.stderr
     assert not (tmp_path / "ship_other").exists()
+
+
+def test_the_folder_to_write_is_always_named(tmp_path):
+    """No default --out: a ship never writes into a shipped policy folder the caller did not name."""
+    out = subprocess.run([sys.executable, str(SHIP), str(tmp_path)], capture_output=True, text=True, timeout=LIMIT_S, cwd=ROOT)
+    assert out.returncode == 2 and "the following arguments are required: --out" in out.stderr, out.stderr
