@@ -113,14 +113,26 @@ def test_a_baseline_from_another_ablation_is_paired_like_an_arm_of_the_same_tabl
 
 
 def test_issue30_replicate_table_is_the_readme_s(tmp_path):
-    """The recipe's arm trained again with seed 5 (experiments/issue30_ablations/seed5), tabled
-    against seed 4's as --baseline: recomputed from the two archives alone, every row is in the
-    README."""
-    out = ablate(tmp_path, START_2783, ABLATIONS / "seed5", ["gated66"], "--baseline", str(ABLATIONS / "gated66"),
-                 seed=5)
+    """The recipe's arm and the arm without v_hat trained again with seed 5
+    (experiments/issue30_ablations/seed5), tabled against seed 4's recipe arm as --baseline:
+    recomputed from the three archives alone, every row is in the README."""
+    out = ablate(tmp_path, START_2783, ABLATIONS / "seed5", ["gated66", "loco_no_vhat"], "--baseline",
+                 str(ABLATIONS / "gated66"), seed=5)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "train:" not in out.stdout.split("# Ablations")[0]
     rows = [ln for ln in (tmp_path / "ablations_full.md").read_text().splitlines() if ln.startswith("|")]
     readme = (ABLATIONS / "README.md").read_text()
     assert len(rows) > 60 and [ln for ln in rows if ln not in readme] == []
-    assert next(r for r in rows if r.startswith("| | ")) == "| | `baseline` | `gated66` |"
+    assert next(r for r in rows if r.startswith("| | ")) == "| | `baseline` | `gated66` | `loco_no_vhat` |"
+
+
+def test_issue30_same_seed_pairing_of_the_replicates_is_the_readme_s(tmp_path):
+    """Seed 5's arm without v_hat paired against seed 5's recipe arm: the README's figures."""
+    out = ablate(tmp_path, START_2783, ABLATIONS / "seed5", ["loco_no_vhat"], "--baseline",
+                 str(ABLATIONS / "seed5" / "gated66"), seed=5)
+    assert out.returncode == 0, out.stderr[-2000:]
+    paired = next(r for r in (tmp_path / "ablations_full.md").read_text().splitlines()
+                  if r.startswith("| `loco_no_vhat` | 140 |"))
+    assert paired == "| `loco_no_vhat` | 140 | 138 | +0.000 [-0.040, +0.030] | 64 / 65 / 9 | 1 | 1 / 1 |"
+    readme = (ABLATIONS / "README.md").read_text()
+    assert "+0.000 [-0.040, +0.030] (64 / 65 / 9, p = 1.0," in " ".join(readme.split())
