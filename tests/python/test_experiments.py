@@ -136,3 +136,17 @@ def test_issue30_same_seed_pairing_of_the_replicates_is_the_readme_s(tmp_path):
     assert paired == "| `loco_no_vhat` | 140 | 138 | +0.000 [-0.040, +0.030] | 64 / 65 / 9 | 1 | 1 / 1 |"
     readme = (ABLATIONS / "README.md").read_text()
     assert "+0.000 [-0.040, +0.030] (64 / 65 / 9, p = 1.0," in " ".join(readme.split())
+
+
+def test_issue30_mirror_tables_are_the_readme_s():
+    """experiments/issue30_mirror: the release-target tables of the two dev-seed evaluations,
+    rendered from the archived metrics, are the README's rows."""
+    import lzma
+    sys.path.insert(0, str(ROOT / "tools"))
+    import readme_status
+    folder = ROOT / "experiments" / "issue30_mirror"
+    readme = (folder / "README.md").read_text()
+    for f, name in (("g1_paper_dev_metrics.json.xz", "g1_paper"), ("mirror1_4100_metrics.json.xz", "mirror1_4100")):
+        metrics = {"python": json.loads(lzma.open(folder / f, "rt").read())}
+        rows = [ln for ln in readme_status.render(metrics, folder, name).splitlines() if ln.startswith("| ")]
+        assert len(rows) >= 14 and [r for r in rows if r not in readme] == [], name
