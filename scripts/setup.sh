@@ -12,6 +12,7 @@ APT_PACKAGES=(
   libglib2.0-dev libqhull-dev iproute2 util-linux libosmesa6 libegl1 libgl1 ffmpeg
   cyclonedds-dev cyclonedds-tools
   libglfw3-dev xvfb tmux
+  python3-dev  # torch.compile (runner.torch_compile_mode, its tests) builds C++ against Python.h
 )
 PYTHON=${PYTHON:-python3}
 VENV="$root/.venv"
