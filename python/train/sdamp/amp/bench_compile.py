@@ -45,17 +45,12 @@ def main(argv: list[str] | None = None) -> int:
     import torch
     from rsl_rl.algorithms import PPO
 
-    from sdamp.amp.glue import build_env, seed_everything
-    from sdamp.amp.runner import AmpRunner
-    from sdamp.config.train_cfg import PRESETS, to_rsl_rl_dict
+    from sdamp.amp.bench_mirror import collected
+    from sdamp.config.train_cfg import PRESETS
 
     cfg = PRESETS[args.preset]()
     cfg.runner.num_envs, cfg.runner.threads = args.envs, args.threads
-    torch.set_num_threads(cfg.runner.torch_threads)
-    seed_everything(0)
-    env, iface, _ = build_env(cfg)
-    runner = AmpRunner(env, to_rsl_rl_dict(cfg), iface, printer=lambda s: None)
-    runner.learn(1)  # one rollout in the storage
+    env, runner = collected(cfg)  # one rollout in the storage
     alg = runner.alg
     storage = alg.storage
     eager = (alg._raw_actor, alg._raw_critic)

@@ -30,13 +30,10 @@ def main(argv: list[str] | None = None) -> int:
     from sdamp.config.openmp import set_openmp_env
 
     set_openmp_env()
-    import torch
     from rsl_rl.extensions import Symmetry
 
-    from sdamp.amp.glue import build_env, seed_everything
     from sdamp.amp.mirror_loss import MirrorLoss
-    from sdamp.amp.runner import AmpRunner
-    from sdamp.config.train_cfg import PRESETS, to_rsl_rl_dict
+    from sdamp.config.train_cfg import PRESETS
 
     cfg = PRESETS[args.preset]()
     if not cfg.ppo.mirror_loss_coeff > 0:
@@ -44,11 +41,7 @@ def main(argv: list[str] | None = None) -> int:
               "no mirror loss to time (use --preset paper)", file=sys.stderr)
         return 2
     cfg.runner.num_envs, cfg.runner.threads = args.envs, args.threads
-    torch.set_num_threads(cfg.runner.torch_threads)
-    seed_everything(0)
-    env, iface, _ = build_env(cfg)
-    runner = AmpRunner(env, to_rsl_rl_dict(cfg), iface, printer=lambda s: None)
-    runner.learn(1)  # one rollout in the storage
+    env, runner = collected(cfg)
     alg = runner.alg
     sym = alg.symmetry
     kwargs = dict(env=sym.env, data_augmentation_func=sym.data_augmentation_func, use_mirror_loss=True,
@@ -73,6 +66,24 @@ def main(argv: list[str] | None = None) -> int:
     print(f"symmetry_s={med['symmetry']:.4f} mirror_loss_s={med['mirror_loss']:.4f} "
           f"ratio={med['mirror_loss'] / med['symmetry']:.3f}")
     return 0
+
+
+def collected(cfg):
+    """(env, runner) of train config ``cfg`` with one training iteration's rollout in the storage:
+    the start of the one-process learner benchmarks (this one and ``sdamp.amp.bench_compile``).
+    Call after ``sdamp.config.openmp.set_openmp_env``."""
+    import torch
+
+    from sdamp.amp.glue import build_env, seed_everything
+    from sdamp.amp.runner import AmpRunner
+    from sdamp.config.train_cfg import to_rsl_rl_dict
+
+    torch.set_num_threads(cfg.runner.torch_threads)
+    seed_everything(0)
+    env, iface, _ = build_env(cfg)
+    runner = AmpRunner(env, to_rsl_rl_dict(cfg), iface, printer=lambda s: None)
+    runner.learn(1)
+    return env, runner
 
 
 if __name__ == "__main__":
