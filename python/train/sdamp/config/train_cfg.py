@@ -154,8 +154,9 @@ class RunnerCfg:
     torch_compile_mode: str | None = None
     """``torch.compile`` mode of the actor and critic (rsl-rl-lib's ``PPO.compile``): None (eager),
     ``"default"`` or ``"max-autotune-no-cudagraphs"``. Same algorithm, floating-point-level
-    differences (``tests/python/test_train_golden.py``); about 10 s of compiling when training
-    starts, so the smoke preset stays eager. Measured: docs/training.md, "Throughput"."""
+    differences (``tests/python/test_train_golden.py``) and about 10 s of compiling when training
+    starts. No preset compiles: on the 2-core CPU it gained nothing in the whole loop
+    (docs/training.md, "Throughput")."""
     device: str = "cpu"
     export_at_end: bool = True
     slim_checkpoints: bool = True
