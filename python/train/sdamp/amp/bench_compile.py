@@ -26,6 +26,8 @@ import argparse
 import sys
 import time
 
+from sdamp.config.train_cfg import COMPILE_MODES  # no torch import: set_openmp_env runs first
+
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sdamp.amp.bench_compile", description=__doc__.split("\n\n")[0])
@@ -33,8 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--envs", type=int, default=256)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--reps", type=int, default=8)
-    p.add_argument("--mode", choices=("default", "max-autotune-no-cudagraphs"), default="default",
-                   help="torch.compile mode (rsl-rl-lib refuses the CUDA-graph modes)")
+    p.add_argument("--mode", choices=[m for m in COMPILE_MODES if m is not None], default="default",
+                   help="torch.compile mode (runner.torch_compile_mode's values; rsl-rl-lib refuses the CUDA-graph modes)")
     args = p.parse_args(argv)
     if args.envs < 1 or args.threads < 1 or args.reps < 2:
         print("bench_compile: --envs and --threads must be >= 1, --reps >= 2", file=sys.stderr)
