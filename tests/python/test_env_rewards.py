@@ -108,6 +108,18 @@ def test_body_motion_costs_count_only_upright():
     np.testing.assert_allclose(rw.orientation(x, cfg), [0.25, 0.0])     # sin^2(30 deg)
 
 
+def test_stand_still_costs_joint_speed_only_at_a_zero_command_and_upright():
+    cfg = RewardCfg()
+    qd = np.zeros((4, 29))
+    qd[:, 0], qd[:, 28] = 3.0, -4.0                                  # 9 + 16 = 25 (rad/s)^2
+    x = _inputs(n=4, joint_vel=qd, fallen=np.array([False, False, False, True]),
+                commands=np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.0, 0.3], [0.0, 0.0, 0.0]]))
+    np.testing.assert_allclose(rw.stand_still(x, cfg), [25.0, 0.0, 0.0, 0.0])  # walking, turning, fallen: 0
+    x = _inputs(n=1, joint_vel=qd[:1], commands=np.array([[0.1, 0.0, -0.1]]))  # at the threshold: not commanded
+    np.testing.assert_allclose(rw.stand_still(x, cfg), [25.0])
+    assert rw.REWARD_GROUPS["stand_still"] == "R_posture" and "stand_still" not in RewardCfg().weights
+
+
 def test_fall_costs_and_fallen_definition():
     cfg = RewardCfg()
     g = np.array([[0.0, 0.0, -1.0], [0.0, 0.0, -0.4], [0.0, 0.0, -0.3999], [0.0, 0.0, -1.0]])

@@ -7,8 +7,9 @@ while upright) feet_air_time, gait_contact, gait_force, gait_double_support and 
 when commanded to move, the last four following the gait clock; off by default); R_smooth = action_rate, joint_acc; R_posture = upright, base_height, default_pose
 (upright only) and, while fallen, recovery_height (pelvis and head height), recovery_upright and
 recovery_upright_lifted (uprightness times pelvis height) and recovery_torso_up (the torso's
-uprightness times head height), the last two off by default, and orientation (|g_xy|^2, a cost,
-upright only, off by default); R_smooth also lin_vel_z and ang_vel_xy (pelvis vertical speed and
+uprightness times head height), the last two off by default, orientation (|g_xy|^2, a cost,
+upright only, off by default) and stand_still (joint speeds at a zero command, a cost, off by
+default); R_smooth also lin_vel_z and ang_vel_xy (pelvis vertical speed and
 roll/pitch rates, costs, upright only, off by default);
 C_energy = energy (|tau * qdot|), torque_sq and torque_load ((tau / limit)^2, off by default); C_fall = fallen (every fallen step) and fall_event
 (the step a robot falls). Functions return the raw quantity (costs are positive); the sign and
@@ -182,6 +183,17 @@ def orientation(x: RewardInputs, cfg) -> np.ndarray:
     return np.sum(x.gravity_b[:, :2] ** 2, axis=1) * ~x.fallen
 
 
+def stand_still(x: RewardInputs, cfg) -> np.ndarray:
+    """|qdot|^2 of all 29 joints, (rad/s)^2, while upright and not commanded to move (|v_cmd_xy|
+    <= 0.1 m/s and |wz_cmd| <= 0.1 rad/s; cost, off by default): at a zero command, hold still.
+    Why: issue 30's standing target (both feet down >= 0.9 of the time at a zero command) is missed
+    by every paper-recipe policy (``g1_paper``: 0.20-0.31), which steps in place at its walking
+    cadence; the tracking kernel pays stepping on the spot as much as standing. Not a gait term:
+    it reads no clock, contact or air time, only how fast the joints move when told to stay, so
+    balance steps cost their joint speed like any other motion."""
+    return np.sum(x.joint_vel**2, axis=1) * ~commanded(x.commands) * ~x.fallen
+
+
 def energy(x: RewardInputs, cfg) -> np.ndarray:
     """Mechanical power sum |tau * qdot| averaged over the substeps, W (cost)."""
     return np.mean(np.sum(np.abs(x.torque * x.joint_vel_sub), axis=2), axis=1)
@@ -323,6 +335,7 @@ REWARD_TERMS: dict[str, Callable[[RewardInputs, object], np.ndarray]] = {
     "lin_vel_z": lin_vel_z,
     "ang_vel_xy": ang_vel_xy,
     "orientation": orientation,
+    "stand_still": stand_still,
     "energy": energy,
     "torque_sq": torque_sq,
     "torque_load": torque_load,
@@ -341,7 +354,7 @@ REWARD_GROUPS: dict[str, str] = {
     "action_rate": "R_smooth", "joint_acc": "R_smooth",
     "upright": "R_posture", "base_height": "R_posture", "default_pose": "R_posture",
     "recovery_height": "R_posture", "recovery_upright": "R_posture", "recovery_upright_lifted": "R_posture",
-    "recovery_torso_up": "R_posture", "orientation": "R_posture",
+    "recovery_torso_up": "R_posture", "orientation": "R_posture", "stand_still": "R_posture",
     "lin_vel_z": "R_smooth", "ang_vel_xy": "R_smooth",
     "energy": "C_energy", "torque_sq": "C_energy", "torque_load": "C_energy",
     "fallen": "C_fall", "fall_event": "C_fall",
