@@ -150,3 +150,41 @@ def test_issue30_mirror_tables_are_the_readme_s():
         metrics = {"python": json.loads(lzma.open(folder / f, "rt").read())}
         rows = [ln for ln in readme_status.render(metrics, folder, name).splitlines() if ln.startswith("| ")]
         assert len(rows) >= 14 and [r for r in rows if r not in readme] == [], name
+
+
+STILL_WINDOWS = ((4032, 4131), (4132, 4231), (4232, 4331), (4332, 4431), (4432, 4531), (4532, 4631))
+STILL_KEYS = ("env/Env/rew_stand_still", "task_reward", "env/Env/track_err_xy_normal", "env/Env/track_err_wz_normal",
+              "env/Env/fallen_frac", "loss/loco/acc_policy", "loss/rec/acc_policy", "style_share")
+
+
+def still_training_table(folder: Path) -> list[str]:
+    """experiments/issue30_still's training table: per window of iterations, the mean of each of
+    STILL_KEYS over the iterations that log it ("-" where none does, e.g. the start's stand_still)."""
+    import lzma
+    rows = [json.loads(ln) for ln in lzma.open(folder / "progress.jsonl.xz", "rt")]
+    out = []
+    for a, b in STILL_WINDOWS:
+        w = [r for r in rows if a <= r["iteration"] <= b]
+        cells = []
+        for k in STILL_KEYS:
+            v = [r[k] for r in w if r.get(k) is not None]
+            cells.append(f"{sum(v) / len(v):.4f}" if v else "-")
+        out.append(f"| {a}-{b} | " + " | ".join(cells) + " |")
+    return out
+
+
+def test_issue30_still_tables_are_the_readme_s():
+    """experiments/issue30_still: the training table recomputed from the archived history, and the
+    release-target table of its dev-seed evaluation rendered from the archived metrics, are the
+    README's rows; the start's rows (experiments/issue30_mirror's g1_paper and mirror evaluations)
+    are that README's."""
+    import lzma
+    sys.path.insert(0, str(ROOT / "tools"))
+    import readme_status
+    folder = ROOT / "experiments" / "issue30_still"
+    readme = (folder / "README.md").read_text()
+    table = still_training_table(folder)
+    assert len(table) == len(STILL_WINDOWS) and [r for r in table if r not in readme] == []
+    metrics = {"python": json.loads(lzma.open(folder / "still1_4631_metrics.json.xz", "rt").read())}
+    rows = [ln for ln in readme_status.render(metrics, folder, "still1_4631").splitlines() if ln.startswith("| ")]
+    assert len(rows) >= 14 and [r for r in rows if r not in readme] == []
