@@ -139,14 +139,15 @@ def test_issue30_same_seed_pairing_of_the_replicates_is_the_readme_s(tmp_path):
 
 
 def test_issue30_mirror_tables_are_the_readme_s():
-    """experiments/issue30_mirror: the release-target tables of the two dev-seed evaluations,
+    """experiments/issue30_mirror: the release-target tables of the three dev-seed evaluations,
     rendered from the archived metrics, are the README's rows."""
     import lzma
     sys.path.insert(0, str(ROOT / "tools"))
     import readme_status
     folder = ROOT / "experiments" / "issue30_mirror"
     readme = (folder / "README.md").read_text()
-    for f, name in (("g1_paper_dev_metrics.json.xz", "g1_paper"), ("mirror1_4100_metrics.json.xz", "mirror1_4100")):
+    for f, name in (("g1_paper_dev_metrics.json.xz", "g1_paper"), ("mirror1_4100_metrics.json.xz", "mirror1_4100"),
+                    ("mirror1_4631_metrics.json.xz", "mirror1_4631")):
         metrics = {"python": json.loads(lzma.open(folder / f, "rt").read())}
         rows = [ln for ln in readme_status.render(metrics, folder, name).splitlines() if ln.startswith("| ")]
         assert len(rows) >= 14 and [r for r in rows if r not in readme] == [], name
@@ -188,3 +189,28 @@ def test_issue30_still_tables_are_the_readme_s():
     metrics = {"python": json.loads(lzma.open(folder / "still1_4631_metrics.json.xz", "rt").read())}
     rows = [ln for ln in readme_status.render(metrics, folder, "still1_4631").splitlines() if ln.startswith("| ")]
     assert len(rows) >= 14 and [r for r in rows if r not in readme] == []
+
+
+def test_issue30_still_pair_table_reads_both_evaluations():
+    """experiments/issue30_still's pair table against its control: every number in the arm's column
+    is in the text readme_status renders from the arm's archived metrics, every number in the
+    control's column in that of experiments/issue30_mirror's iteration 4631."""
+    import lzma
+    import re
+    sys.path.insert(0, str(ROOT / "tools"))
+    import readme_status
+
+    def rendered(path: Path) -> set[str]:
+        m = {"python": json.loads(lzma.open(path, "rt").read())}
+        return set(re.findall(r"\d+\.\d+", readme_status.render(m, path.parent, "x")))
+
+    arm = rendered(ROOT / "experiments" / "issue30_still" / "still1_4631_metrics.json.xz")
+    control = rendered(ROOT / "experiments" / "issue30_mirror" / "mirror1_4631_metrics.json.xz")
+    readme = (ROOT / "experiments" / "issue30_still" / "README.md").read_text()
+    block = readme[readme.index("| target | `stand_still` -0.05 | control (no term) |"):]
+    rows = [ln for ln in block.splitlines()[2:] if ln.startswith("| ")]
+    assert len(rows) == 9
+    for ln in rows:
+        _, a, c = [x.strip() for x in ln.strip("|").split("|")]
+        assert set(re.findall(r"\d+\.\d+", a)) <= arm, ln
+        assert set(re.findall(r"\d+\.\d+", c)) <= control, ln
