@@ -187,8 +187,10 @@ def test_issue30_still_tables_are_the_readme_s():
     table = still_training_table(folder)
     assert len(table) == len(STILL_WINDOWS) and [r for r in table if r not in readme] == []
     metrics = {"python": json.loads(lzma.open(folder / "still1_4631_metrics.json.xz", "rt").read())}
-    rows = [ln for ln in readme_status.render(metrics, folder, "still1_4631").splitlines() if ln.startswith("| ")]
-    assert len(rows) >= 14 and [r for r in rows if r not in readme] == []
+    for f in ("still1_4631_metrics.json.xz", "still0_4099_metrics.json.xz"):
+        metrics = {"python": json.loads(lzma.open(folder / f, "rt").read())}
+        rows = [ln for ln in readme_status.render(metrics, folder, f).splitlines() if ln.startswith("| ")]
+        assert len(rows) >= 14 and [r for r in rows if r not in readme] == [], f
 
 
 def test_issue30_still_pair_table_reads_both_evaluations():
@@ -207,7 +209,7 @@ def test_issue30_still_pair_table_reads_both_evaluations():
     arm = rendered(ROOT / "experiments" / "issue30_still" / "still1_4631_metrics.json.xz")
     control = rendered(ROOT / "experiments" / "issue30_mirror" / "mirror1_4631_metrics.json.xz")
     readme = (ROOT / "experiments" / "issue30_still" / "README.md").read_text()
-    block = readme[readme.index("| target | `stand_still` -0.05 | control (no term) |"):]
+    block = readme[readme.index("| target | `stand_still` -0.05 | control (no term) |"):].split("\n\n")[0]
     rows = [ln for ln in block.splitlines()[2:] if ln.startswith("| ")]
     assert len(rows) == 9
     for ln in rows:
