@@ -138,19 +138,24 @@ def test_issue30_same_seed_pairing_of_the_replicates_is_the_readme_s(tmp_path):
     assert "+0.000 [-0.040, +0.030] (64 / 65 / 9, p = 1.0," in " ".join(readme.split())
 
 
-def test_issue30_mirror_tables_are_the_readme_s():
-    """experiments/issue30_mirror: the release-target tables of the three dev-seed evaluations,
-    rendered from the archived metrics, are the README's rows."""
+def rendered_metrics(path: Path) -> str:
+    """What tools/readme_status.py renders (target table, style line) from an archived python-backend
+    metrics.json.xz."""
     import lzma
     sys.path.insert(0, str(ROOT / "tools"))
     import readme_status
+    metrics = {"python": json.loads(lzma.open(path, "rt").read())}
+    return readme_status.render(metrics, path.parent, path.name)
+
+
+def test_issue30_mirror_tables_are_the_readme_s():
+    """experiments/issue30_mirror: the release-target tables of the three dev-seed evaluations,
+    rendered from the archived metrics, are the README's rows."""
     folder = ROOT / "experiments" / "issue30_mirror"
     readme = (folder / "README.md").read_text()
-    for f, name in (("g1_paper_dev_metrics.json.xz", "g1_paper"), ("mirror1_4100_metrics.json.xz", "mirror1_4100"),
-                    ("mirror1_4631_metrics.json.xz", "mirror1_4631")):
-        metrics = {"python": json.loads(lzma.open(folder / f, "rt").read())}
-        rows = [ln for ln in readme_status.render(metrics, folder, name).splitlines() if ln.startswith("| ")]
-        assert len(rows) >= 14 and [r for r in rows if r not in readme] == [], name
+    for f in ("g1_paper_dev_metrics.json.xz", "mirror1_4100_metrics.json.xz", "mirror1_4631_metrics.json.xz"):
+        rows = [ln for ln in rendered_metrics(folder / f).splitlines() if ln.startswith("| ")]
+        assert len(rows) >= 14 and [r for r in rows if r not in readme] == [], f
 
 
 STILL_WINDOWS = ((4032, 4131), (4132, 4231), (4232, 4331), (4332, 4431), (4432, 4531), (4532, 4631))
@@ -176,20 +181,14 @@ def still_training_table(folder: Path) -> list[str]:
 
 def test_issue30_still_tables_are_the_readme_s():
     """experiments/issue30_still: the training table recomputed from the archived history, and the
-    release-target table of its dev-seed evaluation rendered from the archived metrics, are the
-    README's rows; the start's rows (experiments/issue30_mirror's g1_paper and mirror evaluations)
-    are that README's."""
-    import lzma
-    sys.path.insert(0, str(ROOT / "tools"))
-    import readme_status
+    release-target tables of both arms' dev-seed evaluations rendered from the archived metrics,
+    are the README's rows."""
     folder = ROOT / "experiments" / "issue30_still"
     readme = (folder / "README.md").read_text()
     table = still_training_table(folder)
     assert len(table) == len(STILL_WINDOWS) and [r for r in table if r not in readme] == []
-    metrics = {"python": json.loads(lzma.open(folder / "still1_4631_metrics.json.xz", "rt").read())}
     for f in ("still1_4631_metrics.json.xz", "still0_4099_metrics.json.xz"):
-        metrics = {"python": json.loads(lzma.open(folder / f, "rt").read())}
-        rows = [ln for ln in readme_status.render(metrics, folder, f).splitlines() if ln.startswith("| ")]
+        rows = [ln for ln in rendered_metrics(folder / f).splitlines() if ln.startswith("| ")]
         assert len(rows) >= 14 and [r for r in rows if r not in readme] == [], f
 
 
@@ -197,17 +196,13 @@ def test_issue30_still_pair_table_reads_both_evaluations():
     """experiments/issue30_still's pair table against its control: every number in the arm's column
     is in the text readme_status renders from the arm's archived metrics, every number in the
     control's column in that of experiments/issue30_mirror's iteration 4631."""
-    import lzma
     import re
-    sys.path.insert(0, str(ROOT / "tools"))
-    import readme_status
 
-    def rendered(path: Path) -> set[str]:
-        m = {"python": json.loads(lzma.open(path, "rt").read())}
-        return set(re.findall(r"\d+\.\d+", readme_status.render(m, path.parent, "x")))
+    def numbers(path: Path) -> set[str]:
+        return set(re.findall(r"\d+\.\d+", rendered_metrics(path)))
 
-    arm = rendered(ROOT / "experiments" / "issue30_still" / "still1_4631_metrics.json.xz")
-    control = rendered(ROOT / "experiments" / "issue30_mirror" / "mirror1_4631_metrics.json.xz")
+    arm = numbers(ROOT / "experiments" / "issue30_still" / "still1_4631_metrics.json.xz")
+    control = numbers(ROOT / "experiments" / "issue30_mirror" / "mirror1_4631_metrics.json.xz")
     readme = (ROOT / "experiments" / "issue30_still" / "README.md").read_text()
     block = readme[readme.index("| target | `stand_still` -0.05 | control (no term) |"):].split("\n\n")[0]
     rows = [ln for ln in block.splitlines()[2:] if ln.startswith("| ")]
